@@ -1,0 +1,198 @@
+r"""Stress-stress correlations of the stress-only (Airy) Gaussian ensemble.
+
+Derivation (the conventions used everywhere in the package)
+-----------------------------------------------------------
+In 2D a force-balanced stress field is written with the Airy potential,
+``sigma_ij = eps_ia eps_jb d_a d_b psi``; in Fourier space, for the plain stress
+vector ``s = (sigma_xx, sigma_yy, sigma_xy)``,
+
+.. math::  s(q) = A(q)\,\psi(q), \qquad A(q) = (q_y^2,\; q_x^2,\; -q_x q_y),
+
+which is transverse, ``q_i sigma_ij(q) = 0``, for any ``psi``. The stress-only
+elastic energy is ``F = 1/2 \int d^2r\, s^T S s`` with ``S`` the **Voigt compliance**
+(the inverse of the Voigt stiffness whose shear entry is ``mu``; see
+:mod:`stresscorr.theory.notation`). With the Fourier convention of the estimator,
+``F(q) = \int d^2r\, f(r) e^{-i q.r}`` on a periodic box of area ``A_box``,
+``F = (1 / 2 A_box) sum_q (A.S.A) |psi(q)|^2``. Weighting configurations by
+``exp(-F / g)`` (``g = k_B T`` in a thermal ensemble, the angoricity in the Edwards
+stress ensemble) gives
+
+.. math::
+
+   \langle|\psi(q)|^2\rangle / A_{box} = \frac{g}{A(q)^T S A(q)}, \qquad
+   C_{ab}(q) = \langle s_a(q) s_b(-q)\rangle / A_{box}
+            = g\,\frac{A_a(q) A_b(q)}{A(q)^T S A(q)}.
+
+``C`` is homogeneous of degree zero in ``q``: it depends only on the direction
+``theta`` of ``q`` and is singular (a pinch point) at ``q = 0``. The ``q = 0`` mode is
+the mean stress, outside the fluctuation ensemble; the functions here return 0 there.
+
+Isotropic solid (and the triangular lattice): ``A^T S A = (K + mu)/(4 K mu) |q|^4``,
+so ``<|psi|^2>/A_box = g\,Y/|q|^4`` with the 2D Young's modulus ``Y = 4 K mu/(K + mu)``
+and ``C_xxxx = g Y sin^4(theta)``. The paper writes the prefactor as
+``K_2D = (K + mu)/(4 K mu)``, i.e. ``1/Y``: its Eq. (correlator) has it inverted (and
+its Eq. (ss_corre) pairs the Mandel tilde-E with the unweighted Airy vector, which
+would not even give an isotropic denominator). The *shape* of its Eqs.
+(isotropicCorrel) and (SquareCorrel) is right; the square-lattice form carries its
+prefactor correctly (``1/C_A = 4 K mu_p/(K + mu_p)``). Tests check all of this.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .notation import COMPONENTS
+from .tensors import ElasticTensor
+
+__all__ = [
+    "airy_correlator",
+    "airy_vector",
+    "angular_profiles",
+    "isotropic_prefactor",
+    "square_correlations",
+    "stress_correlations",
+    "triangular_correlations",
+]
+
+
+def _check_g(g: float) -> float:
+    g = float(g)
+    if not np.isfinite(g) or g <= 0.0:
+        raise ValueError(f"the ensemble prefactor g must be a finite number > 0, got {g!r}")
+    return g
+
+
+def _wavevectors(qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    qx = np.asarray(qx, dtype=float)
+    qy = np.asarray(qy, dtype=float)
+    try:
+        qx, qy = np.broadcast_arrays(qx, qy)
+    except ValueError as exc:
+        raise ValueError(f"qx and qy must broadcast together, got shapes {qx.shape} and {qy.shape}") from exc
+    if not (np.all(np.isfinite(qx)) and np.all(np.isfinite(qy))):
+        raise ValueError("qx and qy must be finite")
+    return qx, qy
+
+
+def airy_vector(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    """Plain Airy vector ``A(q) = (q_y^2, q_x^2, -q_x q_y)``, shape ``qx.shape + (3,)``."""
+    qx, qy = _wavevectors(qx, qy)
+    return np.stack([qy * qy, qx * qx, -qx * qy], axis=-1)
+
+
+def _airy_quadratic_form(tensor: ElasticTensor, A: np.ndarray) -> np.ndarray:
+    S = tensor.compliance("voigt")
+    return np.einsum("...i,ij,...j->...", A, S, A)
+
+
+def airy_correlator(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
+    """Airy-potential correlator ``<|psi(q)|^2> / A_box = g / (A.S.A)``; 0 at ``q = 0``.
+
+    Scales as ``|q|^-4``; for an isotropic solid it equals ``g Y / |q|^4``.
+    """
+    g = _check_g(g)
+    A = airy_vector(qx, qy)
+    denom = _airy_quadratic_form(tensor, A)
+    out = np.zeros(denom.shape)
+    nonzero = denom > 0.0
+    out[nonzero] = g / denom[nonzero]
+    return out
+
+
+def stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
+    """Predicted ``C_ab(q) = g A_a A_b / (A.S.A)`` for the plain components (xx, yy, xy).
+
+    Parameters
+    ----------
+    tensor : ElasticTensor
+        The solid's stiffness.
+    qx, qy : array_like
+        Wavevector components (any broadcastable shapes, any units).
+    g : float, keyword-only
+        Ensemble prefactor: ``k_B T`` or the Edwards angoricity (stress units x area).
+
+    Returns
+    -------
+    ndarray, shape ``broadcast(qx, qy).shape + (3, 3)``
+        Symmetric in the last two axes; zero at ``q = 0``. Normalised as
+        ``<s_a(q) s_b(q)^*> / A_box`` with ``s(q) = sum_p a_p sigma_p e^{-i q.r_p}``.
+    """
+    g = _check_g(g)
+    if not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    A = airy_vector(qx, qy)
+    denom = _airy_quadratic_form(tensor, A)
+    scale = np.zeros(denom.shape)
+    nonzero = denom > 0.0
+    scale[nonzero] = g / denom[nonzero]
+    return scale[..., None, None] * A[..., :, None] * A[..., None, :]
+
+
+def angular_profiles(tensor: ElasticTensor, theta: np.ndarray, *, g: float = 1.0) -> dict[str, np.ndarray]:
+    """The six components ``C(theta)`` on the unit circle, keyed ``xxxx, yyyy, xyxy, xxyy, xxxy, yyxy``.
+
+    ``theta`` is the angle of ``q`` from the ``q_x`` axis (counter-clockwise).
+    """
+    theta = np.asarray(theta, dtype=float)
+    C = stress_correlations(tensor, np.cos(theta), np.sin(theta), g=g)
+    return {name: C[..., i, j] for name, (i, j) in COMPONENTS.items()}
+
+
+def isotropic_prefactor(K: float, mu: float, *, g: float = 1.0) -> float:
+    """Amplitude ``g Y = 4 g K mu / (K + mu)`` of ``C_xxxx = g Y sin^4(theta)`` (isotropic solid)."""
+    g = _check_g(g)
+    if K <= 0 or mu <= 0:
+        raise ValueError(f"K and mu must be > 0, got K={K!r}, mu={mu!r}")
+    return 4.0 * g * K * mu / (K + mu)
+
+
+def _matrix_from_entries(xxxx, yyyy, xyxy, xxyy, xxxy, yyxy) -> np.ndarray:
+    return np.stack(
+        [
+            np.stack([xxxx, xxyy, xxxy], axis=-1),
+            np.stack([xxyy, yyyy, yyxy], axis=-1),
+            np.stack([xxxy, yyxy, xyxy], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def triangular_correlations(theta: np.ndarray, K: float, mu: float, *, g: float = 1.0) -> np.ndarray:
+    """Closed form for an isotropic solid / triangular lattice (paper's Eq. isotropicCorrel).
+
+    ``C = g (K mu / (K + mu)) M(theta)`` with
+    ``M = [[4 s^4, sin^2 2t, -4 s^3 c], [., 4 c^4, -4 s c^3], [., ., sin^2 2t]]``.
+    The prefactor ``K mu / (K + mu) = Y / 4`` is the inverse of the paper's
+    ``4 K_2D``; see the module docstring. Returns shape ``theta.shape + (3, 3)``.
+    """
+    amplitude = isotropic_prefactor(K, mu, g=g) / 4.0
+    theta = np.asarray(theta, dtype=float)
+    s, c = np.sin(theta), np.cos(theta)
+    sin2sq = np.sin(2.0 * theta) ** 2
+    return amplitude * _matrix_from_entries(
+        4 * s**4, 4 * c**4, sin2sq, sin2sq, -4 * s**3 * c, -4 * s * c**3
+    )
+
+
+def square_correlations(
+    theta: np.ndarray, K: float, mu_p: float, mu_s: float, *, g: float = 1.0
+) -> np.ndarray:
+    """Closed form for a square lattice (paper's Eq. SquareCorrel, axes along the bonds).
+
+    With ``C_A = (K + mu_p) / (4 K mu_p)`` and ``C_B = 1/mu_s - 1/mu_p``,
+    ``C_xxxx = g / (C_A sin^-4 + C_B tan^-2)`` etc.; written here with numerator and
+    denominator multiplied through so that the axes (``sin`` or ``cos`` = 0) are regular:
+    ``C_xxxx = g s^4 / (C_A + C_B s^2 c^2)``. Returns shape ``theta.shape + (3, 3)``.
+    """
+    g = _check_g(g)
+    for name, value in (("K", K), ("mu_p", mu_p), ("mu_s", mu_s)):
+        if value <= 0:
+            raise ValueError(f"{name} must be > 0, got {value!r}")
+    C_A = (K + mu_p) / (4.0 * K * mu_p)
+    C_B = 1.0 / mu_s - 1.0 / mu_p
+    theta = np.asarray(theta, dtype=float)
+    s, c = np.sin(theta), np.cos(theta)
+    d = g / (C_A + C_B * s * s * c * c)
+    return _matrix_from_entries(
+        d * s**4, d * c**4, d * s * s * c * c, d * s * s * c * c, -d * s**3 * c, -d * s * c**3
+    )
