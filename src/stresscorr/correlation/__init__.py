@@ -1,0 +1,1 @@
+"""Estimators of stress-stress correlations from particle data."""

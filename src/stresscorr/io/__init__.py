@@ -1,0 +1,1 @@
+"""Readers of particle data and the package's result files."""

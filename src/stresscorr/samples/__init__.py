@@ -1,0 +1,1 @@
+"""Sample preparation (lattices, packings) and LAMMPS simulation."""
