@@ -1,0 +1,332 @@
+"""Figures in the style of the paper's panels.
+
+All functions build a :class:`matplotlib.figure.Figure` without pyplot (no global state,
+no display needed) and return it; :func:`save_figure` writes PNG and PDF.
+
+Colour conventions: maps are normalised by the maximum of ``C_xxxx`` (as in the paper);
+the non-negative diagonal components (xxxx, yyyy, xyxy) use a sequential map from 0, the
+components that can change sign (xxyy, xxxy, yyxy) a diverging map centred on 0; all six
+share one limit so the panels can be compared by eye.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = [
+    "PANEL_ORDER",
+    "plot_angular_profiles",
+    "plot_correlation_maps",
+    "plot_pair_distribution",
+    "plot_qcuts",
+    "plot_theory",
+    "save_figure",
+]
+
+#: The paper's panel order (two rows of three).
+PANEL_ORDER: tuple[str, ...] = ("xxxx", "xxyy", "xxxy", "yyyy", "yyxy", "xyxy")
+SIGNED = frozenset({"xxyy", "xxxy", "yyxy"})
+_LABEL = {name: rf"$C_{{{name}}}$" for name in PANEL_ORDER}
+
+# Width of a two-column figure in inches (APS: 7.0 in); fonts readable at that size.
+FULL_WIDTH = 7.0
+_RC = {"font.size": 8, "axes.labelsize": 8, "axes.titlesize": 9, "legend.fontsize": 7}
+
+
+def _figure(width: float, height: float) -> Figure:
+    import matplotlib as mpl
+
+    with mpl.rc_context(_RC):
+        fig = Figure(figsize=(width, height), layout="constrained")
+    return fig
+
+
+def save_figure(fig: Figure, path_stem: str | Path, *, formats: Sequence[str] = ("png", "pdf"), dpi: int = 200) -> list[Path]:
+    """Write ``fig`` as ``path_stem.png`` and ``path_stem.pdf``; return the paths."""
+    stem = Path(path_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for fmt in formats:
+        path = stem.with_suffix("." + fmt)
+        tmp = path.with_name(path.name + ".tmp")
+        fig.savefig(tmp, dpi=dpi, format=fmt)
+        tmp.replace(path)
+        out.append(path)
+    return out
+
+
+def plot_correlation_maps(
+    qx_a: np.ndarray,
+    qy_a: np.ndarray,
+    maps: Mapping[str, np.ndarray],
+    *,
+    title: str | None = None,
+    qmax: float | None = None,
+    normalise: bool = True,
+    circles: Sequence[float] = (),
+) -> Figure:
+    """Six 2D maps ``C_ijkl(q_x a, q_y a)`` in the paper's panel order.
+
+    Parameters
+    ----------
+    qx_a, qy_a : ndarray, shape (M, M)
+        Dimensionless wavevectors ``q a`` on a regular grid.
+    maps : mapping of component name to (M, M) array
+    qmax : float, optional
+        Half-width of the plotted window in ``q a``.
+    normalise : bool
+        Divide every map by ``max C_xxxx`` (within the window).
+    circles : sequence of float
+        Radii ``|q| a`` to outline (the q-cuts).
+    """
+    qx_a = np.asarray(qx_a)
+    qy_a = np.asarray(qy_a)
+    window = np.ones(qx_a.shape, dtype=bool)
+    if qmax is not None:
+        window = (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
+    scale = 1.0
+    if normalise:
+        peak = np.nanmax(np.asarray(maps["xxxx"])[window])
+        scale = 1.0 / peak if peak > 0 else 1.0
+    vmax = max(np.nanmax(np.abs(np.asarray(maps[n])[window])) for n in PANEL_ORDER) * scale
+    vmax_seq = np.nanmax(np.asarray(maps["xxxx"])[window]) * scale
+    vlim = min(vmax, vmax_seq) if vmax_seq > 0 else vmax
+    fig = _figure(FULL_WIDTH, 4.9)
+    axes = fig.subplots(2, 3, sharex=True, sharey=True)
+    extent = _extent(qx_a, qy_a)
+    images = {}
+    for ax, name in zip(axes.flat, PANEL_ORDER):
+        data = np.asarray(maps[name]) * scale
+        kwargs = dict(cmap="RdBu_r", vmin=-vlim, vmax=vlim) if name in SIGNED else dict(cmap="magma", vmin=0.0, vmax=vlim)
+        images[name] = ax.imshow(_as_image(qx_a, qy_a, data), origin="lower", extent=extent, interpolation="nearest", **kwargs)
+        ax.set_title(_LABEL[name])
+        for r in circles:
+            t = np.linspace(0, 2 * np.pi, 200)
+            ax.plot(r * np.cos(t), r * np.sin(t), color="white" if name not in SIGNED else "k", lw=0.6, ls="--")
+        if qmax is not None:
+            ax.set_xlim(-qmax, qmax)
+            ax.set_ylim(-qmax, qmax)
+        ax.set_aspect("equal")
+    for ax in axes[1]:
+        ax.set_xlabel(r"$q_x a$")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(r"$q_y a$")
+    label = r"$C / \max C_{xxxx}$" if normalise else r"$C$"
+    fig.colorbar(images["xxxx"], ax=[axes[0, 0], axes[1, 2]], location="right", shrink=0.45, label=label + " (diag.)", anchor=(0, 1.0))
+    fig.colorbar(images["xxyy"], ax=[axes[0, 1], axes[1, 1]], location="right", shrink=0.45, label=label + " (signed)", anchor=(0, 0.0))
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _extent(qx: np.ndarray, qy: np.ndarray) -> tuple[float, float, float, float]:
+    xs = np.unique(qx)
+    ys = np.unique(qy)
+    dx = xs[1] - xs[0] if xs.size > 1 else 1.0
+    dy = ys[1] - ys[0] if ys.size > 1 else 1.0
+    return (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
+
+
+def _as_image(qx: np.ndarray, qy: np.ndarray, data: np.ndarray) -> np.ndarray:
+    """Arrange ``data`` so that rows follow q_y and columns q_x (imshow's layout)."""
+    xs = np.unique(qx)
+    ys = np.unique(qy)
+    image = np.full((ys.size, xs.size), np.nan)
+    ix = np.searchsorted(xs, qx.ravel())
+    iy = np.searchsorted(ys, qy.ravel())
+    image[iy, ix] = data.ravel()
+    return image
+
+
+def plot_angular_profiles(
+    theta: np.ndarray | None = None,
+    measured: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    theory: tuple[np.ndarray, Mapping[str, np.ndarray]] | None = None,
+    *,
+    title: str | None = None,
+    ylabel: str = r"$C(\theta) / \max C_{xxxx}$",
+    r2: Mapping[str, float] | None = None,
+) -> Figure:
+    """Six angular profiles: measured points with error bars and theory lines.
+
+    ``measured`` maps component names to ``(mean, stderr)`` on ``theta``;
+    ``theory`` is ``(theta_fine, {name: values})``; ``r2`` optional goodness of fit per
+    component, printed in each panel.
+    """
+    fig = _figure(FULL_WIDTH, 4.2)
+    axes = fig.subplots(2, 3, sharex=True)
+    for ax, name in zip(axes.flat, PANEL_ORDER):
+        if theory is not None:
+            t_fine, values = theory
+            ax.plot(t_fine, values[name], color="C3", lw=1.2, label="elasticity theory", zorder=3)
+        if measured is not None and theta is not None:
+            mean, err = measured[name]
+            ax.errorbar(theta, mean, yerr=err, fmt="o", ms=2.5, color="C0", elinewidth=0.8, capsize=1.5, label="data", zorder=2)
+        ax.set_title(_LABEL[name])
+        ax.axhline(0.0, color="0.7", lw=0.5, zorder=0)
+        ax.set_xlim(0, 2 * np.pi)
+        ax.set_xticks(np.linspace(0, 2 * np.pi, 5), ["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+        if r2 is not None and name in r2:
+            ax.text(0.97, 0.95, rf"$R^2 = {r2[name]:.3f}$", transform=ax.transAxes, ha="right", va="top", fontsize=7)
+    for ax in axes[1]:
+        ax.set_xlabel(r"$\theta$")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=len(handles), frameon=False)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_qcuts(
+    theta: np.ndarray,
+    cuts: Mapping[float, tuple[np.ndarray, np.ndarray]],
+    *,
+    component: str = "xyxy",
+    theory: tuple[np.ndarray, np.ndarray] | None = None,
+    map_data: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    qmax: float | None = None,
+    title: str | None = None,
+) -> Figure:
+    """The paper's Fig. cuts: (a) the map with the rings, (b) C(theta) at fixed |q| a.
+
+    ``cuts`` maps ``|q| a`` to ``(mean, stderr)`` on ``theta``; ``theory`` is
+    ``(theta_fine, values)``; ``map_data`` is ``(qx_a, qy_a, C)``.
+    """
+    fig = _figure(FULL_WIDTH, 3.0)
+    if map_data is not None:
+        ax_map, ax = fig.subplots(1, 2, width_ratios=[1, 1.5])
+        qx_a, qy_a, data = map_data
+        window = np.ones(qx_a.shape, bool) if qmax is None else (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
+        vmax = np.nanmax(data[window])
+        im = ax_map.imshow(_as_image(qx_a, qy_a, data / vmax), origin="lower", extent=_extent(qx_a, qy_a), cmap="magma", vmin=0, vmax=1, interpolation="nearest")
+        t = np.linspace(0, 2 * np.pi, 200)
+        for k, r in enumerate(cuts):
+            ax_map.plot(r * np.cos(t), r * np.sin(t), color=f"C{k}", lw=1.0, ls="--")
+        if qmax is not None:
+            ax_map.set_xlim(-qmax, qmax)
+            ax_map.set_ylim(-qmax, qmax)
+        ax_map.set_xlabel(r"$q_x a$")
+        ax_map.set_ylabel(r"$q_y a$")
+        ax_map.set_title(rf"(a) $C_{{{component}}} / \max$")
+        fig.colorbar(im, ax=ax_map, shrink=0.8)
+    else:
+        ax = fig.subplots(1, 1)
+    for k, (r, (mean, err)) in enumerate(cuts.items()):
+        ax.plot(theta, mean, color=f"C{k}", lw=1.0, label=rf"$|q|a = {r:g}$")
+        ax.fill_between(theta, mean - err, mean + err, color=f"C{k}", alpha=0.25, lw=0)
+    if theory is not None:
+        ax.plot(theory[0], theory[1], "k--", lw=1.2, label="theory")
+    ax.set_xlim(0, 2 * np.pi)
+    ax.set_xticks(np.linspace(0, 2 * np.pi, 5), ["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+    ax.set_xlabel(r"$\theta$")
+    ax.set_ylabel(rf"$C_{{{component}}}(\theta)$ / max")
+    ax.set_title("(b) cuts at fixed $|q|a$")
+    ax.legend(frameon=False, ncols=2)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_pair_distribution(
+    r: np.ndarray,
+    g: np.ndarray,
+    *,
+    positions: np.ndarray | None = None,
+    radii: np.ndarray | None = None,
+    box: tuple[float, float] | None = None,
+    title: str | None = None,
+    snapshot_size: float | None = None,
+) -> Figure:
+    """g(r~) against r~ = r / nearest-neighbour distance, with a snapshot of the structure."""
+    from matplotlib.collections import EllipseCollection
+
+    fig = _figure(FULL_WIDTH, 2.8)
+    if positions is not None:
+        ax, ax_snap = fig.subplots(1, 2, width_ratios=[1.6, 1])
+    else:
+        ax = fig.subplots(1, 1)
+        ax_snap = None
+    ax.plot(r, g, color="C0", lw=1.0)
+    ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
+    ax.set_xlabel(r"$\tilde r = r / r_{nn}$")
+    ax.set_ylabel(r"$g(\tilde r)$")
+    ax.set_xlim(0, float(np.max(r)))
+    ax.set_ylim(bottom=0)
+    if ax_snap is not None:
+        pos = np.asarray(positions)
+        lo = pos.min(axis=0)
+        if snapshot_size is not None:
+            sel = np.all(pos - lo <= snapshot_size, axis=1)
+        else:
+            sel = np.ones(len(pos), bool)
+        p = pos[sel]
+        if radii is not None:
+            d = 2 * np.asarray(radii)[sel]
+            coll = EllipseCollection(d, d, np.zeros_like(d), units="x", offsets=p, offset_transform=ax_snap.transData, facecolors="C0", edgecolors="k", linewidths=0.2, alpha=0.8)
+            ax_snap.add_collection(coll)
+        else:
+            ax_snap.plot(p[:, 0], p[:, 1], ".", ms=1)
+        ax_snap.set_xlim(p[:, 0].min() - 1, p[:, 0].max() + 1)
+        ax_snap.set_ylim(p[:, 1].min() - 1, p[:, 1].max() + 1)
+        ax_snap.set_aspect("equal")
+        ax_snap.set_xticks([])
+        ax_snap.set_yticks([])
+        ax_snap.set_title("snapshot")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_theory(tensor, *, g: float = 1.0, qmax: float = 1.0, n_grid: int = 101, title: str | None = None) -> Figure:
+    """The six predicted angular profiles (top) and the six 2D maps (bottom)."""
+    from .theory import angular_profiles, stress_correlations
+    from .theory.notation import COMPONENTS
+
+    theta = np.linspace(0, 2 * np.pi, 361)
+    profiles = angular_profiles(tensor, theta, g=g)
+    q = np.linspace(-qmax, qmax, n_grid)
+    qx, qy = np.meshgrid(q, q, indexing="xy")
+    C = stress_correlations(tensor, qx, qy, g=g)
+    peak = profiles["xxxx"].max()
+    fig = _figure(FULL_WIDTH, 6.4)
+    sub_top, sub_bottom = fig.subfigures(2, 1, height_ratios=[1, 1.15])
+    ax_p = sub_top.subplots(2, 3, sharex=True, sharey=True)
+    for ax, name in zip(ax_p.flat, PANEL_ORDER):
+        ax.plot(theta, profiles[name] / peak, color="C3", lw=1.2)
+        ax.axhline(0, color="0.7", lw=0.5)
+        ax.set_title(_LABEL[name])
+        ax.set_xlim(0, 2 * np.pi)
+        ax.set_xticks(np.linspace(0, 2 * np.pi, 5), ["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
+    for ax in ax_p[1]:
+        ax.set_xlabel(r"$\theta$")
+    for ax in ax_p[:, 0]:
+        ax.set_ylabel(r"$C / \max C_{xxxx}$")
+    ax_m = sub_bottom.subplots(2, 3, sharex=True, sharey=True)
+    for ax, name in zip(ax_m.flat, PANEL_ORDER):
+        i, j = COMPONENTS[name]
+        data = C[..., i, j] / peak
+        data = np.where((qx == 0) & (qy == 0), np.nan, data)
+        kwargs = dict(cmap="RdBu_r", vmin=-1, vmax=1) if name in SIGNED else dict(cmap="magma", vmin=0, vmax=1)
+        im = ax.imshow(data, origin="lower", extent=(-qmax, qmax, -qmax, qmax), **kwargs)
+        ax.set_title(_LABEL[name])
+        ax.set_aspect("equal")
+        if name == "xxxx":
+            im_seq = im
+        if name == "xxyy":
+            im_div = im
+    for ax in ax_m[1]:
+        ax.set_xlabel(r"$q_x$")
+    for ax in ax_m[:, 0]:
+        ax.set_ylabel(r"$q_y$")
+    sub_bottom.colorbar(im_seq, ax=ax_m[:, 2], shrink=0.7, label="diag.")
+    sub_bottom.colorbar(im_div, ax=ax_m[:, 2], shrink=0.7, label="signed")
+    if title:
+        fig.suptitle(title)
+    return fig
