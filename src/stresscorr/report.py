@@ -1,0 +1,124 @@
+"""A self-contained HTML report (figures embedded) of one run directory."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+__all__ = ["write_report"]
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; max-width: 960px;
+       margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; margin-top: 1.8em;
+     border-bottom: 1px solid #ddd; padding-bottom: 0.2em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.95em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.7em; text-align: left; }
+th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
+figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
+figcaption { font-size: 0.9em; color: #555; margin-top: 0.3em; }
+.good { color: #1a7f37; font-weight: 600; } .bad { color: #b42318; font-weight: 600; }
+.mid { color: #9a6700; font-weight: 600; }
+pre { background: #f6f8fa; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
+.small { font-size: 0.85em; color: #555; }
+"""
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}">'
+
+
+def _grade(value: float, good: float, fair: float, *, higher_is_better: bool = True) -> str:
+    if value is None:
+        return ""
+    ok = value >= good if higher_is_better else value <= good
+    mid = value >= fair if higher_is_better else value <= fair
+    return "good" if ok else ("mid" if mid else "bad")
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return html.escape(str(value))
+
+
+def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mapping[str, tuple[str, str]]) -> Path:
+    """Write ``run_dir/report.html``.
+
+    Parameters
+    ----------
+    summary : mapping
+        The run's ``summary.json`` content.
+    figures : mapping
+        ``key -> (png file name in run_dir/figures, caption)`` in display order.
+    """
+    run_dir = Path(run_dir)
+    s = summary
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>stresscorr report: {html.escape(str(s.get('system', '')))}</title><style>{_CSS}</style></head><body>"]
+    parts.append(f"<h1>Stress-stress correlations: {html.escape(str(s.get('system', '')))}</h1>")
+    parts.append(
+        f"<p class='small'>stresscorr {html.escape(str(s.get('stresscorr_version', '?')))} &middot; "
+        f"{s.get('n_particles', '?')} particles &middot; {s.get('n_samples', '?')} samples"
+        + (f" ({s['n_failed']} failed)" if s.get("n_failed") else "")
+        + f" &middot; {html.escape(str(s.get('created', '')))}</p>"
+    )
+
+    parts.append("<h2>Agreement with elasticity theory</h2>")
+    model = s.get("theory_model", "isotropic")
+    parts.append(
+        "<p>R<sup>2</sup> of the measured angular profile C(&theta;), normalised by the maximum of C<sub>xxxx</sub> "
+        f"as in the paper, against the prediction of the <b>{html.escape(str(model))}</b> model "
+        "(theory binned on the same q points and band). 1 is perfect; &le; 0 means no better than a constant.</p>"
+    )
+    r2 = s.get("theory_r2", {})
+    rows = "".join(
+        f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in r2.items()
+    )
+    mean_r2 = s.get("theory_r2_mean")
+    parts.append(
+        f"<table><tr><th>component</th><th>R<sup>2</sup></th></tr>{rows}"
+        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th></tr></table>"
+    )
+    params = s.get("elastic_parameters", {})
+    if params:
+        prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
+        parts.append(f"<h3>Elastic parameters ({html.escape(str(s.get('elastic_parameters_origin', '')))})</h3><table>{prow}</table>")
+
+    parts.append("<h2>Force balance</h2>")
+    fb = s.get("force_balance_ratio")
+    parts.append(
+        "<p>Ratio &lang;|q<sub>i</sub>&delta;&sigma;<sub>ij</sub>(q)|<sup>2</sup>&rang; / "
+        "&lang;|q|<sup>2</sup>|&delta;&sigma;(q)|<sup>2</sup>&rang; over the low-|q| band: 0 for "
+        "force-balanced (transverse) stresses, the value of uncorrelated random stresses for no balance at all "
+        f"(see the estimator docs). Measured: <b class='{_grade(fb, 0.05, 0.2, higher_is_better=False)}'>{_fmt(fb)}</b>.</p>"
+    )
+    if s.get("force_balance_reference") is not None:
+        parts.append(f"<p class='small'>Reference value for random, unbalanced stresses: {_fmt(s['force_balance_reference'])}.</p>")
+
+    parts.append("<h2>Figures</h2>")
+    for key, (name, caption) in figures.items():
+        path = run_dir / "figures" / name
+        if path.exists():
+            parts.append(f"<figure id='{html.escape(key)}'>{_img(path)}<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+    parts.append("<h2>Parameters and provenance</h2>")
+    timings = s.get("timings", {})
+    if timings:
+        trow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{v:.1f} s</td></tr>" for k, v in timings.items())
+        parts.append(f"<table><tr><th>stage</th><th>time</th></tr>{trow}</table>")
+    versions = s.get("versions", {})
+    if versions:
+        vrow = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>" for k, v in versions.items())
+        parts.append(f"<table><tr><th>package</th><th>version</th></tr>{vrow}</table>")
+    parts.append(f"<p>Seeds: {html.escape(', '.join(map(str, s.get('seeds', []))))}</p>")
+    parts.append(f"<pre>{html.escape(json.dumps(s.get('config', {}), indent=2))}</pre>")
+    parts.append("</body></html>")
+    out = run_dir / "report.html"
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text("\n".join(parts), encoding="utf-8")
+    tmp.replace(out)
+    return out

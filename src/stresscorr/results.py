@@ -1,0 +1,95 @@
+"""Result files: nested mappings of arrays in HDF5, with provenance.
+
+HDF5 (through h5py) is chosen because it is self-describing (named, typed, chunked
+arrays with attributes), readable from any language (h5py, MATLAB, Julia, ``h5dump``),
+and holds the (M, M, 3, 3) maps and their standard errors without conversion.
+
+Layout of ``results.h5`` written by the pipeline::
+
+    /                attrs: stresscorr_version, config (JSON), seeds (JSON), ...
+    /grid            qx, qy (M, M), attrs: spacing a, box
+    /maps            mean, stderr (M, M, 3, 3): components (xx, yy, xy)
+    /profiles        theta, <component>/{mean, stderr, mean_normalised, stderr_normalised}
+    /theory          profiles and maps on the same grid
+    /qcuts           q_a, <component> (n_cuts, n_theta) ...
+    /pair_distribution  r, g
+
+:func:`write_tree` and :func:`read_tree` map nested ``dict``s of arrays and scalars to
+groups and datasets and back; strings and JSON-able values go into attributes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import h5py
+import numpy as np
+
+__all__ = ["read_tree", "write_tree"]
+
+
+def _write_group(group: h5py.Group, tree: Mapping[str, Any]) -> None:
+    for key, value in tree.items():
+        if not isinstance(key, str) or "/" in key:
+            raise ValueError(f"result keys must be strings without '/', got {key!r}")
+        if isinstance(value, Mapping):
+            _write_group(group.create_group(key), value)
+        elif isinstance(value, (str, bool)) or value is None:
+            group.attrs[key] = json.dumps(value)
+        else:
+            arr = np.asarray(value)
+            if arr.dtype == object:
+                group.attrs[key] = json.dumps(value)
+            else:
+                group.create_dataset(key, data=arr, compression="gzip" if arr.size > 1024 else None)
+
+
+def write_tree(path: str | Path, tree: Mapping[str, Any], *, attrs: Mapping[str, Any] | None = None) -> Path:
+    """Write a nested mapping atomically (temporary file, then rename) to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            _write_group(f, tree)
+            for key, value in (attrs or {}).items():
+                f.attrs[key] = json.dumps(value, default=_json_default)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def _json_default(value: Any):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in a result file")
+
+
+def _read_group(group: h5py.Group) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, attr in group.attrs.items():
+        out[key] = json.loads(attr)
+    for key, item in group.items():
+        out[key] = _read_group(item) if isinstance(item, h5py.Group) else item[()]
+    return out
+
+
+def read_tree(path: str | Path) -> dict[str, Any]:
+    """Read a file written by :func:`write_tree` back into nested dicts of arrays."""
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            return _read_group(f)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such result file") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: not a readable HDF5 result file ({exc})") from None
