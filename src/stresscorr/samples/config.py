@@ -1,0 +1,282 @@
+"""Typed, validated parameters of one simulated sample.
+
+Every number that goes into a LAMMPS run lives in :class:`SimulationConfig`. A sample is a pure
+function of ``(config, seed)``: two runs with the same pair give the same particles and the same
+input script.
+
+Units are LAMMPS ``lj`` reduced units: lengths in units of the mean disc diameter ``d``
+(``diameter``, default 1), mass from the areal density (default 1), so a disc of diameter ``d``
+has mass ``pi d^2 / 4``. Stresses are force per length (2D).
+
+Defaults reproduce the paper (Bai et al.): JKR normal contact with ``E = 1e5`` (triangular and
+amorphous) or ``1e6`` (square), ``nu = 0.3``, surface energy 50, viscoelastic normal damping
+``eta_n = 0.1``, Mindlin tangential friction 0.5, SDS rolling resistance (k = 1e3, gamma = 1e3,
+mu = 0.1), initial temperature 0.001, NVE with ``dt = 0.001`` for 10,000 steps. Parameters the
+paper does not state are exposed and documented here:
+
+* ``tangential_damping`` (LAMMPS' Mindlin damping factor, 1.0),
+* the quenched disorder (``polydispersity`` 1% for the crystals, ``vacancy_fraction``) and the
+  damped preparation (``relax_steps`` of ``fix viscous`` with ``relax_gamma``) that freezes a
+  force-balanced stress field in (see docs/simulation.md: without it a perfect lattice shows only
+  thermal sound waves),
+* the lattice ``spacing``, chosen below the diameter so that the adhesive JKR contacts are under
+  compression (0.97 d for the triangular lattice, 0.98 d for the square lattice).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+__all__ = ["SYSTEMS", "SimulationConfig"]
+
+#: The three kinds of sample and their system-dependent defaults.
+SYSTEMS: dict[str, dict[str, Any]] = {
+    "triangular": {
+        "n_x": 160, "n_y": 140, "spacing": 0.97, "young_modulus": 1e5,
+        "polydispersity": 0.01, "area_method": "lattice",
+    },
+    "square": {
+        "n_x": 100, "n_y": 100, "spacing": 0.98, "young_modulus": 1e6,
+        "polydispersity": 0.01, "area_method": "lattice",
+    },
+    "amorphous": {
+        "n_x": 0, "n_y": 0, "spacing": 0.0, "young_modulus": 1e5,
+        "polydispersity": 0.0, "area_method": "voronoi",
+    },
+}
+
+_AREA_METHODS = ("lattice", "voronoi")
+
+
+def _fmt(value: Any) -> str:
+    """The value as the user wrote it (an integral float shows without '.0')."""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return repr(value)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """All parameters of one simulated sample (frozen, validated on construction).
+
+    Parameters set to ``None`` take the system's default from :data:`SYSTEMS`; the resolved
+    value is stored, so ``to_dict()`` always shows what was run.
+
+    Parameters
+    ----------
+    system : {"triangular", "square", "amorphous"}
+    n_x, n_y : int
+        Lattice sites per row and number of rows (crystals). A periodic triangular lattice needs
+        an even ``n_y``. Paper: 160 x 140 = 22,400 (triangular), 100 x 100 (square).
+    n_particles : int
+        Number of discs of the amorphous packing (paper's experiment: 2710 + 1355 = 4065).
+    diameter : float
+        Mean disc diameter ``d`` (the length unit).
+    spacing : float
+        Nearest-neighbour lattice distance in units of ``d``; < 1 compresses the lattice.
+    polydispersity : float
+        Relative standard deviation of the disc diameters on fixed lattice sites (Gaussian,
+        clipped at 3 sigma). 0 gives a perfect lattice.
+    vacancy_fraction : float
+        Fraction of lattice sites left empty, chosen at random, in ``[0, 0.5)``.
+    size_ratio, small_fraction : float
+        Amorphous packing: large/small diameter ratio (1.4) and number fraction of small discs
+        (2/3, i.e. 2:1 small:large).
+    jamming_pressure : float
+        Amorphous preparation: the frictionless packing counts as jammed when its harmonic
+        pressure exceeds this (in units of the harmonic stiffness).
+    extra_compression : float
+        Amorphous preparation: relative compression in length beyond jamming (paper 1.7%).
+    density : float
+        Areal mass density of the discs.
+    young_modulus, poisson_ratio, surface_energy : float
+        JKR normal contact ``E``, ``nu`` and surface energy ``gamma``.
+    normal_damping : float
+        Viscoelastic damping prefactor ``eta_n0`` (``eta_n = eta_n0 a m_eff``).
+    tangential_damping : float
+        Mindlin tangential damping factor (not given in the paper).
+    friction : float
+        Mindlin (Coulomb) friction coefficient.
+    rolling_stiffness, rolling_damping, rolling_friction : float
+        SDS rolling resistance ``k_roll``, ``gamma_roll``, ``mu_roll``.
+    temperature : float
+        Initial temperature of the NVE run (velocities drawn from the seed).
+    timestep : float
+    n_steps : int
+        NVE steps after the preparation.
+    relax_steps : int
+        Damped preparation steps with ``fix viscous`` before the NVE run (0 = none).
+    relax_gamma : float
+        Viscous damping coefficient of the preparation (force ``-gamma v``).
+    average_steps : int
+        Time-average the per-particle stress over the last ``average_steps`` steps (0 = the
+        final instantaneous stress).
+    average_every : int
+        Sampling interval of the time average (must divide ``average_steps``).
+    area_method : {"lattice", "voronoi"}
+        Per-particle area: lattice cell area, or Voronoi cell area (LAMMPS VORONOI package).
+    contacts : bool
+        Also record the contact list (pairs, branch vectors, forces).
+    neighbor_skin : float
+        Neighbour-list skin in units of ``d``.
+    thermo_every : int
+        Thermo output interval (steps).
+    max_kinetic_energy : float
+        Kinetic energy per particle above which the run is stopped as unstable.
+    n_mpi : int
+        MPI ranks for one sample (``mpiexec`` from the mpich wheel); 1 runs without mpiexec.
+    """
+
+    system: str = "triangular"
+    n_x: int | None = None
+    n_y: int | None = None
+    n_particles: int = 4065
+    diameter: float = 1.0
+    spacing: float | None = None
+    polydispersity: float | None = None
+    vacancy_fraction: float = 0.0
+    size_ratio: float = 1.4
+    small_fraction: float = 2.0 / 3.0
+    jamming_pressure: float = 1e-4
+    extra_compression: float = 0.017
+    density: float = 1.0
+    young_modulus: float | None = None
+    poisson_ratio: float = 0.3
+    surface_energy: float = 50.0
+    normal_damping: float = 0.1
+    tangential_damping: float = 1.0
+    friction: float = 0.5
+    rolling_stiffness: float = 1e3
+    rolling_damping: float = 1e3
+    rolling_friction: float = 0.1
+    temperature: float = 0.001
+    timestep: float = 0.001
+    n_steps: int = 10000
+    relax_steps: int = 10000
+    relax_gamma: float = 10.0
+    average_steps: int = 0
+    average_every: int = 10
+    area_method: str | None = None
+    contacts: bool = True
+    neighbor_skin: float = 0.1
+    thermo_every: int = 1000
+    max_kinetic_energy: float = 1.0
+    n_mpi: int = 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.system, str) or self.system not in SYSTEMS:
+            raise ValueError(f"system must be one of {sorted(SYSTEMS)} (got {_fmt(self.system)})")
+        for key, default in SYSTEMS[self.system].items():
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, default)
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        for name, f in fields.items():
+            value = getattr(self, name)
+            kind = f.type if isinstance(f.type, str) else f.type.__name__
+            if kind.startswith("int"):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    if isinstance(value, float) and value.is_integer():
+                        object.__setattr__(self, name, int(value))
+                    else:
+                        raise TypeError(f"{name} must be an integer (got {_fmt(value)})")
+            elif kind.startswith("float"):
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise TypeError(f"{name} must be a number (got {_fmt(value)})")
+                if not math.isfinite(value):
+                    raise ValueError(f"{name} must be finite (got {_fmt(value)})")
+                object.__setattr__(self, name, float(value))
+            elif kind == "bool" and not isinstance(value, bool):
+                raise TypeError(f"{name} must be true or false (got {_fmt(value)})")
+        self._check_ranges()
+
+    def _check_ranges(self) -> None:
+        def need(ok: bool, key: str, rule: str) -> None:
+            if not ok:
+                raise ValueError(f"{key} must be {rule} (got {_fmt(getattr(self, key))})")
+
+        lattice = self.system in ("triangular", "square")
+        for key in ("diameter", "density", "young_modulus", "temperature", "timestep",
+                    "size_ratio", "max_kinetic_energy", "thermo_every", "average_every",
+                    "n_mpi", "n_steps"):
+            need(getattr(self, key) > 0, key, "> 0")
+        for key in ("surface_energy", "normal_damping", "tangential_damping", "friction",
+                    "rolling_stiffness", "rolling_damping", "rolling_friction", "relax_steps",
+                    "relax_gamma", "average_steps", "extra_compression", "neighbor_skin",
+                    "polydispersity", "jamming_pressure"):
+            need(getattr(self, key) >= 0, key, ">= 0")
+        need(-1.0 < self.poisson_ratio < 0.5, "poisson_ratio", "in (-1, 0.5)")
+        need(self.polydispersity < 0.3, "polydispersity", "< 0.3 (a relative standard deviation)")
+        need(0 <= self.vacancy_fraction < 0.5, "vacancy_fraction", "in [0, 0.5)")
+        need(0 < self.small_fraction < 1, "small_fraction", "in (0, 1)")
+        need(self.size_ratio >= 1, "size_ratio", ">= 1 (large / small diameter)")
+        need(self.extra_compression < 0.2, "extra_compression", "< 0.2")
+        need(self.average_steps <= self.n_steps, "average_steps", f"<= n_steps = {self.n_steps}")
+        need(self.average_steps % self.average_every == 0, "average_steps",
+             f"a multiple of average_every = {self.average_every}")
+        need(self.area_method in _AREA_METHODS, "area_method", f"one of {list(_AREA_METHODS)}")
+        if lattice:
+            need(self.n_x >= 2, "n_x", ">= 2")
+            need(self.n_y >= 2, "n_y", ">= 2")
+            if self.system == "triangular":
+                need(self.n_y % 2 == 0, "n_y", "even for a periodic triangular lattice")
+            need(0.5 < self.spacing <= 1.5, "spacing", "in (0.5, 1.5] (units of the diameter)")
+            if self.area_method == "lattice" and self.vacancy_fraction > 0:
+                raise ValueError(
+                    "area_method 'lattice' cannot be used with vacancies "
+                    f"(vacancy_fraction = {self.vacancy_fraction!r}); use 'voronoi'"
+                )
+        else:
+            need(self.n_particles >= 4, "n_particles", ">= 4")
+            need(self.area_method == "voronoi", "area_method", "'voronoi' for an amorphous packing")
+
+    # ------------------------------------------------------------------ dict round trip
+    @classmethod
+    def allowed_keys(cls) -> tuple[str, ...]:
+        """The keys :meth:`from_dict` accepts, in declaration order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "SimulationConfig":
+        """Build a config from a mapping (e.g. the ``[simulation]`` table of a TOML file).
+
+        Raises
+        ------
+        TypeError
+            If ``d`` is not a mapping.
+        ValueError
+            For an unknown key (named, with the allowed keys listed) or a bad value.
+        """
+        if not isinstance(d, Mapping):
+            raise TypeError(f"simulation config must be a mapping (got {type(d).__name__})")
+        allowed = cls.allowed_keys()
+        unknown = [k for k in d if k not in allowed]
+        if unknown:
+            raise ValueError(
+                f"unknown simulation key(s) {', '.join(map(repr, unknown))}; "
+                f"allowed keys: {', '.join(allowed)}"
+            )
+        return cls(**dict(d))
+
+    def to_dict(self) -> dict[str, Any]:
+        """All parameters (resolved defaults included) as plain Python values."""
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes: Any) -> "SimulationConfig":
+        """A copy with some parameters changed (system defaults re-resolved if system changes)."""
+        d = self.to_dict()
+        if "system" in changes and changes["system"] != self.system:
+            for key in SYSTEMS[self.system]:
+                d[key] = None
+        unknown = [k for k in changes if k not in d]
+        if unknown:
+            raise ValueError(f"unknown simulation key(s) {', '.join(map(repr, unknown))}")
+        d.update(changes)
+        return type(self)(**d)
+
+    @property
+    def is_lattice(self) -> bool:
+        """True for the triangular and square crystals."""
+        return self.system in ("triangular", "square")

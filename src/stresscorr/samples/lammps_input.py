@@ -1,0 +1,207 @@
+"""The LAMMPS input of one sample, built as pure data.
+
+:func:`build_lammps_input` turns a :class:`~stresscorr.samples.config.SimulationConfig` and a
+seed into a list of LAMMPS command strings; nothing here runs LAMMPS, so tests can read the
+script. :func:`write_data_file` writes the initial configuration that the script reads.
+
+The protocol (2D discs, periodic box, LAMMPS ``lj`` units):
+
+1. ``read_data`` the prepared packing; masses from ``set density/disc`` (plain ``density``
+   would give a sphere's mass in 2D).
+2. ``pair_style granular``: JKR normal contact with viscoelastic damping, Mindlin tangential
+   friction, SDS rolling resistance; ``nve/sphere disc`` + ``enforce2d``.
+3. Damped preparation: ``relax_steps`` steps with ``fix viscous relax_gamma`` (freezes the
+   force-balanced stress of the quenched disorder in; skipped when 0).
+4. ``velocity create`` at ``temperature`` (zero total momentum and angular momentum), then
+   ``n_steps`` NVE steps. ``fix halt`` stops a run whose kinetic energy exceeds
+   ``max_kinetic_energy`` per particle; ``thermo_modify lost error`` stops on lost atoms.
+5. Outputs, all with ``%.17g`` floats and sorted by atom id:
+   ``final.dump`` (id type diameter x y vx vy, the stress/atom virial xx yy xy, the time
+   average of it when ``average_steps > 0``, the Voronoi area when asked) and
+   ``contacts.dump`` (atom ids, signed normal force magnitude, tangential force on the first
+   atom, x_i - x_j) when ``contacts`` is true.
+
+``compute stress/atom NULL virial`` is stress times area, tension positive, with the pair
+virial split half and half between the two discs of each contact; its columns 1, 2, 4 are
+xx, yy, xy.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .config import SimulationConfig
+from .lattices import Packing
+
+__all__ = [
+    "ATOM_COLUMNS",
+    "CONTACT_COLUMNS",
+    "CONTACTS_FILE",
+    "DATA_FILE",
+    "FINAL_FILE",
+    "build_lammps_input",
+    "lammps_seed",
+    "write_data_file",
+]
+
+DATA_FILE = "sample.data"
+FINAL_FILE = "final.dump"
+CONTACTS_FILE = "contacts.dump"
+
+#: Columns of ``final.dump`` that are always there, in order.
+ATOM_COLUMNS = ("id", "type", "diameter", "x", "y", "vx", "vy", "sxx", "syy", "sxy")
+#: Columns of ``contacts.dump``: ids, signed normal force (> 0 repulsive), tangential force on
+#: atom 1, and ``x_1 - x_2`` (minimum image).
+CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
+
+
+def _num(value: float | int) -> str:
+    """A number as LAMMPS reads it: plain Python text, full precision, never ``np.float64(...)``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"expected a number, got a boolean ({value!r})")
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"cannot write a non-finite number ({value!r}) into a LAMMPS input")
+    return repr(value)
+
+
+def lammps_seed(seed: int) -> int:
+    """The LAMMPS random seed (in ``[1, 2**31 - 1)``) derived from a sample seed."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer (got {seed!r})")
+    state = np.random.SeedSequence([int(seed), 0x4C4D50]).generate_state(1, dtype=np.uint32)[0]
+    return int(state % (2**31 - 2)) + 1
+
+
+def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0) -> Path:
+    """Write ``packing`` as a LAMMPS ``atom_style sphere`` data file (2D, z = 0).
+
+    One atom type; per-atom diameter and density (LAMMPS turns that into a sphere mass; the
+    input resets it with ``set density/disc``). Returns the path written.
+    """
+    path = Path(path)
+    lx, ly = (float(v) for v in packing.box)
+    lines = [
+        "LAMMPS data file written by stresscorr",
+        "",
+        f"{packing.n_particles} atoms",
+        "1 atom types",
+        "",
+        f"0.0 {_num(lx)} xlo xhi",
+        f"0.0 {_num(ly)} ylo yhi",
+        "-0.5 0.5 zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
+    rho = _num(density)
+    for k, ((x, y), d) in enumerate(zip(packing.positions.tolist(), packing.diameters.tolist())):
+        lines.append(f"{k + 1} 1 {d!r} {rho} {x!r} {y!r} 0.0")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def build_lammps_input(
+    config: SimulationConfig,
+    seed: int,
+    *,
+    data_file: str = DATA_FILE,
+    final_file: str = FINAL_FILE,
+    contacts_file: str = CONTACTS_FILE,
+) -> list[str]:
+    """The LAMMPS commands of one sample (see the module docstring for the protocol).
+
+    Parameters
+    ----------
+    config : SimulationConfig
+    seed : int
+        The sample seed; the velocity seed is :func:`lammps_seed` of it.
+    data_file, final_file, contacts_file : str
+        File names, relative to the directory LAMMPS runs in.
+
+    Returns
+    -------
+    list of str
+        One command per entry, with every parameter substituted as plain text.
+    """
+    if not isinstance(config, SimulationConfig):
+        raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
+    c = config
+    d = c.diameter
+    cmds: list[str] = [
+        "# stresscorr sample: " + c.system + f", seed {int(seed)}",
+        "units lj",
+        "dimension 2",
+        "boundary p p p",
+        "atom_style sphere",
+        "comm_modify vel yes",
+        "newton off",
+        f"read_data {data_file}",
+        f"set group all density/disc {_num(c.density)}",
+        f"neighbor {_num(c.neighbor_skin * d)} bin",
+        "neigh_modify delay 0 every 1 check yes",
+        "pair_style granular",
+        (
+            f"pair_coeff * * jkr {_num(c.young_modulus)} {_num(c.normal_damping)} "
+            f"{_num(c.poisson_ratio)} {_num(c.surface_energy)} damping viscoelastic "
+            f"tangential mindlin NULL {_num(c.tangential_damping)} {_num(c.friction)} "
+            f"rolling sds {_num(c.rolling_stiffness)} {_num(c.rolling_damping)} "
+            f"{_num(c.rolling_friction)}"
+        ),
+        "fix integ all nve/sphere disc",
+        "fix e2d all enforce2d",
+        f"timestep {_num(c.timestep)}",
+        "compute stress all stress/atom NULL virial",
+        "variable ekin equal ke",
+        "thermo_style custom step atoms ke press pxx pyy pxy",
+        "thermo_modify lost error norm no flush yes",
+        f"thermo {_num(c.thermo_every)}",
+    ]
+    halt = f"fix halt all halt {_num(min(c.thermo_every, 100))} v_ekin > "
+    ke_limit = c.max_kinetic_energy * _particles_upper_bound(c)
+    cmds.append(halt + f"{_num(ke_limit)} error hard message yes")
+    if c.relax_steps > 0:
+        cmds += [
+            f"fix relax all viscous {_num(c.relax_gamma)}",
+            f"run {_num(c.relax_steps)}",
+            "unfix relax",
+        ]
+    cmds += [
+        f"velocity all create {_num(c.temperature)} {lammps_seed(seed)} "
+        "dist gaussian mom yes rot yes",
+        "reset_timestep 0",
+    ]
+    columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
+    if c.average_steps > 0:
+        n_repeat = c.average_steps // c.average_every
+        cmds.append(
+            f"fix avgstress all ave/atom {_num(c.average_every)} {_num(n_repeat)} "
+            f"{_num(c.n_steps)} c_stress[1] c_stress[2] c_stress[4]"
+        )
+        columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
+    if c.area_method == "voronoi":
+        cmds += ["variable rad atom radius", "compute vor all voronoi/atom radius v_rad"]
+        columns += " c_vor[1]"
+    if c.contacts:
+        cmds += [
+            "compute cpair all property/local patom1 patom2",
+            "compute cforce all pair/local force p1 p2 p10 p11",
+        ]
+    cmds.append(f"run {_num(c.n_steps)}")
+    cmds.append(f"write_dump all custom {final_file} {columns} modify sort id format float %.17g")
+    if c.contacts:
+        cmds.append(
+            f"write_dump all local {contacts_file} c_cpair[1] c_cpair[2] c_cforce[1] "
+            "c_cforce[2] c_cforce[3] c_cforce[4] c_cforce[5] modify format float %.17g"
+        )
+    return cmds
+
+
+def _particles_upper_bound(c: SimulationConfig) -> int:
+    """Number of particles, or of lattice sites (an upper bound with vacancies)."""
+    return c.n_x * c.n_y if c.is_lattice else c.n_particles

@@ -1,0 +1,152 @@
+"""Initial packings: the dispatch from a config to a :class:`Packing`, and amorphous packings.
+
+Amorphous protocol (frictionless, numpy, before LAMMPS):
+
+1. ``N`` discs, a fraction ``small_fraction`` (2/3) of diameter ``d`` and the rest of
+   ``size_ratio * d`` (1.4 d), at random positions in a periodic square box at area fraction
+   0.80.
+2. Frictionless harmonic repulsion ``U = (k/2) delta^2`` (``k = 1``, ``delta`` the overlap),
+   relaxed with FIRE (Bitzek et al. 2006) to a maximum force of ``1e-10 k d``.
+3. Stepwise affine compression, each step followed by FIRE, with the step halved whenever the
+   packing overshoots, until the pressure lies between ``jamming_pressure`` and twice it
+   (jamming; area fraction near 0.84).
+4. A further affine compression by ``extra_compression`` in length (paper: 1.7%) and a last
+   FIRE relaxation. The full (frictional, adhesive) contact model takes over in LAMMPS.
+
+The pressure here is the harmonic virial pressure ``P = sum_contacts f r / (2 A)`` in units of
+``k`` (force per length for ``k d = 1``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .config import SimulationConfig
+from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
+
+__all__ = ["amorphous_packing", "build_packing", "fire_minimize", "harmonic_forces"]
+
+
+def build_packing(config: SimulationConfig, rng: np.random.Generator) -> Packing:
+    """The initial packing of a sample described by ``config``, drawn from ``rng``."""
+    if config.system == "amorphous":
+        return amorphous_packing(
+            config.n_particles,
+            rng,
+            diameter=config.diameter,
+            size_ratio=config.size_ratio,
+            small_fraction=config.small_fraction,
+            jamming_pressure=config.jamming_pressure,
+            extra_compression=config.extra_compression,
+        )
+    make = triangular_lattice if config.system == "triangular" else square_lattice
+    perfect = make(config.n_x, config.n_y, config.spacing * config.diameter, config.diameter)
+    return apply_disorder(
+        perfect, rng, polydispersity=config.polydispersity, vacancy_fraction=config.vacancy_fraction
+    )
+
+
+def harmonic_forces(
+    positions: np.ndarray, diameters: np.ndarray, box: tuple[float, float]
+) -> tuple[np.ndarray, float]:
+    """Forces of the harmonic repulsion ``(k=1)`` in a periodic box, and the pressure.
+
+    Returns
+    -------
+    forces : ndarray, shape (N, 2)
+    pressure : float
+        ``sum f_c r_c / (2 A)`` over overlapping pairs (positive when compressed).
+    """
+    box_arr = np.asarray(box, dtype=float)
+    tree = cKDTree(np.mod(positions, box_arr), boxsize=box_arr)
+    pairs = tree.query_pairs(float(diameters.max()), output_type="ndarray")
+    forces = np.zeros_like(positions)
+    if len(pairs) == 0:
+        return forces, 0.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    delta = positions[i] - positions[j]
+    delta -= box_arr * np.round(delta / box_arr)
+    r = np.sqrt(np.sum(delta**2, axis=1))
+    overlap = 0.5 * (diameters[i] + diameters[j]) - r
+    touching = overlap > 0
+    i, j, delta, r, overlap = i[touching], j[touching], delta[touching], r[touching], overlap[touching]
+    f = (overlap / r)[:, None] * delta  # on i, repulsive
+    np.add.at(forces, i, f)
+    np.add.at(forces, j, -f)
+    pressure = float(np.sum(overlap * r) / (2.0 * box_arr[0] * box_arr[1]))
+    return forces, pressure
+
+
+def fire_minimize(
+    positions: np.ndarray,
+    diameters: np.ndarray,
+    box: tuple[float, float],
+    *,
+    f_tol: float = 1e-10,
+    max_steps: int = 100_000,
+) -> tuple[np.ndarray, float]:
+    """FIRE energy minimisation of the harmonic packing (unit masses).
+
+    Returns the relaxed positions (wrapped into the box) and the final pressure.
+    """
+    x = positions.copy()
+    v = np.zeros_like(x)
+    dt, dt_max, alpha, n_pos = 0.05, 0.2, 0.1, 0
+    f, pressure = harmonic_forces(x, diameters, box)
+    for _ in range(max_steps):
+        if np.max(np.abs(f)) < f_tol:
+            break
+        power = float(np.sum(f * v))
+        if power > 0:
+            fnorm = np.sqrt(np.sum(f * f))
+            v = (1 - alpha) * v + alpha * np.sqrt(np.sum(v * v)) * f / fnorm
+            n_pos += 1
+            if n_pos > 5:
+                dt, alpha = min(1.1 * dt, dt_max), 0.99 * alpha
+        else:
+            v[:] = 0.0
+            dt, alpha, n_pos = 0.5 * dt, 0.1, 0
+        v += dt * f
+        x += dt * v
+        f, pressure = harmonic_forces(x, diameters, box)
+    return np.mod(x, np.asarray(box, dtype=float)), pressure
+
+
+def amorphous_packing(
+    n_particles: int,
+    rng: np.random.Generator,
+    *,
+    diameter: float = 1.0,
+    size_ratio: float = 1.4,
+    small_fraction: float = 2.0 / 3.0,
+    jamming_pressure: float = 1e-4,
+    extra_compression: float = 0.017,
+    start_fraction: float = 0.80,
+) -> Packing:
+    """A jammed bidisperse packing, compressed beyond jamming (see the module docstring)."""
+    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) or n_particles < 4:
+        raise ValueError(f"n_particles must be an integer >= 4 (got {n_particles!r})")
+    if not 0 < jamming_pressure:
+        raise ValueError(f"jamming_pressure must be > 0 (got {jamming_pressure!r})")
+    n_small = int(round(small_fraction * n_particles))
+    diameters = np.full(n_particles, float(diameter) * size_ratio)
+    diameters[rng.permutation(n_particles)[:n_small]] = diameter
+    disc_area = np.pi / 4 * np.sum(diameters**2)
+    length = np.sqrt(disc_area / start_fraction)
+    x = rng.uniform(0.0, length, size=(n_particles, 2))
+    x, pressure = fire_minimize(x, diameters, (length, length))
+    step = 0.01  # in area fraction
+    while True:
+        phi = disc_area / length**2
+        trial = np.sqrt(disc_area / (phi + step))
+        y, p = fire_minimize(x * trial / length, diameters, (trial, trial))
+        if p > 2 * jamming_pressure and step > 1e-6:
+            step /= 2  # overshot: retry a smaller step from the last unjammed state
+            continue
+        x, length, pressure = y, trial, p
+        if p > jamming_pressure:
+            break
+    scale = 1.0 - extra_compression
+    x, pressure = fire_minimize(x * scale, diameters, (length * scale, length * scale))
+    return Packing(x, diameters, (float(length * scale), float(length * scale)), None)
