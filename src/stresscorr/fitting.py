@@ -1,0 +1,210 @@
+r"""Theory against data: fits of the Airy-ensemble prediction and goodness of fit.
+
+What the data can determine
+---------------------------
+The prediction ``C_ab(q) = A_a A_b / D(q)`` depends on the elastic tensor and ``g`` only
+through the quartic form ``D(q) = A(q).S.A(q) / g`` (``S`` the Voigt compliance). A
+quartic form in ``(q_x, q_y)`` has five coefficients,
+
+.. math::  D(q) = d_{40} q_x^4 + d_{31} q_x^3 q_y + d_{22} q_x^2 q_y^2 + d_{13} q_x q_y^3 + d_{04} q_y^4,
+
+with ``d_40 = S_22/g``, ``d_04 = S_11/g``, ``d_22 = (2 S_12 + S_66)/g``,
+``d_31 = -2 S_26/g``, ``d_13 = -2 S_16/g``. So a stress-correlation measurement fixes at
+most these five numbers: not ``g`` and ``S`` separately, and for a square lattice not
+``K``, ``mu_p``, ``mu_s`` separately, only ``C_A/g`` and ``C_B/g`` (their ratio
+``C_B / C_A`` is the shape parameter, the overall scale is ``g / C_A``). The models:
+
+``"isotropic"``  ``D = c |q|^4``: one parameter, ``c = 1/(g Y)``; the shape is parameter-free.
+``"square"``     ``D = C_A/g (q_x^4 + q_y^4) + (2 C_A + C_B)/g q_x^2 q_y^2`` (axes along the bonds).
+``"general"``    all five coefficients (any symmetry, any orientation).
+
+Fits are weighted least squares over the ``(q, component)`` points of the low-|q| band,
+weights ``1/stderr``, with :func:`scipy.optimize.least_squares`; parameter standard errors
+come from the Jacobian, scaled by the reduced chi-square.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .theory.notation import COMPONENTS
+
+__all__ = ["FitResult", "fit_quartic", "model_maps", "r_squared"]
+
+_MONOMIALS = ("d40", "d31", "d22", "d13", "d04")
+MODELS = ("isotropic", "square", "general")
+
+
+def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
+    """Coefficient of determination ``1 - SS_res / SS_tot`` (nan-aware)."""
+    y = np.asarray(measured, dtype=float)
+    f = np.asarray(predicted, dtype=float)
+    ok = np.isfinite(y) & np.isfinite(f)
+    y, f = y[ok], f[ok]
+    ss_tot = np.sum((y - y.mean()) ** 2)
+    if ss_tot == 0.0:
+        return float("nan")
+    return float(1.0 - np.sum((y - f) ** 2) / ss_tot)
+
+
+def _quartic_terms(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    return np.stack([qx**4, qx**3 * qy, qx**2 * qy**2, qx * qy**3, qy**4], axis=-1)
+
+
+def _coefficients(model: str, p: np.ndarray) -> np.ndarray:
+    if model == "isotropic":
+        c = p[0]
+        return np.array([c, 0.0, 2 * c, 0.0, c])
+    if model == "square":
+        a, b = p
+        return np.array([a, 0.0, b, 0.0, a])
+    return np.asarray(p, dtype=float)
+
+
+def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    """``A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0."""
+    qx = np.asarray(qx, dtype=float)
+    qy = np.asarray(qy, dtype=float)
+    A = np.stack([qy * qy, qx * qx, -qx * qy], axis=-1)
+    D = _quartic_terms(qx, qy) @ np.asarray(coefficients, dtype=float)
+    inv = np.zeros(D.shape)
+    ok = D > 0
+    inv[ok] = 1.0 / D[ok]
+    return inv[..., None, None] * A[..., :, None] * A[..., None, :]
+
+
+@dataclass
+class FitResult:
+    """Outcome of :func:`fit_quartic` (values, errors, goodness of fit)."""
+
+    model: str
+    params: dict[str, float]
+    stderr: dict[str, float]
+    coefficients: np.ndarray
+    chi2: float
+    dof: int
+    derived: dict[str, float] = field(default_factory=dict)
+    derived_stderr: dict[str, float] = field(default_factory=dict)
+    covariance: np.ndarray | None = None
+    success: bool = True
+    message: str = ""
+
+    @property
+    def redchi(self) -> float:
+        return self.chi2 / self.dof if self.dof > 0 else float("nan")
+
+    def report(self) -> str:
+        lines = [f"model {self.model}: chi2 = {self.chi2:.4g}, dof = {self.dof}, reduced chi2 = {self.redchi:.4g}"]
+        for k, v in self.params.items():
+            lines.append(f"  {k} = {v:.6g} +/- {self.stderr[k]:.2g}")
+        for k, v in self.derived.items():
+            err = self.derived_stderr.get(k, float("nan"))
+            lines.append(f"  {k} = {v:.6g} +/- {err:.2g}")
+        return "\n".join(lines)
+
+
+def fit_quartic(
+    qx: np.ndarray,
+    qy: np.ndarray,
+    mean: np.ndarray,
+    stderr: np.ndarray,
+    mask: np.ndarray,
+    *,
+    model: str = "isotropic",
+) -> FitResult:
+    """Fit the Airy-ensemble prediction to measured maps inside ``mask``.
+
+    Parameters
+    ----------
+    qx, qy : ndarray, shape (M, M)
+    mean, stderr : ndarray, shape (M, M, 3, 3)
+        Measured ensemble mean and standard error.
+    mask : ndarray of bool, shape (M, M)
+        The q points to fit (e.g. the low-|q| band, q != 0).
+    model : {"isotropic", "square", "general"}
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose one of {', '.join(map(repr, MODELS))}")
+    mask = np.asarray(mask, dtype=bool) & ((np.asarray(qx) != 0) | (np.asarray(qy) != 0))
+    if mask.sum() < 3:
+        raise ValueError(f"need at least 3 q points to fit, got {int(mask.sum())}")
+    rows = np.array([COMPONENTS[n] for n in COMPONENTS])
+    y = mean[mask][:, rows[:, 0], rows[:, 1]]
+    err = stderr[mask][:, rows[:, 0], rows[:, 1]]
+    positive = err[err > 0]
+    floor = np.median(positive) * 1e-3 if positive.size else 1.0
+    w = 1.0 / np.maximum(err, floor)
+    q_x = np.asarray(qx)[mask]
+    q_y = np.asarray(qy)[mask]
+    terms = _quartic_terms(q_x, q_y)
+    A = np.stack([q_y * q_y, q_x * q_x, -q_x * q_y], axis=-1)
+    AA = (A[:, :, None] * A[:, None, :])[:, rows[:, 0], rows[:, 1]]
+
+    # Start from the isotropic amplitude: C_xxxx + C_yyyy + 2 C_xxyy = |q|^4 / D = 1/c.
+    trace = y[:, 0] + y[:, 1] + 2 * y[:, 3]
+    amp = float(np.mean(trace))
+    c0 = 1.0 / amp if amp > 0 else 1.0 / np.abs(y).max()
+    p0 = {"isotropic": [c0], "square": [c0, 2 * c0], "general": [c0, 0.0, 2 * c0, 0.0, c0]}[model]
+    scale = np.array(p0, dtype=float)
+    scale[scale == 0] = c0
+
+    def residuals(p_scaled):
+        d = terms @ _coefficients(model, p_scaled * scale)
+        d = np.where(d > 0, d, np.nan)
+        r = (AA / d[:, None] - y) * w
+        return np.where(np.isfinite(r), r, 1e6).ravel()
+
+    sol = least_squares(residuals, np.array(p0) / scale, method="trf", x_scale="jac")
+    p = sol.x * scale
+    chi2 = float(np.sum(sol.fun**2))
+    dof = int(y.size - p.size)
+    try:
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * (chi2 / dof if dof > 0 else 1.0)
+        cov = cov * np.outer(scale, scale)
+        perr = np.sqrt(np.diag(cov))
+    except np.linalg.LinAlgError:
+        cov = np.full((p.size, p.size), np.nan)
+        perr = np.full(p.size, np.nan)
+    names = {"isotropic": ["c"], "square": ["a", "b"], "general": list(_MONOMIALS)}[model]
+    params = dict(zip(names, map(float, p)))
+    errors = dict(zip(names, map(float, perr)))
+    derived: dict[str, float] = {}
+    derived_err: dict[str, float] = {}
+    if model == "isotropic":
+        derived["gY"] = 1.0 / params["c"]
+        derived_err["gY"] = errors["c"] / params["c"] ** 2
+    elif model == "square":
+        a, b = params["a"], params["b"]
+        derived["g_over_C_A"] = 1.0 / a
+        derived_err["g_over_C_A"] = errors["a"] / a**2
+        derived["C_B_over_C_A"] = b / a - 2.0
+        grad = np.array([-b / a**2, 1.0 / a])
+        derived_err["C_B_over_C_A"] = float(np.sqrt(grad @ cov @ grad))
+    return FitResult(
+        model=model,
+        params=params,
+        stderr=errors,
+        coefficients=_coefficients(model, p),
+        chi2=chi2,
+        dof=dof,
+        derived=derived,
+        derived_stderr=derived_err,
+        covariance=cov,
+        success=bool(sol.success),
+        message=str(sol.message),
+    )
+
+
+def theory_coefficients(tensor, g: float = 1.0) -> np.ndarray:
+    """Quartic coefficients ``(d40, d31, d22, d13, d04)`` of ``D = A.S.A / g`` for a tensor."""
+    S = tensor.compliance("voigt") / g
+    return np.array([S[1, 1], -2 * S[1, 2], 2 * S[0, 1] + S[2, 2], -2 * S[0, 2], S[0, 0]])
+
+
+def compare_profiles(measured: Mapping[str, np.ndarray], predicted: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """R^2 per component between two sets of profiles keyed by component name."""
+    return {name: r_squared(measured[name], predicted[name]) for name in COMPONENTS}

@@ -1,0 +1,83 @@
+"""Fits of the quartic form D(q) recover known tensors from synthetic noisy maps."""
+
+import numpy as np
+import pytest
+
+from stresscorr.fitting import compare_profiles, fit_quartic, model_maps, r_squared, theory_coefficients
+from stresscorr.theory import ElasticTensor, stress_correlations
+
+
+def grid(m=24):
+    n = np.arange(-m // 2, m // 2)
+    qx, qy = np.meshgrid(2 * np.pi * n / 40.0, 2 * np.pi * n / 40.0, indexing="ij")
+    mask = (np.hypot(qx, qy) <= 1.0) & (np.hypot(qx, qy) > 0)
+    return qx, qy, mask
+
+
+def noisy(C, rel, seed):
+    rng = np.random.default_rng(seed)
+    err = rel * np.abs(C).max() * np.ones_like(C)
+    return C + rng.normal(size=C.shape) * err, err
+
+
+def test_model_maps_equal_theory():
+    t = ElasticTensor.oblique(5.0, 2.0, 0.8, 0.9, 0.5, -0.3)
+    qx, qy, _ = grid()
+    np.testing.assert_allclose(model_maps(theory_coefficients(t, g=2.0), qx, qy), stress_correlations(t, qx, qy, g=2.0), atol=1e-12)
+
+
+def test_isotropic_fit_recovers_young_modulus():
+    K, mu, g = 3.0, 1.0, 0.5
+    qx, qy, mask = grid()
+    C = stress_correlations(ElasticTensor.isotropic(K, mu), qx, qy, g=g)
+    y, err = noisy(C, 0.02, 1)
+    fit = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    gY = g * 4 * K * mu / (K + mu)
+    assert fit.derived["gY"] == pytest.approx(gY, rel=0.01)
+    assert fit.stderr["c"] > 0
+    assert 0.7 < fit.redchi < 1.3  # noise model is exactly the one fitted
+
+
+def test_square_fit_recovers_shape_ratio():
+    K, mu_p, mu_s = 3.0, 1.5, 0.4
+    C_A = (K + mu_p) / (4 * K * mu_p)
+    C_B = 1 / mu_s - 1 / mu_p
+    qx, qy, mask = grid()
+    C = stress_correlations(ElasticTensor.square(K, mu_p, mu_s), qx, qy)
+    y, err = noisy(C, 0.02, 2)
+    fit = fit_quartic(qx, qy, y, err, mask, model="square")
+    ratio, ratio_err = fit.derived["C_B_over_C_A"], fit.derived_stderr["C_B_over_C_A"]
+    assert 0 < ratio_err < 0.1 * ratio
+    assert abs(ratio - C_B / C_A) < 4 * ratio_err
+    assert fit.derived["g_over_C_A"] == pytest.approx(1 / C_A, rel=0.02)
+    # An isotropic model cannot describe it: much worse chi2.
+    iso = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    assert iso.chi2 > 5 * fit.chi2
+
+
+def test_general_fit_recovers_rotated_tensor():
+    t = ElasticTensor.square(3.0, 1.5, 0.4).rotated(0.4)
+    qx, qy, mask = grid()
+    y, err = noisy(stress_correlations(t, qx, qy), 0.01, 3)
+    fit = fit_quartic(qx, qy, y, err, mask, model="general")
+    want = theory_coefficients(t)
+    np.testing.assert_allclose(fit.coefficients, want, atol=0.05 * np.abs(want).max())
+    assert "reduced chi2" in fit.report()
+
+
+def test_bad_model_and_too_few_points():
+    qx, qy, mask = grid()
+    C = np.zeros(qx.shape + (3, 3))
+    with pytest.raises(ValueError, match="unknown model 'cubic'; choose one of 'isotropic', 'square', 'general'"):
+        fit_quartic(qx, qy, C, C, mask, model="cubic")
+    with pytest.raises(ValueError, match="need at least 3 q points"):
+        fit_quartic(qx, qy, C, C, np.zeros_like(mask))
+
+
+def test_r_squared_values():
+    y = np.array([0.0, 1.0, 2.0, 3.0])
+    assert r_squared(y, y) == 1.0
+    assert r_squared(y, np.full(4, y.mean())) == 0.0
+    assert r_squared(y, -y) < 0
+    r2 = compare_profiles({k: y for k in ("xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy")}, {k: y for k in ("xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy")})
+    assert set(r2.values()) == {1.0}
