@@ -1,0 +1,303 @@
+"""Run configuration: TOML files, built-in presets, validation.
+
+A configuration has the tables ``[run]``, ``[simulation]`` (passed to
+:class:`stresscorr.samples.config.SimulationConfig`), ``[data]`` (for experiments or
+files instead of a simulation), ``[analysis]`` and ``[theory]``. Every key is checked:
+an unknown key, a wrong type or an out-of-range value raises :class:`ConfigError`, whose
+message names the file, the table, the key, the bad value and the allowed values, e.g.
+``runs.toml: [analysis] n_modes must be an integer >= 4 (got 2)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["ConfigError", "RunConfig", "list_presets", "load_config", "load_preset", "parse_config"]
+
+
+class ConfigError(ValueError):
+    """An invalid configuration; the message names the file, table and key."""
+
+
+# A schema entry: key -> (default, checker). A checker returns the normalised value or
+# raises ValueError with the text after "<key> ".
+Checker = Callable[[Any], Any]
+
+
+def _int(minimum: int | None = None, maximum: int | None = None) -> Checker:
+    def check(value):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"must be an integer{_range_text(minimum, maximum)} (got {value!r})")
+        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+            raise ValueError(f"must be an integer{_range_text(minimum, maximum)} (got {value!r})")
+        return value
+
+    return check
+
+
+def _float(minimum: float | None = None, *, strict: bool = False, optional: bool = False) -> Checker:
+    op = ">" if strict else ">="
+
+    def check(value):
+        if optional and value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"must be a number{'' if minimum is None else f' {op} {minimum:g}'} (got {value!r})")
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            raise ValueError(f"must be finite (got {value!r})")
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            raise ValueError(f"must be {op} {minimum:g} (got {value!r})")
+        return value
+
+    return check
+
+
+def _range_text(minimum, maximum) -> str:
+    if minimum is not None and maximum is not None:
+        return f" in [{minimum}, {maximum}]"
+    if minimum is not None:
+        return f" >= {minimum}"
+    if maximum is not None:
+        return f" <= {maximum}"
+    return ""
+
+
+def _choice(*choices: str) -> Checker:
+    def check(value):
+        if value not in choices:
+            raise ValueError(f"must be one of {', '.join(map(repr, choices))} (got {value!r})")
+        return value
+
+    return check
+
+
+def _str(value):
+    if not isinstance(value, str):
+        raise ValueError(f"must be a string (got {value!r})")
+    return value
+
+
+def _float_list(min_len: int = 0, positive: bool = True) -> Checker:
+    def check(value):
+        if not isinstance(value, list) or len(value) < min_len or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
+            raise ValueError(f"must be a list of at least {min_len} numbers (got {value!r})")
+        values = [float(v) for v in value]
+        if positive and any(v <= 0 for v in values):
+            raise ValueError(f"must contain only numbers > 0 (got {value!r})")
+        return values
+
+    return check
+
+
+def _band(value):
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    ):
+        raise ValueError(f"must be a list [low, high] of two numbers (got {value!r})")
+    low, high = float(value[0]), float(value[1])
+    if not (0 <= low < high):
+        raise ValueError(f"must satisfy 0 <= low < high (got {value!r})")
+    return [low, high]
+
+
+def _paths(value):
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"must be a path or a list of paths (got {value!r})")
+    return value
+
+
+def _seeds(value):
+    if value is None:
+        return None
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+        raise ValueError(f"must be a list of integers >= 0 (got {value!r})")
+    return value
+
+
+SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
+    "run": {
+        "name": ("run", _str),
+        "source": ("simulation", _choice("simulation", "data")),
+        "n_samples": (3, _int(1)),
+        "seed": (20261213, _int(0)),
+        "seeds": (None, _seeds),
+        "workers": (1, _int(1, 64)),
+    },
+    "data": {
+        "format": ("pegs", _choice("pegs", "generic", "lammps-dump", "npz")),
+        "paths": ([], _paths),
+        "px_to_m": (None, _float(0.0, strict=True, optional=True)),
+        "frames": (None, lambda v: v if v is None else _int_list(v)),
+        "exclude_walls": (True, lambda v: _bool(v)),
+        "crystal_threshold": (None, _float(0.0, optional=True)),
+    },
+    "analysis": {
+        "n_modes": (64, _int(4, 4096)),
+        "eps": (1e-9, _float(0.0, strict=True)),
+        "q_band": ([0.0, 1.0], _band),
+        "n_theta": (36, _int(4, 3600)),
+        "q_cuts": ([0.25, 0.5, 1.0, 2.0], _float_list(0)),
+        "q_cut_width": (0.08, _float(0.0, strict=True)),
+        "mean": ("field", _choice("field", "particle")),
+        "source": ("particles", _choice("particles", "bonds")),
+        "window": ("auto", _choice("auto", "none", "hann", "tukey")),
+        "gr_rmax": (5.0, _float(0.0, strict=True)),
+    },
+    "theory": {
+        "model": ("isotropic", _choice("isotropic", "square", "general")),
+        "g": (1.0, _float(0.0, strict=True)),
+    },
+}
+
+
+def _bool(value):
+    if not isinstance(value, bool):
+        raise ValueError(f"must be true or false (got {value!r})")
+    return value
+
+
+def _int_list(value):
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"must be a list of integers (got {value!r})")
+    return value
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A validated configuration. ``simulation`` is the raw table (validated on use)."""
+
+    run: dict[str, Any]
+    analysis: dict[str, Any]
+    theory: dict[str, Any]
+    simulation: dict[str, Any] = field(default_factory=dict)
+    data: dict[str, Any] = field(default_factory=dict)
+    source: str = "<built-in>"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "run": copy.deepcopy(self.run),
+            "simulation": copy.deepcopy(self.simulation),
+            "data": copy.deepcopy(self.data),
+            "analysis": copy.deepcopy(self.analysis),
+            "theory": copy.deepcopy(self.theory),
+        }
+
+    def simulation_config(self):
+        """The :class:`~stresscorr.samples.config.SimulationConfig` of ``[simulation]``."""
+        from .samples.config import SimulationConfig
+
+        try:
+            return SimulationConfig.from_dict(self.simulation)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{self.source}: [simulation] {exc}") from exc
+
+    def seeds(self) -> list[int]:
+        """The sample seeds: ``[run] seeds`` or ``n_samples`` seeds spawned from ``[run] seed``."""
+        if self.run.get("seeds") is not None:
+            return list(self.run["seeds"])
+        import numpy as np
+
+        children = np.random.SeedSequence(self.run["seed"]).spawn(self.run["n_samples"])
+        return [int(c.generate_state(1, dtype=np.uint32)[0]) for c in children]
+
+
+def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
+    """Validate a configuration mapping (as read from TOML)."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: a configuration must be a table of tables")
+    allowed_tables = set(SCHEMA) | {"simulation"}
+    for table in raw:
+        if table not in allowed_tables:
+            raise ConfigError(
+                f"{source}: unknown table [{table}]; allowed: {', '.join(f'[{t}]' for t in sorted(allowed_tables))}"
+            )
+    out: dict[str, dict[str, Any]] = {}
+    for table, schema in SCHEMA.items():
+        given = raw.get(table, {})
+        if not isinstance(given, dict):
+            raise ConfigError(f"{source}: [{table}] must be a table (got {given!r})")
+        values = {}
+        for key in given:
+            if key not in schema:
+                raise ConfigError(
+                    f"{source}: [{table}] unknown key {key!r}; allowed: {', '.join(sorted(schema))}"
+                )
+        for key, (default, check) in schema.items():
+            if key in given:
+                try:
+                    values[key] = check(given[key])
+                except ValueError as exc:
+                    raise ConfigError(f"{source}: [{table}] {key} {exc}") from None
+            else:
+                values[key] = copy.deepcopy(default)
+        out[table] = values
+    simulation = raw.get("simulation", {})
+    if not isinstance(simulation, dict):
+        raise ConfigError(f"{source}: [simulation] must be a table (got {simulation!r})")
+    if out["run"]["source"] == "data" and not out["data"]["paths"]:
+        raise ConfigError(f"{source}: [data] paths must be given when [run] source = 'data'")
+    if out["run"]["seeds"] is not None and len(out["run"]["seeds"]) != len(set(out["run"]["seeds"])):
+        raise ConfigError(f"{source}: [run] seeds must be distinct (got {out['run']['seeds']!r})")
+    config = RunConfig(
+        run=out["run"], analysis=out["analysis"], theory=out["theory"], simulation=dict(simulation), data=out["data"], source=source
+    )
+    if config.run["source"] == "simulation":
+        config.simulation_config()  # validate now, before any work
+    return config
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """Read and validate a TOML configuration file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such configuration file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    config = parse_config(raw, source=path.name)
+    if config.run["source"] == "data":
+        # Relative data paths are relative to the configuration file.
+        resolved = [str((path.parent / p).resolve()) if not Path(p).is_absolute() else p for p in config.data["paths"]]
+        config.data["paths"] = resolved
+    return config
+
+
+def list_presets() -> dict[str, str]:
+    """Built-in presets: name -> first comment line (description)."""
+    out = {}
+    for entry in sorted(resources.files("stresscorr.presets").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            first = entry.read_text(encoding="utf-8").splitlines()[0]
+            out[entry.name[:-5]] = first.lstrip("# ").strip()
+    return out
+
+
+def load_preset(name: str) -> RunConfig:
+    """A built-in configuration by name (see :func:`list_presets`)."""
+    presets = list_presets()
+    if name not in presets:
+        raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(presets)}")
+    text = resources.files("stresscorr.presets").joinpath(name + ".toml").read_text(encoding="utf-8")
+    return parse_config(tomllib.loads(text), source=f"preset {name}")
