@@ -181,8 +181,14 @@ class Sample:
 
     @property
     def spacing(self) -> float:
-        """Mean interparticle spacing ``a = sqrt(A_box / N)``."""
-        return float(np.sqrt(self.box_area / self.n_particles))
+        """Mean interparticle spacing ``a``: ``sqrt(A_box / N)`` in a periodic box.
+
+        In a bounded domain the bounding box is not the occupied area, so ``a`` is
+        ``sqrt(sum(areas) / N)``, the root of the mean particle area.
+        """
+        if self.periodic:
+            return float(np.sqrt(self.box_area / self.n_particles))
+        return float(np.sqrt(np.sum(self.areas) / self.n_particles))
 
     def mean_stress(self) -> np.ndarray:
         """Area-weighted mean stress ``sum a_p sigma_p / sum a_p``."""
