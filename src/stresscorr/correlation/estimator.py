@@ -1,0 +1,379 @@
+r"""The ensemble estimator of stress-stress correlations, :class:`StressCorrelation`."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..sample import Sample
+from ..theory.notation import COMPONENTS
+from .bonds import bond_points
+from .fourier import FourierTransform, _check_n_modes, wavevectors
+from .profiles import AngularBinning, AngularProfile, ForceBalance, force_balance_sums, theta_centres
+from .statistics import RunningStats
+from .windows import check_window, window_weights
+
+__all__ = ["NotComputedError", "StressCorrelation"]
+
+MEANS: tuple[str, ...] = ("field", "particle")
+SOURCES: tuple[str, ...] = ("particles", "bonds")
+#: (row, column) of each stored component, in the order of profiles.NAMES (theory COMPONENTS).
+_PAIRS: tuple[tuple[int, int], ...] = tuple(COMPONENTS.values())
+_BOX_RTOL = 1e-9
+
+
+class NotComputedError(RuntimeError):
+    """A result was read before any sample was computed."""
+
+
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
+def _qa_range(name: str, value: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a pair (qa_min, qa_max), got {value!r}") from exc
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo < hi):
+        raise ValueError(f"{name} must satisfy 0 <= qa_min < qa_max (finite), got {value!r}")
+    return lo, hi
+
+
+def _positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+class StressCorrelation:
+    r"""Stress-stress correlations ``C_ab(q)`` of an ensemble of 2D samples.
+
+    .. math::
+
+       C_{ab}(q) = \frac{\langle \mathrm{Re}[F_a(q)\, F_b(q)^*] \rangle}{A},
+       \qquad F_a(q) = \sum_p w(r_p)\, a_p\, \sigma^p_a\, e^{-i q \cdot r_p},
+
+    on the periodic modes ``q = 2 pi (n / Lx, m / Ly)``, ``n, m`` in ``[-M/2, M/2)`` (see
+    :mod:`stresscorr.correlation.fourier`), components ``a, b`` in ``(xx, yy, xy)``,
+    stress tension positive, ``<.>`` the average over the computed samples, and
+    ``C(q = 0) = 0``. ``A`` is the box area ``Lx Ly`` for a periodic sample without window
+    and ``sum_p a_p w_p^2`` otherwise. This is the continuum convention of
+    :func:`stresscorr.theory.stress_correlations`: the coarse-grained field is
+    ``sigma(r) = sum_p a_p sigma_p delta(r - r_p)`` (``a_p sigma_p`` is each particle's
+    virial, independent of how areas are assigned), its mean lives at ``q = 0`` only, and
+    ``C`` is directly comparable to ``g A_a A_b / (A.S.A)``; for white noise of covariance
+    ``Sigma`` it is flat at ``<a_p^2> N Sigma / A`` (``(A_box / N) Sigma`` for equal areas).
+
+    Parameters
+    ----------
+    n_modes : int
+        ``M``, modes per axis; the grid reaches ``|q| a`` of about ``pi M / sqrt(N)``.
+    eps : float, keyword-only
+        finufft tolerance (relative, see the Fourier module).
+    mean : {"field", "particle"}, keyword-only
+        ``"field"`` (default): transform ``a_p sigma_p`` as is and drop ``q = 0``.
+        ``"particle"``: subtract the (area- and window-weighted) mean stress from every
+        particle first, ``a_p (sigma_p - <sigma>)``. The two differ by
+        ``<sigma> rho_a(q)``, ``rho_a(q) = sum_p a_p w_p e^{-i q.r_p}``: the mean stress
+        times the fluctuation of the assigned areas, a spurious isotropic and
+        non-force-balanced background whenever the areas are not a tiling (equal areas
+        on displaced particles). Not available with ``source="bonds"``.
+    window : None, "hann", "tukey" or ("tukey", alpha), keyword-only
+        Taper over the sample's box for bounded samples (see
+        :mod:`stresscorr.correlation.windows` for the leakage it leaves).
+    source : {"particles", "bonds"}, keyword-only
+        ``"particles"``: each particle's stress at its centre. ``"bonds"``: each
+        contact's stress spread along its two branch segments (needs
+        ``sample.contacts``; exactly transverse for force-balanced central forces, see
+        :mod:`stresscorr.correlation.bonds`).
+    band : (float, float) or None, keyword-only
+        ``(qa_min, qa_max)`` of the angular profile and force-balance band,
+        ``qa_min < |q| a <= qa_max``, ``a = sqrt(A_box / N)``; default ``(0, 1)``.
+        ``None`` disables per-sample profiles.
+    n_theta : int, keyword-only
+        Angular bins over ``[0, 2 pi)`` (default 36).
+    rings : sequence of float, keyword-only
+        ``|q| a`` of the q-cuts to accumulate (default none).
+    ring_half_width : float, keyword-only
+        Half-width ``h`` of each ring in ``|q| a``: modes in ``(qa - h, qa + h]``.
+    finufft_opts : dict, keyword-only
+        Extra ``finufft.Plan`` options, e.g. ``{"nthreads": 1}``.
+
+    Notes
+    -----
+    Samples are accumulated with streaming (Welford) statistics: maps are not kept, and
+    :meth:`merge` combines estimators filled on disjoint samples (other processes).
+    ``stderr`` is the standard error of the mean over samples (NaN for one sample).
+    All samples of one estimator must share the box (relative tolerance 1e-9), so that
+    the grids agree.
+    """
+
+    def __init__(
+        self,
+        n_modes: int,
+        *,
+        eps: float = 1e-9,
+        mean: str = "field",
+        window: Any = None,
+        source: str = "particles",
+        band: tuple[float, float] | None = (0.0, 1.0),
+        n_theta: int = 36,
+        rings: Sequence[float] = (),
+        ring_half_width: float = 0.05,
+        finufft_opts: dict | None = None,
+    ) -> None:
+        self.n_modes = _check_n_modes(n_modes)
+        self.mean_mode = _choice("mean", mean, MEANS)
+        self.source = _choice("source", source, SOURCES)
+        if self.source == "bonds" and self.mean_mode == "particle":
+            raise ValueError("mean='particle' needs per-particle stresses; use mean='field' with source='bonds'")
+        self.window = check_window(window)
+        self.band = None if band is None else _qa_range("band", band)
+        self.n_theta = _positive_int("n_theta", n_theta)
+        try:
+            h = float(ring_half_width)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"ring_half_width must be a number > 0, got {ring_half_width!r}") from exc
+        if not (np.isfinite(h) and h > 0):
+            raise ValueError(f"ring_half_width must be a finite number > 0, got {ring_half_width!r}")
+        self.ring_half_width = h
+        try:
+            ring_list = [float(r) for r in rings]
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"rings must be a sequence of numbers |q| a > 0, got {rings!r}") from exc
+        for r in ring_list:
+            if not (np.isfinite(r) and r > 0):
+                raise ValueError(f"ring |q| a values must be finite and > 0, got {r!r} in rings={rings!r}")
+        self.rings = tuple(ring_list)
+        self._fourier = FourierTransform(self.n_modes, n_trans=3, eps=eps, finufft_opts=finufft_opts)
+        self.eps = self._fourier.eps
+        self._reset()
+
+    # ------------------------------------------------------------------ state
+    def _reset(self) -> None:
+        m = self.n_modes
+        self._box: tuple[float, float] | None = None
+        self._map = RunningStats((m, m, 6))
+        self._band = RunningStats((self.n_theta, 6))
+        self._ring = {r: RunningStats((self.n_theta, 6)) for r in self.rings}
+        self._fb = RunningStats((3,))  # numerator, denominator, ratio
+        self._counts: dict[Any, np.ndarray] = {}
+
+    def _config(self) -> tuple:
+        return (self.n_modes, self.mean_mode, self.window, self.source, self.band, self.n_theta, self.rings, self.ring_half_width)
+
+    def _require(self) -> None:
+        if self._map.n == 0:
+            raise NotComputedError("no sample accumulated yet: call compute() first")
+
+    # ------------------------------------------------------------------ per sample
+    def _weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
+        """Points, weights (P, 3) and the normalising area of one sample."""
+        w_p = window_weights(sample.positions, sample.box, sample.origin, self.window)
+        if sample.periodic and self.window is None:
+            area = sample.box_area
+        else:
+            area = float(np.sum(sample.areas * w_p * w_p))
+        if self.source == "bonds":
+            qx, qy = wavevectors(sample.box, self.n_modes)
+            q_max = float(np.sqrt(np.max(qx * qx + qy * qy)))
+            points, weights = bond_points(sample, q_max, self.eps)
+            if self.window is not None:
+                weights = weights * window_weights(points, sample.box, sample.origin, self.window)[:, None]
+            return points, weights, area
+        stress = np.asarray(sample.stress)
+        if self.mean_mode == "particle":
+            stress = stress - np.average(stress, axis=0, weights=sample.areas * w_p)
+        return np.asarray(sample.positions), (sample.areas * w_p)[:, None] * stress, area
+
+    def fourier_stress(self, sample: Sample) -> np.ndarray:
+        """``F_a(q)`` of one sample (weights, mean and window as configured), shape ``(3, M, M)``.
+
+        ``q = 0`` is included as computed (it is the total weight, zero with
+        ``mean="particle"``).
+        """
+        if not isinstance(sample, Sample):
+            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        points, weights, _ = self._weights(sample)
+        return self._fourier(points, weights, sample.box, sample.origin)
+
+    def sample_map(self, sample: Sample) -> np.ndarray:
+        """``C_ab(q)`` of one sample alone, shape ``(M, M, 3, 3)`` (not accumulated)."""
+        return _expand(self._map6(sample))
+
+    def _map6(self, sample: Sample) -> np.ndarray:
+        if not isinstance(sample, Sample):
+            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        if self.source == "bonds" and sample.contacts is None:
+            raise ValueError("source='bonds' needs a sample with contacts (sample.contacts is None)")
+        points, weights, area = self._weights(sample)
+        f = self._fourier(points, weights, sample.box, sample.origin)
+        re, im = f.real, f.imag
+        out = np.empty((self.n_modes, self.n_modes, 6))
+        for k, (a, b) in enumerate(_PAIRS):
+            out[..., k] = re[a] * re[b] + im[a] * im[b]
+        out /= area
+        c = self.n_modes // 2
+        out[c, c] = 0.0
+        return out
+
+    def _check_reach(self, sample: Sample) -> None:
+        top = self.band[1] if self.band else 0.0
+        if self.rings:
+            top = max(top, max(self.rings) + self.ring_half_width)
+        if top == 0.0:
+            return
+        reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / max(sample.box) * sample.spacing
+        if top > reach:
+            need = int(np.ceil(top / sample.spacing * max(sample.box) / np.pi)) + 2
+            raise ValueError(
+                f"the profile band/rings reach |q| a = {top:g} but n_modes={self.n_modes} covers only "
+                f"|q| a <= {reach:.3g} in every direction for this sample; use n_modes >= {need}"
+            )
+
+    def compute(self, sample: Sample, reset: bool = True) -> "StressCorrelation":
+        """Add one sample (after clearing the ensemble if ``reset``); returns ``self``."""
+        if not isinstance(sample, Sample):
+            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        if reset:
+            self._reset()
+        if self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
+            raise ValueError(
+                f"sample box {sample.box} differs from the ensemble's box {self._box}: the q grids would differ; "
+                "use one estimator per box"
+            )
+        self._check_reach(sample)
+        map6 = self._map6(sample)
+        qx, qy = wavevectors(sample.box, self.n_modes)
+        a = sample.spacing
+        if self.band is not None:
+            binning = AngularBinning(qx, qy, a, self.band, self.n_theta)
+            self._band.push(binning.apply(map6))
+            self._counts["band"] = binning.counts
+            num, den = force_balance_sums(qx, qy, map6, binning.mask)
+            self._fb.push(np.array([num, den, num / den if den > 0 else np.nan]))
+        for r in self.rings:
+            h = self.ring_half_width
+            binning = AngularBinning(qx, qy, a, (max(r - h, 0.0), r + h), self.n_theta)
+            self._ring[r].push(binning.apply(map6))
+            self._counts[r] = binning.counts
+        self._map.push(map6)
+        self._box = sample.box
+        return self
+
+    def merge(self, other: "StressCorrelation") -> "StressCorrelation":
+        """Fold in the samples of another estimator with the same settings; returns ``self``."""
+        if not isinstance(other, StressCorrelation):
+            raise TypeError(f"can only merge another StressCorrelation, got {type(other).__name__}")
+        if other._config() != self._config():
+            raise ValueError(f"cannot merge estimators with different settings: {other._config()} vs {self._config()}")
+        if other._map.n == 0:
+            return self
+        if self._box is not None and not np.allclose(other._box, self._box, rtol=_BOX_RTOL, atol=0.0):
+            raise ValueError(f"cannot merge estimators of different boxes: {other._box} vs {self._box}")
+        self._map.merge(other._map)
+        self._band.merge(other._band)
+        for r in self.rings:
+            self._ring[r].merge(other._ring[r])
+        self._fb.merge(other._fb)
+        self._counts = {**other._counts, **self._counts}
+        self._box = other._box if self._box is None else self._box
+        return self
+
+    # ------------------------------------------------------------------ results
+    @property
+    def n_samples(self) -> int:
+        """Number of accumulated samples (0 before any compute)."""
+        return self._map.n
+
+    @property
+    def box(self) -> tuple[float, float]:
+        self._require()
+        return self._box
+
+    @property
+    def qx(self) -> np.ndarray:
+        """``(M, M)`` x components of the wavevectors (``indexing='ij'``)."""
+        self._require()
+        return wavevectors(self._box, self.n_modes)[0]
+
+    @property
+    def qy(self) -> np.ndarray:
+        """``(M, M)`` y components of the wavevectors (``indexing='ij'``)."""
+        self._require()
+        return wavevectors(self._box, self.n_modes)[1]
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Ensemble mean ``C_ab(q)``, shape ``(M, M, 3, 3)``, symmetric in the last two axes."""
+        self._require()
+        return _expand(self._map.mean)
+
+    @property
+    def stderr(self) -> np.ndarray:
+        """Standard error of :attr:`mean` over samples, ``(M, M, 3, 3)``; NaN for one sample."""
+        self._require()
+        return _expand(self._map.stderr)
+
+    def angular_profile(self, *, normalized: bool = False) -> AngularProfile:
+        """The band-averaged ``C(theta)`` (see :mod:`stresscorr.correlation.profiles`)."""
+        self._require()
+        if self.band is None:
+            raise ValueError("no angular profile: the estimator was built with band=None")
+        prof = AngularProfile.from_arrays(
+            theta_centres(self.n_theta), self._band.mean, self._band.stderr, self._counts["band"], self.band, self.n_samples
+        )
+        return prof.normalize() if normalized else prof
+
+    def q_cuts(self, *, normalized: bool = False) -> dict[float, AngularProfile]:
+        """``C(theta)`` on each configured ring, keyed by its ``|q| a``.
+
+        ``normalized`` divides each ring by the maximum of its own ``C_xxxx``.
+        """
+        self._require()
+        if not self.rings:
+            raise ValueError("no q-cuts: the estimator was built with rings=()")
+        out = {}
+        h = self.ring_half_width
+        for r, stats in self._ring.items():
+            prof = AngularProfile.from_arrays(
+                theta_centres(self.n_theta), stats.mean, stats.stderr, self._counts[r], (max(r - h, 0.0), r + h), self.n_samples
+            )
+            out[r] = prof.normalize() if normalized else prof
+        return out
+
+    @property
+    def force_balance(self) -> ForceBalance:
+        """Force-balance ratio over the band: 0 transverse, 1/2 white noise, 1 longitudinal."""
+        self._require()
+        if self.band is None:
+            raise ValueError("no force-balance diagnostic: the estimator was built with band=None")
+        mean = self._fb.mean
+        return ForceBalance(
+            value=float(mean[0] / mean[1]) if mean[1] > 0 else float("nan"),
+            stderr=float(self._fb.stderr[2]),
+            numerator=float(mean[0]),
+            denominator=float(mean[1]),
+            qa_range=self.band,
+            n_samples=self.n_samples,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"StressCorrelation(n_modes={self.n_modes}, eps={self.eps:g}, mean={self.mean_mode!r}, "
+            f"window={self.window!r}, source={self.source!r}, band={self.band!r}, n_samples={self.n_samples})"
+        )
+
+
+def _expand(map6: np.ndarray) -> np.ndarray:
+    """``(..., 6)`` in storage order to the symmetric ``(..., 3, 3)``."""
+    out = np.empty(map6.shape[:-1] + (3, 3))
+    for k, (a, b) in enumerate(_PAIRS):
+        out[..., a, b] = map6[..., k]
+        out[..., b, a] = map6[..., k]
+    return out
+

@@ -1,0 +1,218 @@
+r"""The one adapter between particle data and Fourier space.
+
+Every Fourier transform of the package goes through this module; nothing else knows the
+sign, the ``2 pi`` scaling, the mode order or finufft's calling conventions.
+
+Conventions owned here
+----------------------
+Transform
+    For point weights ``w_p`` (one or more per particle) at positions ``r_p``
+
+    .. math::  F(q) = \sum_p w_p \, e^{-i q \cdot r_p},
+
+    the sign of the theory module (``theory.stress_correlations``) and of the paper.
+Wavevector grid
+    ``q = 2 pi (n / Lx, m / Ly)`` with integers ``n, m`` in ``[-M/2, M/2)``, i.e.
+    ``-M//2 <= n <= (M - 1)//2`` (for odd ``M`` the grid is symmetric, for even ``M``
+    the extra mode is ``n = -M/2``). These are the periodic modes of the box: for them
+    ``e^{-i q.r}`` is unchanged by ``r -> r + (Lx, 0)``, so wrapping positions into the
+    box changes nothing.
+Array order
+    ``F[..., i, j]`` belongs to ``n = i - M//2`` (x) and ``m = j - M//2`` (y): the
+    ``indexing='ij'`` order of :func:`numpy.meshgrid`, so ``qx[i, j]`` varies along the
+    first axis and ``qy[i, j]`` along the second. ``q = 0`` sits at ``[M//2, M//2]``.
+finufft mapping
+    A type-1 NUFFT computes ``f[k1, k2] = sum_p c_p exp(isign i (k1 x_p + k2 y_p))`` for
+    points on ``[-3 pi, 3 pi)``. The adapter passes
+    ``x_p = 2 pi ((x_p - x0) / Lx mod 1)`` (same for y, origin ``(x0, y0)``),
+    ``isign = -1`` and ``modeord = 0`` (CMCL order: ``k = -M//2 ... (M - 1)//2``,
+    exactly the grid above, first axis ``k1`` along x), then multiplies by
+    ``exp(-i q . origin)`` so that ``F`` refers to absolute positions as written above.
+    The ``n_trans`` weight sets are transformed in one call, and a
+    :class:`FourierTransform` keeps its ``finufft.Plan`` for reuse: finufft sets the
+    points per call, so one plan serves samples of any ``N``.
+Accuracy
+    finufft's ``eps`` bounds the error relative to ``sum_p |w_p|`` mode by mode
+    (in practice ``||F - F_exact||_2 / ||F_exact||_2 <~ eps``); :func:`direct_sum` is
+    the slow exact reference used by the tests.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import finufft
+import numpy as np
+
+__all__ = ["FourierTransform", "direct_sum", "mode_numbers", "wavevectors"]
+
+
+def _check_n_modes(n_modes: Any) -> int:
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
+        raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
+    if n_modes < 2:
+        raise ValueError(f"n_modes must be >= 2, got {n_modes!r}")
+    return int(n_modes)
+
+
+def _check_box(box: Any) -> tuple[float, float]:
+    arr = np.asarray(box, dtype=float)
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"box must be two finite lengths > 0, got {box!r}")
+    return float(arr[0]), float(arr[1])
+
+
+def mode_numbers(n_modes: int) -> np.ndarray:
+    """Integer mode numbers ``-M//2 ... (M-1)//2`` of one grid axis, in array order."""
+    m = _check_n_modes(n_modes)
+    return np.arange(-(m // 2), (m + 1) // 2)
+
+
+def wavevectors(box: tuple[float, float], n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(M, M)`` wavevector grids ``qx, qy = 2 pi (n / Lx, m / Ly)`` (``indexing='ij'``)."""
+    lx, ly = _check_box(box)
+    n = mode_numbers(n_modes)
+    qx, qy = np.meshgrid(2.0 * np.pi * n / lx, 2.0 * np.pi * n / ly, indexing="ij")
+    return qx, qy
+
+
+def _as_weights(weights: Any, n_points: int) -> np.ndarray:
+    w = np.asarray(weights)
+    if w.ndim == 1:
+        w = w[:, None]
+    if w.ndim != 2 or w.shape[0] != n_points:
+        raise ValueError(f"weights must have shape (N,) or (N, K) with N = {n_points}, got {np.shape(weights)}")
+    return w
+
+
+def _as_positions(positions: Any) -> np.ndarray:
+    r = np.asarray(positions, dtype=float)
+    if r.ndim != 2 or r.shape[1] != 2:
+        raise ValueError(f"positions must have shape (N, 2), got {r.shape}")
+    return r
+
+
+def direct_sum(
+    positions: np.ndarray, weights: np.ndarray, qx: np.ndarray, qy: np.ndarray, *, chunk: int = 64
+) -> np.ndarray:
+    """Slow exact ``F_k(q) = sum_p w_pk exp(-i q . r_p)`` (numpy; the reference for tests).
+
+    Parameters
+    ----------
+    positions : (N, 2) array
+    weights : (N,) or (N, K) array, real or complex
+    qx, qy : arrays of equal shape
+        Arbitrary wavevectors.
+    chunk : int
+        Wavevectors evaluated per numpy call (bounds memory at ``chunk * N`` complex).
+
+    Returns
+    -------
+    ndarray, complex, shape ``(K,) + qx.shape``
+    """
+    r = _as_positions(positions)
+    w = _as_weights(weights, r.shape[0])
+    qx = np.asarray(qx, dtype=float)
+    qy = np.asarray(qy, dtype=float)
+    if qx.shape != qy.shape:
+        raise ValueError(f"qx and qy must have equal shapes, got {qx.shape} and {qy.shape}")
+    q = np.stack([qx.ravel(), qy.ravel()], axis=1)
+    out = np.empty((w.shape[1], q.shape[0]), dtype=complex)
+    for start in range(0, q.shape[0], chunk):
+        phase = np.exp(-1j * (q[start : start + chunk] @ r.T))  # (chunk, N)
+        out[:, start : start + chunk] = (phase @ w).T
+    return out.reshape((w.shape[1],) + qx.shape)
+
+
+class FourierTransform:
+    """Reusable type-1 NUFFT of ``n_trans`` weight sets onto the ``M x M`` box grid.
+
+    Parameters
+    ----------
+    n_modes : int
+        ``M``, modes per axis (>= 2).
+    n_trans : int, keyword-only
+        Weight sets transformed together (3 for the stress components).
+    eps : float, keyword-only
+        finufft tolerance, in ``[1e-15, 1e-1]``.
+    finufft_opts : dict, keyword-only
+        Extra options for ``finufft.Plan`` (e.g. ``{"nthreads": 1}``); ``isign`` and
+        ``modeord`` are fixed by the conventions above and may not be given.
+
+    Notes
+    -----
+    See the module docstring for the sign, the grid and the mapping to finufft.
+    """
+
+    def __init__(
+        self, n_modes: int, *, n_trans: int = 3, eps: float = 1e-9, finufft_opts: dict | None = None
+    ) -> None:
+        self.n_modes = _check_n_modes(n_modes)
+        if isinstance(n_trans, bool) or not isinstance(n_trans, (int, np.integer)) or n_trans < 1:
+            raise ValueError(f"n_trans must be an integer >= 1, got {n_trans!r}")
+        self.n_trans = int(n_trans)
+        eps = float(eps)
+        if not (1e-15 <= eps <= 1e-1):
+            raise ValueError(f"eps must lie in [1e-15, 1e-1], got {eps!r}")
+        self.eps = eps
+        opts = dict(finufft_opts or {})
+        fixed = {"isign", "modeord"} & opts.keys()
+        if fixed:
+            raise ValueError(f"finufft_opts may not set {sorted(fixed)}: the adapter fixes isign=-1, modeord=0")
+        self._opts = opts
+        self._plan: finufft.Plan | None = None
+
+    def __getstate__(self) -> dict:
+        # A finufft plan holds C pointers: drop it; it is rebuilt on first use.
+        state = self.__dict__.copy()
+        state["_plan"] = None
+        return state
+
+    def _get_plan(self) -> finufft.Plan:
+        if self._plan is None:
+            self._plan = finufft.Plan(
+                1,
+                (self.n_modes, self.n_modes),
+                n_trans=self.n_trans,
+                eps=self.eps,
+                isign=-1,
+                modeord=0,
+                **self._opts,
+            )
+        return self._plan
+
+    def __call__(
+        self,
+        positions: np.ndarray,
+        weights: np.ndarray,
+        box: tuple[float, float],
+        origin: tuple[float, float] = (0.0, 0.0),
+    ) -> np.ndarray:
+        """``F_k(q)`` on the grid, complex array of shape ``(n_trans, M, M)``.
+
+        Parameters
+        ----------
+        positions : (N, 2) array
+            Any positions; they are wrapped into the box (exact for the grid modes).
+        weights : (N, n_trans) array, real or complex
+        box : (Lx, Ly)
+        origin : (x0, y0)
+            Lower-left corner of the box.
+        """
+        r = _as_positions(positions)
+        w = _as_weights(weights, r.shape[0])
+        if w.shape[1] != self.n_trans:
+            raise ValueError(f"weights must have {self.n_trans} columns (n_trans), got {w.shape[1]}")
+        lx, ly = _check_box(box)
+        x0, y0 = (float(v) for v in origin)
+        two_pi = 2.0 * np.pi
+        x = np.ascontiguousarray(two_pi * np.mod((r[:, 0] - x0) / lx, 1.0))
+        y = np.ascontiguousarray(two_pi * np.mod((r[:, 1] - y0) / ly, 1.0))
+        c = np.ascontiguousarray(w.T, dtype=complex)
+        plan = self._get_plan()
+        plan.setpts(x, y)
+        f = plan.execute(c[0] if self.n_trans == 1 else c).reshape(self.n_trans, self.n_modes, self.n_modes)
+        if x0 != 0.0 or y0 != 0.0:
+            qx, qy = wavevectors((lx, ly), self.n_modes)
+            f *= np.exp(-1j * (qx * x0 + qy * y0))
+        return f

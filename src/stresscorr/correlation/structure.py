@@ -1,0 +1,127 @@
+r"""Pair distribution function ``g(r)`` of a 2D sample.
+
+.. math::  g(r) = \frac{A}{N (N - 1)} \frac{\#\{(i \ne j): r_{ij} \in [r, r + dr)\}}{\pi((r + dr)^2 - r^2)},
+
+counting ordered pairs, so that an ideal gas (uniform, independent positions) has
+``g = 1`` exactly in expectation. Distances are minimum-image in a periodic box (then
+``r_max`` must stay below half the shorter box side). For a bounded sample the area ``A``
+is ``sum_p a_p`` and no edge correction is made: ``g`` is biased low at large ``r`` by
+about ``perimeter x r / (pi A)``.
+
+Lengths are reported in units of a nearest-neighbour length ``d`` (the paper's
+``tilde r``): by default the position of the first peak of ``g``, taken as the centre of
+the highest bin of a fine histogram (bins of ``a / 200``) over ``0 < r <= 2a``,
+``a = sqrt(A / N)`` - the first peak is the highest one in a dense solid - or any given
+length.
+
+Pair counting uses ``scipy.spatial.cKDTree.count_neighbors`` (``boxsize`` for the
+periodic minimum image): cumulative counts at the bin edges, no pair list in memory, so
+it scales to 1e6 particles. freud would do the same but is not a dependency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..sample import Sample
+
+__all__ = ["PairDistribution", "pair_distribution"]
+
+
+@dataclass(frozen=True)
+class PairDistribution:
+    """Result of :func:`pair_distribution`.
+
+    Attributes
+    ----------
+    r : (n_bins,) array
+        Bin centres, in units of ``length``.
+    g : (n_bins,) array
+    edges : (n_bins + 1,) array
+        Bin edges, in units of ``length``.
+    length : float
+        The unit ``d``, in the sample's length units.
+    density : float
+        ``N / A``.
+    """
+
+    r: np.ndarray
+    g: np.ndarray
+    edges: np.ndarray
+    length: float
+    density: float
+
+
+def _tree(sample: Sample) -> cKDTree:
+    box = np.asarray(sample.box)
+    if sample.periodic:
+        rel = np.mod(np.asarray(sample.positions) - np.asarray(sample.origin), box)
+        rel[rel >= box] = 0.0  # mod can round up to exactly the box length
+        return cKDTree(rel, boxsize=box)
+    return cKDTree(np.asarray(sample.positions))
+
+
+def _histogram(sample: Sample, tree: cKDTree, edges: np.ndarray) -> np.ndarray:
+    n = sample.n_particles
+    area = sample.box_area if sample.periodic else float(np.sum(sample.areas))
+    cumulative = tree.count_neighbors(tree, edges).astype(float)
+    shell = np.diff(cumulative)
+    return shell * area / (n * (n - 1) * np.pi * np.diff(edges**2))
+
+
+def pair_distribution(
+    sample: Sample, *, r_max: float = 5.0, n_bins: int = 200, unit: Any = "peak"
+) -> PairDistribution:
+    """``g(r)`` for ``0 <= r <= r_max`` (in units of ``unit``).
+
+    Parameters
+    ----------
+    sample : Sample
+    r_max : float
+        Largest distance, in units of the nearest-neighbour length.
+    n_bins : int
+        Number of equal bins on ``[0, r_max]``.
+    unit : "peak" or float
+        ``"peak"``: the first peak of ``g`` (see the module docstring); a number: that
+        length in the sample's units.
+    """
+    if not isinstance(sample, Sample):
+        raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+    if sample.n_particles < 2:
+        raise ValueError(f"g(r) needs at least 2 particles, got {sample.n_particles}")
+    if isinstance(n_bins, bool) or not isinstance(n_bins, (int, np.integer)) or n_bins < 1:
+        raise ValueError(f"n_bins must be an integer >= 1, got {n_bins!r}")
+    r_max = float(r_max)
+    if not (np.isfinite(r_max) and r_max > 0):
+        raise ValueError(f"r_max must be a finite number > 0, got {r_max!r}")
+    tree = _tree(sample)
+    a = sample.spacing
+    if isinstance(unit, str):
+        if unit != "peak":
+            raise ValueError(f"unit must be 'peak' or a length > 0, got {unit!r}")
+        fine = np.linspace(0.0, 2.0 * a, 401)
+        g_fine = _histogram(sample, tree, fine)
+        k = int(np.argmax(g_fine))
+        length = 0.5 * (fine[k] + fine[k + 1])
+    else:
+        try:
+            length = float(unit)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"unit must be 'peak' or a length > 0, got {unit!r}") from exc
+        if not (np.isfinite(length) and length > 0):
+            raise ValueError(f"unit must be 'peak' or a length > 0, got {unit!r}")
+    if sample.periodic and r_max * length >= 0.5 * min(sample.box):
+        raise ValueError(
+            f"r_max = {r_max:g} x {length:.4g} = {r_max * length:.4g} must be below half the shorter box side "
+            f"({0.5 * min(sample.box):.4g}) for minimum-image distances"
+        )
+    edges = np.linspace(0.0, r_max, n_bins + 1)
+    g = _histogram(sample, tree, edges * length)
+    area = sample.box_area if sample.periodic else float(np.sum(sample.areas))
+    return PairDistribution(
+        r=0.5 * (edges[1:] + edges[:-1]), g=g, edges=edges, length=float(length), density=sample.n_particles / area
+    )

@@ -1,0 +1,103 @@
+"""Synthetic samples with known correlations, shared by the correlation tests."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import null_space
+
+from stresscorr import Contacts, Sample
+from stresscorr.theory import ElasticTensor
+from stresscorr.theory.predictions import airy_vector
+
+
+def grid_positions(n: int, box: tuple[float, float]) -> np.ndarray:
+    """``n x n`` grid points ``(Lx i / n, Ly j / n)``, flattened in ``indexing='ij'`` order."""
+    x, y = np.meshgrid(np.arange(n) * box[0] / n, np.arange(n) * box[1] / n, indexing="ij")
+    return np.stack([x.ravel(), y.ravel()], axis=1)
+
+
+def fft_wavevectors(n: int, box: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """qx, qy in numpy's FFT order and a mask of the Nyquist modes (for even n)."""
+    k = np.fft.fftfreq(n) * n
+    qx, qy = np.meshgrid(2 * np.pi * k / box[0], 2 * np.pi * k / box[1], indexing="ij")
+    kx, ky = np.meshgrid(k, k, indexing="ij")
+    nyquist = (np.abs(kx) == n / 2) | (np.abs(ky) == n / 2)
+    return qx, qy, nyquist
+
+
+def field_sample(amplitude_vector: np.ndarray, n: int, box: tuple[float, float], rng: np.random.Generator) -> Sample:
+    """Gaussian field on the grid: s(q) = vector(q) * eta(q), eta the DFT of unit white noise.
+
+    ``amplitude_vector`` is ``(n, n, 3)`` in FFT order, even in q; the Nyquist modes must be 0.
+    With particles exactly on the grid and areas A/N the estimator's transform is this DFT
+    times A/N, so ``C_ab(q) = (A / N) v_a v_b`` exactly in expectation.
+    """
+    eta = np.fft.fft2(rng.standard_normal((n, n)))
+    s_hat = amplitude_vector * eta[..., None]
+    sigma = np.fft.ifft2(s_hat, axes=(0, 1)).real
+    return Sample(grid_positions(n, box), sigma.reshape(-1, 3), box)
+
+
+def transverse_amplitude(tensor: ElasticTensor, n: int, box: tuple[float, float], g: float = 1.0) -> np.ndarray:
+    """Airy amplitude so that the grid field has C = theory.stress_correlations(tensor, g=g)."""
+    qx, qy, nyq = fft_wavevectors(n, box)
+    A = airy_vector(qx, qy)
+    denom = np.einsum("...i,ij,...j->...", A, tensor.compliance("voigt"), A)
+    h = np.zeros(denom.shape)
+    ok = (denom > 0) & ~nyq
+    area = box[0] * box[1]
+    # C = (A/N) v v^T  ->  v = A h with h^2 = g N / (A_box denom)
+    h[ok] = np.sqrt(g * n * n / (area * denom[ok]))
+    return A * h[..., None]
+
+
+def longitudinal_amplitude(n: int, box: tuple[float, float]) -> np.ndarray:
+    """``s = q q / |q|^2`` (pure longitudinal), unit amplitude."""
+    qx, qy, nyq = fft_wavevectors(n, box)
+    q2 = qx * qx + qy * qy
+    v = np.stack([qx * qx, qy * qy, qx * qy], axis=-1)
+    v[q2 > 0] /= q2[q2 > 0][:, None]
+    v[nyq] = 0.0
+    return v
+
+
+def force_balanced_network(nx: int, ny: int, rng: np.random.Generator, *, jitter: float = 0.08) -> Sample:
+    """Perturbed periodic triangular spring network carrying a random self-stress.
+
+    Central forces t_c n_c along every nearest-neighbour bond, with tensions drawn at random
+    from the null space of the equilibrium matrix: every particle's net force is zero.
+    Contact points at a random fraction of each bond.
+    """
+    box = (float(nx), ny * np.sqrt(3) / 2)
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    base = np.stack([ii + 0.5 * (jj % 2), jj * np.sqrt(3) / 2], axis=-1).reshape(-1, 2)
+    pos = np.mod(base + rng.uniform(-jitter, jitter, base.shape), box)
+    idx = (ii * ny + jj).ravel()
+    odd = jj % 2
+    up = (jj + 1) % ny
+    neighbours = [((ii + 1) % nx, jj), ((ii - 1 + odd) % nx, up), ((ii + odd) % nx, up)]
+    i_list = [idx] * 3
+    j_list = [(ni * ny + nj).ravel() for ni, nj in neighbours]
+    ci = np.concatenate(i_list)
+    cj = np.concatenate(j_list)
+    L = np.asarray(box)
+    rij = pos[cj] - pos[ci]
+    rij -= L * np.round(rij / L)
+    length = np.linalg.norm(rij, axis=1)
+    nvec = rij / length[:, None]
+    n_part, n_bond = pos.shape[0], ci.size
+    B = np.zeros((2 * n_part, n_bond))
+    for c in range(n_bond):
+        B[2 * ci[c] : 2 * ci[c] + 2, c] += nvec[c]
+        B[2 * cj[c] : 2 * cj[c] + 2, c] -= nvec[c]
+    basis = null_space(B)
+    tension = basis @ rng.standard_normal(basis.shape[1])
+    force = tension[:, None] * nvec  # on i by j: a tension pulls i towards j
+    lam = rng.uniform(0.3, 0.7, n_bond)
+    contacts = Contacts(ci, cj, force, lam[:, None] * rij, -(1 - lam)[:, None] * rij)
+    virial = np.zeros((n_part, 3))
+    for end, b, f in ((ci, contacts.branch_i, force), (cj, contacts.branch_j, -force)):
+        w = np.stack([b[:, 0] * f[:, 0], b[:, 1] * f[:, 1], 0.5 * (b[:, 0] * f[:, 1] + b[:, 1] * f[:, 0])], axis=1)
+        np.add.at(virial, end, w)
+    area = box[0] * box[1] / n_part
+    return Sample(pos, virial / area, box, contacts=contacts)
