@@ -30,6 +30,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import numpy as np
+
 __all__ = ["SYSTEMS", "SimulationConfig"]
 
 #: The three kinds of sample and their system-dependent defaults.
@@ -177,6 +179,9 @@ class SimulationConfig:
             value = getattr(self, name)
             kind = f.type if isinstance(f.type, str) else f.type.__name__
             if kind.startswith("int"):
+                if isinstance(value, np.integer):
+                    value = int(value)
+                    object.__setattr__(self, name, value)
                 if isinstance(value, bool) or not isinstance(value, int):
                     if isinstance(value, float) and value.is_integer():
                         object.__setattr__(self, name, int(value))
@@ -188,7 +193,7 @@ class SimulationConfig:
                 if not math.isfinite(value):
                     raise ValueError(f"{name} must be finite (got {_fmt(value)})")
                 object.__setattr__(self, name, float(value))
-            elif kind == "bool" and not isinstance(value, bool):
+            elif kind == "bool" and not isinstance(value, (bool, np.bool_)):
                 raise TypeError(f"{name} must be true or false (got {_fmt(value)})")
         self._check_ranges()
 

@@ -95,7 +95,7 @@ def _classify(message: str) -> str:
         return "lost atoms"
     if "fix halt" in low or "halt" in low:
         return "unstable"
-    if "unrecognized" in low or "unknown" in low and "style" in low or "not installed" in low:
+    if "unrecognized" in low or ("unknown" in low and "style" in low) or "not enabled" in low:
         return "missing feature"
     return "lammps error"
 

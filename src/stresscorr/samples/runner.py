@@ -70,7 +70,7 @@ def run_input(workdir: str | Path) -> dict:
         if not math.isfinite(ke):
             status = {"ok": False, "error": f"kinetic energy is not finite at the end ({ke})"}
     except Exception as exc:  # LAMMPS errors arrive as plain Exceptions
-        status = {"ok": False, "error": f"{type(exc).__name__}: {exc}".strip()}
+        status = {"ok": False, "error": _one_line(str(exc)) or type(exc).__name__}
     finally:
         if lmp is not None:
             lmp.close()
@@ -79,6 +79,13 @@ def run_input(workdir: str | Path) -> dict:
         tmp.write_text(json.dumps(status))
         os.replace(tmp, workdir / STATUS_FILE)
     return status
+
+
+def _one_line(message: str) -> str:
+    """A LAMMPS error message on one line, without the 'ERROR:' prefix and the docs link."""
+    lines = [ln.strip() for ln in message.splitlines()
+             if ln.strip() and not ln.startswith("For more information")]
+    return " ".join(lines).removeprefix("ERROR: ").strip()
 
 
 def main(argv: list[str] | None = None) -> int:
