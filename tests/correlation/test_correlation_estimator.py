@@ -1,0 +1,207 @@
+"""StressCorrelation: known answers by construction, normalisation, statistics, options."""
+
+import numpy as np
+import pytest
+from corr_helpers import field_sample, grid_positions, transverse_amplitude
+
+from stresscorr import Sample
+from stresscorr.correlation import AngularBinning, NotComputedError, StressCorrelation, direct_sum, wavevectors
+from stresscorr.correlation.profiles import NAMES
+from stresscorr.theory import COMPONENTS, ElasticTensor, stress_correlations
+
+N_GRID = 32
+BOX = (32.0, 32.0)  # a = 1
+
+
+def _theory_map6(tensor, box, m, g=1.0):
+    qx, qy = wavevectors(box, m)
+    c = stress_correlations(tensor, qx, qy, g=g)
+    return np.stack([c[..., i, j] for i, j in COMPONENTS.values()], axis=-1)
+
+
+@pytest.mark.parametrize(
+    "tensor", [ElasticTensor.isotropic(3.0, 1.0), ElasticTensor.square(2.0, 1.5, 0.4)], ids=["isotropic", "square"]
+)
+def test_gaussian_transverse_field_recovers_theory(tensor):
+    rng = np.random.default_rng(2)
+    g = 2.5
+    amp = transverse_amplitude(tensor, N_GRID, BOX, g=g)
+    est = StressCorrelation(N_GRID, band=(0.0, 2.9), n_theta=12)
+    n_samples = 16
+    for k in range(n_samples):
+        est.compute(field_sample(amp, N_GRID, BOX, rng), reset=(k == 0))
+    assert est.n_samples == n_samples
+    theory6 = _theory_map6(tensor, BOX, N_GRID, g=g)
+    qx, qy = est.qx, est.qy
+    binning = AngularBinning(qx, qy, 1.0, (0.0, 2.9), 12)
+    # prefactor: band sum of C_xxxx over theory; q and -q are one mode of a real field
+    t = theory6[binning.mask, 0]
+    measured = est.mean[..., 0, 0][binning.mask]
+    ratio = measured.sum() / t.sum()
+    sigma = np.sqrt(2 * np.sum(t**2) / n_samples) / t.sum()
+    assert abs(ratio - 1) < 4 * sigma
+    # shape: binned profile against the theory binned the same way, in units of its stderr
+    prof = est.angular_profile()
+    expected = binning.apply(theory6)
+    z = np.stack([(prof.values[n] - expected[:, k]) / prof.stderr[n] for k, n in enumerate(NAMES)])
+    assert np.mean(z**2) < 3.0 and np.max(np.abs(z)) < 6.0
+    # the other tensor's prediction is rejected by the same data (the test can fail)
+    other = ElasticTensor.square(2.0, 1.5, 0.4) if tensor.is_isotropic else ElasticTensor.isotropic(3.0, 1.0)
+    wrong = binning.apply(_theory_map6(other, BOX, N_GRID, g=g))
+    z_wrong = np.stack([(prof.values[n] - wrong[:, k]) / prof.stderr[n] for k, n in enumerate(NAMES)])
+    assert np.mean(z_wrong**2) > 10
+    # transverse field: force balance ratio is zero up to the transform's accuracy
+    assert est.force_balance.value < 1e-12
+
+
+def test_white_noise_is_flat_at_the_known_level():
+    rng = np.random.default_rng(5)
+    n, box = 3000, (20.0, 20.0)
+    chol = np.array([[1.0, 0.0, 0.0], [0.5, 0.8, 0.0], [-0.3, 0.2, 0.6]])
+    sigma = chol @ chol.T
+    est = StressCorrelation(24)
+    for k in range(4):
+        s = Sample(rng.uniform(0, 20, (n, 2)), rng.standard_normal((n, 3)) @ chol.T, box)
+        est.compute(s, reset=(k == 0))
+    level = box[0] * box[1] / n * sigma
+    c = est.mean.reshape(-1, 3, 3)
+    nonzero = np.ones(c.shape[0], bool)
+    nonzero[(24 // 2) * 24 + 24 // 2] = False
+    c = c[nonzero]
+    n_indep = c.shape[0] * 4 / 2
+    err = c.std(axis=0) / np.sqrt(n_indep)
+    assert np.all(np.abs(c.mean(axis=0) - level) < 5 * err)
+    # flat: low-q and high-q halves agree
+    q = np.hypot(est.qx, est.qy).ravel()[nonzero]
+    lo, hi = c[q < np.median(q)].mean(axis=0), c[q >= np.median(q)].mean(axis=0)
+    assert np.all(np.abs(lo - hi) < 5 * np.sqrt(2) * err * np.sqrt(2))
+    fb = est.force_balance
+    assert abs(fb.value - 0.5) < 5 * fb.stderr + 0.02
+
+
+def test_single_fourier_mode_gives_its_amplitude():
+    n, box = 16, (8.0, 12.0)
+    r = grid_positions(n, box)
+    q0 = 2 * np.pi * np.array([2 / box[0], -3 / box[1]])
+    q1 = 2 * np.pi * np.array([-1 / box[0], 5 / box[1]])
+    a0, a1 = 1.7, 0.6
+    stress = np.zeros((n * n, 3))
+    stress[:, 0] = a0 * np.cos(r @ q0)
+    stress[:, 2] = a1 * np.sin(r @ q1)
+    est = StressCorrelation(n, eps=1e-12, band=None).compute(Sample(r, stress, box))
+    area = box[0] * box[1]
+    expect = np.zeros((n, n, 3, 3))
+    for q, comp, amp in ((q0, 0, a0), (q1, 2, a1)):
+        for sign in (1, -1):
+            hit = np.isclose(est.qx, sign * q[0]) & np.isclose(est.qy, sign * q[1])
+            assert hit.sum() == 1
+            expect[hit, comp, comp] = amp**2 * area / 4
+    np.testing.assert_allclose(est.mean, expect, atol=1e-9 * a0**2 * area)
+
+
+def test_mean_particle_differs_by_mean_times_area_density():
+    rng = np.random.default_rng(2)
+    n, box = 500, (10.0, 10.0)
+    r = rng.uniform(0, 10, (n, 2))
+    areas = rng.uniform(0.1, 0.3, n)
+    stress = rng.normal(size=(n, 3)) + np.array([-3.0, -2.0, 0.5])
+    s = Sample(r, stress, box, areas=areas)
+    f_field = StressCorrelation(12, mean="field", eps=1e-12).fourier_stress(s)
+    f_part = StressCorrelation(12, mean="particle", eps=1e-12).fourier_stress(s)
+    qx, qy = wavevectors(box, 12)
+    rho = direct_sum(r, areas, qx, qy)[0]
+    np.testing.assert_allclose(f_field - f_part, s.mean_stress()[:, None, None] * rho, atol=1e-9 * n * 3)
+
+
+def test_uniform_stress_on_an_ideal_gas():
+    # mean="particle" removes it entirely; mean="field" keeps sigma0 sigma0^T x density noise = (A/N)
+    rng = np.random.default_rng(4)
+    n, box = 2000, (15.0, 15.0)
+    sigma0 = np.array([-2.0, -1.0, 0.3])
+    est_f, est_p = StressCorrelation(16, mean="field", band=None), StressCorrelation(16, mean="particle", band=None)
+    for k in range(3):
+        s = Sample(rng.uniform(0, 15, (n, 2)), np.tile(sigma0, (n, 1)), box)
+        est_f.compute(s, reset=(k == 0))
+        est_p.compute(s, reset=(k == 0))
+    assert np.max(np.abs(est_p.mean)) < 1e-20
+    c = est_f.mean.reshape(-1, 3, 3).sum(axis=0) / (16 * 16 - 1)
+    np.testing.assert_allclose(c, np.outer(sigma0, sigma0) * box[0] * box[1] / n, rtol=0.08)
+
+
+def test_streaming_statistics_equal_numpy_and_merge():
+    rng = np.random.default_rng(8)
+    box = (6.0, 6.0)
+    samples = [Sample(rng.uniform(0, 6, (300, 2)), rng.normal(size=(300, 3)), box) for _ in range(5)]
+    kw = dict(band=(0.0, 1.5), rings=(1.0,), ring_half_width=0.2, n_theta=8)
+    full = StressCorrelation(16, **kw)
+    for k, s in enumerate(samples):
+        full.compute(s, reset=(k == 0))
+    maps = np.stack([full.sample_map(s) for s in samples])
+    np.testing.assert_allclose(full.mean, maps.mean(axis=0), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(full.stderr, maps.std(axis=0, ddof=1) / np.sqrt(5), rtol=1e-9, atol=1e-14)
+    a, b = StressCorrelation(16, **kw), StressCorrelation(16, **kw)
+    for k, s in enumerate(samples[:2]):
+        a.compute(s, reset=(k == 0))
+    for k, s in enumerate(samples[2:]):
+        b.compute(s, reset=(k == 0))
+    a.merge(b)
+    assert a.n_samples == 5
+    np.testing.assert_allclose(a.mean, full.mean, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(a.stderr, full.stderr, rtol=1e-9, atol=1e-14)
+    pa, pf = a.angular_profile(), full.angular_profile()
+    for name in NAMES:
+        np.testing.assert_allclose(pa.stderr[name], pf.stderr[name], rtol=1e-9)
+        np.testing.assert_allclose(pa[name], pf[name], rtol=1e-12)
+    np.testing.assert_allclose(a.q_cuts()[1.0]["xyxy"], full.q_cuts()[1.0]["xyxy"], rtol=1e-12)
+    assert a.force_balance.value == pytest.approx(full.force_balance.value, rel=1e-12)
+    # the band profile is the binned mean map (same box and N for all samples)
+    binning = AngularBinning(full.qx, full.qy, samples[0].spacing, (0.0, 1.5), 8)
+    mean6 = np.stack([full.mean[..., i, j] for i, j in COMPONENTS.values()], axis=-1)
+    np.testing.assert_allclose(binning.apply(mean6)[:, 3], pf["xxyy"], rtol=1e-10)
+
+
+def test_results_before_compute_and_bad_options():
+    est = StressCorrelation(8)
+    assert est.n_samples == 0
+    for name in ("mean", "stderr", "qx", "qy", "force_balance"):
+        with pytest.raises(NotComputedError, match=r"call compute\(\) first"):
+            getattr(est, name)
+    with pytest.raises(NotComputedError, match=r"call compute\(\) first"):
+        est.angular_profile()
+    with pytest.raises(ValueError, match=r"mean must be one of 'field', 'particle', got 'global'"):
+        StressCorrelation(8, mean="global")
+    with pytest.raises(ValueError, match=r"source must be one of 'particles', 'bonds', got 'contacts'"):
+        StressCorrelation(8, source="contacts")
+    with pytest.raises(ValueError, match=r"unknown window 'hamming'; choose None or one of 'hann', 'tukey'"):
+        StressCorrelation(8, window="hamming")
+    with pytest.raises(ValueError, match=r"alpha must lie in \(0, 1\], got 2.0"):
+        StressCorrelation(8, window=("tukey", 2.0))
+    with pytest.raises(ValueError, match=r"band must satisfy 0 <= qa_min < qa_max \(finite\), got \(1.0, 0.5\)"):
+        StressCorrelation(8, band=(1.0, 0.5))
+    with pytest.raises(ValueError, match="n_theta must be an integer >= 1, got 0"):
+        StressCorrelation(8, n_theta=0)
+    with pytest.raises(ValueError, match=r"ring \|q\| a values must be finite and > 0, got -1.0"):
+        StressCorrelation(8, rings=(0.5, -1.0))
+    with pytest.raises(ValueError, match="mean='particle' needs per-particle stresses"):
+        StressCorrelation(8, source="bonds", mean="particle")
+
+
+def test_compute_errors():
+    rng = np.random.default_rng(0)
+    s = Sample(rng.uniform(0, 10, (1000, 2)), rng.normal(size=(1000, 3)), (10.0, 10.0))
+    with pytest.raises(ValueError, match=r"reach \|q\| a = 1 but n_modes=8 covers only"):
+        StressCorrelation(8).compute(s)
+    with pytest.raises(TypeError, match="sample must be a stresscorr.Sample, got dict"):
+        StressCorrelation(8).compute({})
+    est = StressCorrelation(16, band=None).compute(s)
+    other = Sample(rng.uniform(0, 11, (1000, 2)), rng.normal(size=(1000, 3)), (11.0, 11.0))
+    with pytest.raises(ValueError, match=r"differs from the ensemble's box \(10.0, 10.0\)"):
+        est.compute(other, reset=False)
+    est.compute(other)  # reset=True starts a new ensemble
+    assert est.box == (11.0, 11.0)
+    with pytest.raises(ValueError, match="source='bonds' needs a sample with contacts"):
+        StressCorrelation(16, source="bonds", band=None).compute(s)
+    with pytest.raises(ValueError, match="cannot merge estimators with different settings"):
+        StressCorrelation(16).merge(StressCorrelation(16, mean="particle"))
+    with pytest.raises(ValueError, match="no angular profile: the estimator was built with band=None"):
+        est.angular_profile()
