@@ -37,6 +37,7 @@ __all__ = [
     "Rectangle",
     "bond_orientational_order",
     "crystalline_mask",
+    "domain_from_description",
     "fit_annulus",
     "fit_circle",
     "interior_mask",
@@ -102,6 +103,10 @@ class Domain(ABC):
     def describe(self) -> dict:
         """A JSON-serialisable description (kind and parameters)."""
 
+    @abstractmethod
+    def scaled(self, factor: float) -> "Domain":
+        """The same domain with all lengths multiplied by ``factor`` (unit conversion)."""
+
     @property
     def origin(self) -> tuple[float, float]:
         """Lower-left corner of :attr:`bounds` (the ``Sample.origin``)."""
@@ -161,6 +166,10 @@ class Rectangle(Domain):
     def describe(self) -> dict:
         return {"kind": "rectangle", "bounds": list(self.bounds)}
 
+    def scaled(self, factor: float) -> "Rectangle":
+        f = _positive("factor", factor)
+        return Rectangle(self.xmin * f, self.ymin * f, self.xmax * f, self.ymax * f)
+
 
 @dataclass(frozen=True)
 class Disc(Domain):
@@ -199,6 +208,10 @@ class Disc(Domain):
 
     def describe(self) -> dict:
         return {"kind": "disc", "centre": list(self.centre), "radius": self.radius}
+
+    def scaled(self, factor: float) -> "Disc":
+        f = _positive("factor", factor)
+        return Disc((self.centre[0] * f, self.centre[1] * f), self.radius * f)
 
 
 @dataclass(frozen=True)
@@ -253,6 +266,10 @@ class Annulus(Domain):
             "inner_radius": self.inner_radius,
             "outer_radius": self.outer_radius,
         }
+
+    def scaled(self, factor: float) -> "Annulus":
+        f = _positive("factor", factor)
+        return Annulus((self.centre[0] * f, self.centre[1] * f), self.inner_radius * f, self.outer_radius * f)
 
 
 @dataclass(frozen=True)
@@ -323,6 +340,26 @@ class Polygon(Domain):
 
     def describe(self) -> dict:
         return {"kind": "polygon", "vertices": self.vertices.tolist()}
+
+    def scaled(self, factor: float) -> "Polygon":
+        return Polygon(self.vertices * _positive("factor", factor))
+
+
+def domain_from_description(description: dict) -> Domain:
+    """Rebuild a domain from :meth:`Domain.describe` (e.g. from ``Sample.metadata``)."""
+    if not isinstance(description, dict) or "kind" not in description:
+        raise ValueError(f"a domain description is a dict with a 'kind', got {description!r}")
+    kind = description["kind"]
+    d = description
+    if kind == "rectangle":
+        return Rectangle(*d["bounds"])
+    if kind == "disc":
+        return Disc(tuple(d["centre"]), d["radius"])
+    if kind == "annulus":
+        return Annulus(tuple(d["centre"]), d["inner_radius"], d["outer_radius"])
+    if kind == "polygon":
+        return Polygon(np.asarray(d["vertices"], dtype=float))
+    raise ValueError(f"unknown domain kind {kind!r}; valid: 'rectangle', 'disc', 'annulus', 'polygon'")
 
 
 # ---------------------------------------------------------------------------- fits

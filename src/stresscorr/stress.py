@@ -51,6 +51,7 @@ __all__ = [
     "force_imbalance",
     "net_forces",
     "normal_tangential",
+    "scaled_disc_areas",
     "stress_from_contacts",
 ]
 
@@ -303,3 +304,20 @@ def force_imbalance(n_particles: int, contacts: Contacts) -> np.ndarray:
     np.add.at(count, contacts.j[pair], 1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(count > 0, np.hypot(net[:, 0], net[:, 1]) / (total / np.maximum(count, 1)), np.nan)
+
+
+def scaled_disc_areas(radii: ArrayLike, total_area: float) -> np.ndarray:
+    """Per-particle areas ``a_p = A r_p^2 / sum_q r_q^2``: the domain area ``A`` shared
+    in proportion to the disc areas (each disc plus its share of the voids).
+
+    The Fourier stress of the correlation estimator uses ``a_p sigma_p = sum_c
+    sym(r_pc (x) f_pc)``, which does not depend on ``a_p``; the areas matter only for
+    the per-particle stress values, and these make ``sum_p a_p = A`` so that the
+    area-weighted mean stress is the domain stress.
+    """
+    r = np.asarray(radii, dtype=float)
+    if r.ndim != 1 or r.size == 0 or np.any(~(r > 0)) or not np.all(np.isfinite(r)):
+        raise ValueError(f"radii must be a non-empty 1D array of finite values > 0, got shape {r.shape}")
+    if not (np.isfinite(total_area) and total_area > 0):
+        raise ValueError(f"total_area must be finite and > 0, got {total_area!r}")
+    return total_area * r**2 / np.sum(r**2)

@@ -1,0 +1,159 @@
+"""Line-numbered parsing of numeric text tables (shared by the text readers).
+
+Every value keeps the 1-based line it came from, so that any later check (unknown id,
+mismatched duplicate, NaN) can raise :class:`~stresscorr.io.errors.DataFormatError`
+naming the file and the line.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataFileNotFoundError, DataFormatError
+
+__all__ = ["Table", "existing_file", "parse_rows", "read_table"]
+
+
+def existing_file(path: str | os.PathLike) -> Path:
+    """``Path(path)``, or :class:`DataFileNotFoundError` if it is not a readable file."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"a file path must be a str or os.PathLike, got {type(path).__name__}")
+    p = Path(path)
+    if not p.exists():
+        raise DataFileNotFoundError(p)
+    if not p.is_file():
+        raise DataFileNotFoundError(p, "not a regular file")
+    return p
+
+
+@dataclass(frozen=True)
+class Table:
+    """Numeric columns of a text file, with the line number of every row."""
+
+    path: str
+    names: tuple[str, ...]
+    values: np.ndarray
+    lines: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.values.shape[0])
+
+    def column(self, name: str) -> np.ndarray:
+        return self.values[:, self.names.index(name)]
+
+    def has(self, name: str) -> bool:
+        return name in self.names
+
+    def int_column(self, name: str) -> np.ndarray:
+        """A column that must hold integers (ids, frames)."""
+        col = self.column(name)
+        bad = col != np.round(col)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise DataFormatError(self.path, int(self.lines[k]), f"{name} must be an integer, got {col[k]!r}")
+        return col.astype(np.int64)
+
+    def error(self, row: int, message: str) -> DataFormatError:
+        """An error located at ``row`` of this table."""
+        return DataFormatError(self.path, int(self.lines[row]), message)
+
+    def select(self, mask: np.ndarray) -> "Table":
+        return Table(self.path, self.names, self.values[mask], self.lines[mask])
+
+
+def parse_rows(
+    path: str,
+    numbered_lines: Iterable[tuple[int, str]],
+    names: Sequence[str],
+    *,
+    delimiter: str | None = ",",
+) -> Table:
+    """Parse ``(line number, text)`` pairs into a :class:`Table` of ``len(names)`` floats.
+
+    ``delimiter=None`` splits on whitespace. Every field must be a finite number.
+    """
+    n = len(names)
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    for lineno, text in numbered_lines:
+        fields = text.split(delimiter)
+        if len(fields) != n:
+            raise DataFormatError(
+                path, lineno, f"expected {n} fields ({', '.join(names)}), got {len(fields)}: {text.strip()!r}"
+            )
+        row = []
+        for k, token in enumerate(fields):
+            try:
+                value = float(token)
+            except ValueError:
+                raise DataFormatError(
+                    path, lineno, f"field {k + 1} ({names[k]}) is not a number: {token.strip()!r}"
+                ) from None
+            if not math.isfinite(value):
+                raise DataFormatError(path, lineno, f"field {k + 1} ({names[k]}) is not finite: {token.strip()!r}")
+            row.append(value)
+        rows.append(row)
+        lines.append(lineno)
+    values = np.array(rows, dtype=float).reshape(len(rows), n)
+    return Table(path, tuple(names), values, np.array(lines, dtype=np.int64))
+
+
+def _content_lines(p: Path, comments: str) -> Iterable[tuple[int, str]]:
+    with p.open("r", encoding="utf-8", errors="replace") as fh:
+        for lineno, text in enumerate(fh, start=1):
+            stripped = text.strip()
+            if stripped and not stripped.startswith(comments):
+                yield lineno, stripped
+
+
+def read_table(
+    path: str | os.PathLike,
+    names: Sequence[str] | None = None,
+    *,
+    delimiter: str | None = ",",
+    comments: str = "#",
+) -> tuple[Table, dict[str, str]]:
+    """Read a numeric table; blank lines and ``comments`` lines are skipped.
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        Column names of a file without header. ``None``: the first content line is a
+        header of column names.
+    delimiter : str or None
+        Field separator; ``None`` for whitespace; ``"auto"``: a comma if the first
+        content line has one, else whitespace.
+
+    Returns
+    -------
+    table : Table
+    metadata : dict
+        ``key = value`` pairs from comment lines (``# key = value``).
+    """
+    p = existing_file(path)
+    metadata: dict[str, str] = {}
+    with p.open("r", encoding="utf-8", errors="replace") as fh:
+        for text in fh:
+            s = text.strip()
+            if s.startswith(comments) and "=" in s:
+                key, _, value = s[len(comments):].partition("=")
+                metadata[key.strip()] = value.strip()
+    content = _content_lines(p, comments)
+    if delimiter == "auto":
+        first = next(_content_lines(p, comments), (0, ""))
+        delimiter = "," if "," in first[1] else None
+    if names is None:
+        first = next(content, None)
+        if first is None:
+            raise DataFormatError(p, None, "the file is empty (no header line)")
+        header = tuple(h.strip() for h in first[1].split(delimiter))
+        if len(set(header)) != len(header) or any(not h for h in header):
+            raise DataFormatError(p, first[0], f"bad header (empty or repeated column names): {first[1]!r}")
+        names = header
+    return parse_rows(str(p), content, tuple(names), delimiter=delimiter), metadata

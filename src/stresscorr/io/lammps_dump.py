@@ -1,0 +1,309 @@
+"""LAMMPS text dumps: per-atom stresses (``dump custom``) and contacts (``dump local``).
+
+Per-atom dump (``dump custom ... id x y radius c_s[1] c_s[2] c_s[4]``)
+    Columns are found by the names of the ``ITEM: ATOMS`` header. Positions from ``x y``,
+    ``xu yu`` (wrapped back into a periodic box) or ``xs ys`` (scaled). Atoms are sorted
+    by ``id`` (dumps list them in any order); the ids are kept in ``metadata['ids']``.
+Stress
+    ``compute stress/atom`` gives **stress x area** in 2D (LAMMPS calls it stress x
+    volume), tension positive (minus the per-atom pressure), components ``[1] [2] [4]``
+    = ``xx yy xy``. The reader divides by a per-atom area: the column named ``area``
+    (e.g. ``c_vor[1]`` of ``compute voronoi/atom``, which is an area in 2D), or by
+    default the box area / N (right on a lattice; approximate in a disordered packing,
+    but the estimator uses ``a_p sigma_p``, the raw column, so the correlations do not
+    depend on the choice). ``stress_columns`` default: ``c_<name>[1], c_<name>[2],
+    c_<name>[4]`` for the first ``<name>`` that has all three.
+Contacts (``dump local``; optional)
+    ``compute pa all property/local patom1 patom2`` and ``compute pf all pair/local fx
+    fy`` dumped together: by default the first four ``ITEM: ENTRIES`` columns are
+    ``id1, id2, fx, fy`` (``contact_columns`` names them otherwise), the force on
+    ``id1`` by ``id2``. The contact point is on the line of centres (minimum image),
+    splitting the distance in the ratio of the radii (needs the ``radius`` column). A
+    pair listed twice (``newton off`` across processors) must repeat the force with
+    the opposite sign when its ids are swapped; one copy is kept. When the atom dump has
+    no stress columns the stress is computed from these contacts.
+Box
+    ``ITEM: BOX BOUNDS`` (orthogonal boxes only); ``pp`` in x and y means periodic,
+    ``f``/``s``/``m`` in both means a bounded domain; the z bounds are ignored.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sample import Contacts, Sample
+from ..stress import stress_from_contacts
+from ._contacts import dedupe_contacts
+from ._text import Table, existing_file, parse_rows
+from .base import FrameReader
+from .errors import DataFormatError
+
+__all__ = ["LammpsDumpReader", "read_lammps_dump"]
+
+
+@dataclass(frozen=True)
+class _DumpFrame:
+    timestep: int
+    bounds: np.ndarray  # (2, 2): x lo hi, y lo hi
+    flags: tuple[str, str]
+    table: Table
+    line: int  # line of "ITEM: TIMESTEP"
+
+
+def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
+    """Frames of a LAMMPS text dump; ``item`` is "ATOMS" or "ENTRIES"."""
+    p = existing_file(path)
+    count_item = "NUMBER OF ATOMS" if item == "ATOMS" else "NUMBER OF ENTRIES"
+    name = str(p)
+    with p.open("r", encoding="utf-8", errors="replace") as fh:
+        lines = enumerate(fh, start=1)
+
+        def expect(what: str) -> tuple[int, str]:
+            for lineno, text in lines:
+                if text.strip():
+                    return lineno, text.strip()
+            raise DataFormatError(name, None, f"file ends where {what} was expected (truncated file?)")
+
+        def number(what: str, cast=int) -> tuple[int, float]:
+            lineno, text = expect(what)
+            try:
+                return lineno, cast(text)
+            except ValueError:
+                raise DataFormatError(name, lineno, f"{what} is not a number: {text!r}") from None
+
+        first = True
+        while True:
+            head = None
+            for lineno, text in lines:
+                if text.strip():
+                    head = (lineno, text.strip())
+                    break
+            if head is None:
+                if first:
+                    raise DataFormatError(name, None, "the file is empty")
+                return
+            first = False
+            if head[1] != "ITEM: TIMESTEP":
+                raise DataFormatError(name, head[0], f"expected 'ITEM: TIMESTEP', got {head[1]!r}")
+            _, timestep = number("the timestep")
+            lineno, text = expect(f"ITEM: {count_item}")
+            if text != f"ITEM: {count_item}":
+                raise DataFormatError(name, lineno, f"expected 'ITEM: {count_item}', got {text!r}")
+            _, count = number(f"the {count_item.lower()}")
+            if count < 0:
+                raise DataFormatError(name, lineno + 1, f"negative {count_item.lower()}: {count}")
+            lineno, text = expect("ITEM: BOX BOUNDS")
+            if not text.startswith("ITEM: BOX BOUNDS"):
+                raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS', got {text!r}")
+            words = text.split()[3:]
+            if any(w in ("xy", "xz", "yz") for w in words):
+                raise DataFormatError(name, lineno, "triclinic boxes are not supported")
+            flags = tuple(words[:2]) if len(words) >= 2 else ("pp", "pp")
+            bounds = np.zeros((3, 2))
+            for axis in range(3):
+                ln, row = expect("box bounds")
+                try:
+                    vals = [float(v) for v in row.split()]
+                except ValueError:
+                    raise DataFormatError(name, ln, f"box bounds are not numbers: {row!r}") from None
+                if len(vals) != 2 or not np.all(np.isfinite(vals)):
+                    raise DataFormatError(name, ln, f"expected two finite box bounds, got {row!r}")
+                bounds[axis] = vals
+            lineno, text = expect(f"ITEM: {item}")
+            if not text.startswith(f"ITEM: {item}"):
+                raise DataFormatError(name, lineno, f"expected 'ITEM: {item} ...', got {text!r}")
+            columns = tuple(text.split()[2:])
+            if not columns or len(set(columns)) != len(columns):
+                raise DataFormatError(name, lineno, f"bad column header {text!r}")
+            rows = []
+            for _ in range(count):
+                nxt = next(lines, None)
+                if nxt is None or nxt[1].strip().startswith("ITEM:"):
+                    at = lineno if nxt is None else nxt[0]
+                    raise DataFormatError(
+                        name, at, f"timestep {timestep}: expected {count} rows, found {len(rows)} (truncated file?)"
+                    )
+                rows.append((nxt[0], nxt[1].strip()))
+            table = parse_rows(name, rows, columns, delimiter=None)
+            yield _DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0])
+
+
+def _stress_columns(columns: Sequence[str]) -> tuple[str, str, str] | None:
+    for col in columns:
+        m = re.fullmatch(r"(c_\w+)\[1\]", col)
+        if m and f"{m.group(1)}[2]" in columns and f"{m.group(1)}[4]" in columns:
+            return (col, f"{m.group(1)}[2]", f"{m.group(1)}[4]")
+    return None
+
+
+class LammpsDumpReader(FrameReader):
+    """Frames of a LAMMPS text dump (and optionally a ``dump local`` contact file).
+
+    Parameters
+    ----------
+    dump_path : str or os.PathLike
+        ``dump custom`` file with ``id``, positions and per-atom stress x area.
+    local_path : str or os.PathLike, optional
+        ``dump local`` file with ``id1 id2 fx fy`` per contact, same timesteps.
+    stress_columns : (str, str, str), optional
+        Names of the xx, yy, xy stress x area columns (default: detected, module
+        docstring).
+    area : str, optional
+        Name of a per-atom area column; default box area / N.
+    contact_columns : (str, str, str, str), optional
+        Names of the id1, id2, fx, fy columns of the local dump (default: the first four).
+    duplicate_rtol : float
+        Tolerance for the two copies of a contact to agree.
+    """
+
+    format_name = "lammps-dump"
+
+    def __init__(
+        self,
+        dump_path: str | os.PathLike,
+        local_path: str | os.PathLike | None = None,
+        *,
+        stress_columns: Sequence[str] | None = None,
+        area: str | None = None,
+        contact_columns: Sequence[str] | None = None,
+        duplicate_rtol: float = 1e-6,
+    ) -> None:
+        self._frames_data = list(_read_dump(dump_path, "ATOMS"))
+        self.files = [str(dump_path)]
+        name = str(dump_path)
+        for fr in self._frames_data:
+            t = fr.table
+            if not t.has("id"):
+                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
+            if not any(all(t.has(c) for c in pair) for pair in (("x", "y"), ("xu", "yu"), ("xs", "ys"))):
+                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no x y, xu yu or xs ys columns in {list(t.names)}")
+            if len(t) == 0:
+                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
+            if area is not None and not t.has(area):
+                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no area column {area!r} in {list(t.names)}")
+            periodic = [f == "pp" for f in fr.flags]
+            if periodic[0] != periodic[1]:
+                raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
+            if np.any(fr.bounds[:, 1] <= fr.bounds[:, 0]):
+                raise DataFormatError(name, fr.line, f"empty box {fr.bounds.tolist()}")
+        self._area = area
+        cols = self._frames_data[0].table.names
+        if stress_columns is None:
+            stress_columns = _stress_columns(cols)
+        elif len(stress_columns) != 3:
+            raise ValueError(f"stress_columns must name 3 columns (xx, yy, xy), got {stress_columns!r}")
+        if stress_columns is not None:
+            for fr in self._frames_data:
+                missing = [c for c in stress_columns if not fr.table.has(c)]
+                if missing:
+                    raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no stress column(s) {missing} in {list(fr.table.names)}")
+        elif local_path is None:
+            raise DataFormatError(
+                name, self._frames_data[0].line,
+                f"no per-atom stress columns (c_<name>[1], [2], [4]) in {list(cols)} and no dump local "
+                "contact file: pass stress_columns=... or local_path=...",
+            )
+        self._stress_columns = None if stress_columns is None else tuple(stress_columns)
+        self._atoms = [self._atoms_of(fr) for fr in self._frames_data]
+        self._contacts: list[Contacts | None] = [None] * len(self._frames_data)
+        if local_path is not None:
+            self._read_local(local_path, contact_columns, duplicate_rtol)
+
+    @property
+    def frames(self) -> tuple[int, ...]:
+        return tuple(fr.timestep for fr in self._frames_data)
+
+    def _atoms_of(self, fr: _DumpFrame) -> dict:
+        t = fr.table
+        ids = t.int_column("id")
+        order = np.argsort(ids, kind="stable")
+        rep = np.flatnonzero(np.diff(ids[order]) == 0)
+        if rep.size:
+            raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
+        lo, hi = fr.bounds[:, 0], fr.bounds[:, 1]
+        length = hi - lo
+        if t.has("x") and t.has("y"):
+            xy = np.column_stack([t.column("x"), t.column("y")])
+        elif t.has("xu") and t.has("yu"):
+            xy = np.column_stack([t.column("xu"), t.column("yu")])
+        else:
+            xy = lo + np.column_stack([t.column("xs"), t.column("ys")]) * length
+        periodic = fr.flags[0] == "pp"
+        if periodic:
+            xy = lo + np.mod(xy - lo, length)
+            xy = np.where(xy >= hi, lo, xy)  # mod can round up to exactly L
+        radii = t.column("radius")[order] if t.has("radius") else None
+        return {"ids": ids[order], "xy": xy[order], "radii": radii, "rows": order, "periodic": periodic,
+                "origin": (float(lo[0]), float(lo[1])), "box": (float(length[0]), float(length[1]))}
+
+    def _read_local(self, path: str | os.PathLike, columns: Sequence[str] | None, rtol: float) -> None:
+        name = str(path)
+        self.files.append(name)
+        local = {fr.timestep: fr for fr in _read_dump(path, "ENTRIES")}
+        for k, fr in enumerate(self._frames_data):
+            if fr.timestep not in local:
+                raise DataFormatError(name, None, f"no contact entries for timestep {fr.timestep} of {self.files[0]}")
+            lf = local[fr.timestep]
+            t = lf.table
+            names = tuple(columns) if columns is not None else t.names[:4]
+            if len(names) != 4 or any(not t.has(c) for c in names):
+                raise DataFormatError(name, lf.line, f"contact columns {names} (id1, id2, fx, fy) not all in {list(t.names)}")
+            atoms = self._atoms[k]
+            ids = atoms["ids"]
+            pair_ids = np.column_stack([t.int_column(names[0]), t.int_column(names[1])])
+            look = np.minimum(np.searchsorted(ids, pair_ids), len(ids) - 1)
+            bad = ids[look] != pair_ids
+            if np.any(bad):
+                row, col = np.argwhere(bad)[0]
+                raise t.error(int(row), f"contact refers to atom id {int(pair_ids[row, col])}, which is not at timestep {fr.timestep}")
+            i, j = look[:, 0], look[:, 1]
+            if np.any(i == j):
+                raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
+            force = np.column_stack([t.column(names[2]), t.column(names[3])])
+            keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy"), reversed_sign=-1.0, rtol=rtol)
+            i, j, force = i[keep], j[keep], force[keep]
+            if atoms["radii"] is None:
+                raise DataFormatError(self.files[0], fr.line, "contacts need a 'radius' column to place the contact points")
+            x = atoms["xy"]
+            d = x[j] - x[i]
+            if atoms["periodic"]:
+                box = np.asarray(atoms["box"])
+                d -= box * np.round(d / box)
+            r = atoms["radii"]
+            b_i = (r[i] / (r[i] + r[j]))[:, None] * d
+            self._contacts[k] = Contacts(i, j, force, b_i, b_i - d)
+
+    def _build(self, index: int) -> Sample:
+        fr = self._frames_data[index]
+        atoms = self._atoms[index]
+        n = len(atoms["ids"])
+        box = atoms["box"]
+        if self._area is not None:
+            areas = fr.table.column(self._area)[atoms["rows"]]
+            if np.any(areas <= 0):
+                k = int(np.argmax(areas <= 0))
+                raise fr.table.error(int(atoms["rows"][k]), f"area column {self._area!r} must be > 0, got {float(areas[k])!r}")
+        else:
+            areas = np.full(n, box[0] * box[1] / n)
+        contacts = self._contacts[index]
+        if self._stress_columns is not None:
+            stress = np.column_stack([fr.table.column(c)[atoms["rows"]] for c in self._stress_columns]) / areas[:, None]
+        else:
+            stress = stress_from_contacts(n, contacts, areas)
+        return Sample(
+            atoms["xy"], stress, box, areas=areas, radii=atoms["radii"], contacts=contacts,
+            periodic=atoms["periodic"], origin=atoms["origin"],
+            metadata={"format": self.format_name, "frame": fr.timestep, "timestep": fr.timestep,
+                      "files": list(self.files), "ids": atoms["ids"].tolist(),
+                      "stress_columns": None if self._stress_columns is None else list(self._stress_columns)},
+        )
+
+
+def read_lammps_dump(dump_path: str | os.PathLike, local_path: str | os.PathLike | None = None, **options) -> list[Sample]:
+    """Read every frame of a LAMMPS dump; options as :class:`LammpsDumpReader`."""
+    return list(LammpsDumpReader(dump_path, local_path, **options))

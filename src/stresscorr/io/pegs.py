@@ -1,0 +1,302 @@
+"""PeGS-style photoelastic data: ``particle_positions`` and ``Adjacency_list`` text files.
+
+Format (CSV, or whitespace separated; no header; ``#`` comment lines and blank lines
+are skipped)
+    ``particle_positions``: ``frame, id, x, y, r, edge`` -- positions and radii in
+    pixels; ``edge`` is -1 for a particle touching the inner ring (or wall), 1 the outer
+    ring, 0 interior.
+    ``Adjacency_list``: ``frame, id1, id2, ft, fn`` -- tangential and normal contact
+    force in the solver's units (kept as they are).
+
+Conventions chosen here (see also :mod:`stresscorr.stress`)
+    * Forces: ``fn > 0`` is repulsive; the force on ``id1`` is ``-fn n + ft t`` with
+      ``n`` the unit vector from ``id1`` to ``id2`` and ``t = z x n``. This frame is
+      symmetric under ``id1 <-> id2``, so the two copies of a contact must carry the
+      same ``(ft, fn)``; both copies are checked (relative tolerance ``duplicate_rtol``)
+      and one is kept; copies that disagree raise :class:`DataFormatError` at the
+      second copy (an error rather than a warning: they would mean a different
+      tangential convention or a corrupted file, and silently averaging them would bias
+      the stresses). Contacts listed only once are kept as they are.
+    * Wall contacts: rows whose ``id1`` or ``id2`` is in ``wall_ids`` (none by default;
+      the annulus data list no wall contacts). The normal points from the particle to
+      the nearest wall of the domain.
+    * Contact point: on the line of centres, splitting the centre distance in the ratio
+      of the radii (``contact_point="ratio"``): measured radii of these data are ~10%
+      small (touching centres are 1.107 (r_i + r_j) apart), and the ratio keeps one
+      contact point per contact.
+    * Domain: ``domain="auto"`` fits an annulus to the edge flags when both rings are
+      flagged (:func:`stresscorr.domains.fit_annulus`, all frames read pooled: the rings
+      do not move), else the bounding rectangle of the discs. The sample ``origin`` /
+      ``box`` are the domain's bounding rectangle, enlarged if needed to contain every
+      particle centre of every frame read; all frames share it (one Fourier grid).
+    * Areas: ``areas="scaled-disc"`` (default) shares the domain area among the
+      particles in proportion to ``r^2`` (:func:`stresscorr.stress.scaled_disc_areas`);
+      ``"disc"`` uses ``pi r^2``. The correlation estimator uses ``a_p sigma_p``, which
+      does not depend on this choice.
+    * Units: lengths times ``px_to_m`` (default 1: pixels);
+      :data:`RIGIDLIBRARY_PX_TO_M` = 2.7e-4 m/px for the RigidLibrary annulus data.
+      Stress is force / length in (force unit of the file) / (length unit).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+
+import numpy as np
+
+from ..domains import Domain, Rectangle, fit_annulus
+from ..sample import Sample
+from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
+from ._contacts import dedupe_contacts
+from ._text import read_table
+from .base import FrameReader
+from .errors import DataFormatError
+
+__all__ = ["POSITION_COLUMNS", "ADJACENCY_COLUMNS", "RIGIDLIBRARY_PX_TO_M", "PegsReader", "read_pegs"]
+
+POSITION_COLUMNS = ("frame", "id", "x", "y", "r", "edge")
+ADJACENCY_COLUMNS = ("frame", "id1", "id2", "ft", "fn")
+RIGIDLIBRARY_PX_TO_M = 2.7e-4
+_DOMAINS = ("auto", "annulus", "bounding-box")
+_AREAS = ("scaled-disc", "disc")
+
+
+def _group(frames: np.ndarray) -> dict[int, np.ndarray]:
+    """Row indices of each frame label."""
+    order = np.argsort(frames, kind="stable")
+    labels, starts = np.unique(frames[order], return_index=True)
+    ends = np.r_[starts[1:], len(order)]
+    return {int(f): order[s:e] for f, s, e in zip(labels, starts, ends)}
+
+
+class PegsReader(FrameReader):
+    """Frames of a PeGS-style experiment as :class:`~stresscorr.Sample` (``periodic=False``).
+
+    Parameters
+    ----------
+    positions_path, adjacency_path : str or os.PathLike
+        The ``particle_positions`` and ``Adjacency_list`` files.
+    px_to_m : float
+        Length conversion applied to positions, radii and the domain.
+    frames : iterable of int, optional
+        Frame numbers to read (default: every frame of the positions file).
+    domain : {"auto", "annulus", "bounding-box"} or Domain
+        The container (module docstring). A :class:`~stresscorr.domains.Domain`
+        instance is in the file's units (pixels).
+    areas : {"scaled-disc", "disc"}
+    contact_point : {"ratio", "radius"}
+        See :func:`stresscorr.stress.contacts_from_forces`.
+    wall_ids : iterable of int
+        Ids that stand for a wall in the adjacency list.
+    duplicate_rtol : float
+        Relative tolerance for the two copies of a contact to agree.
+
+    Notes
+    -----
+    Each sample's ``metadata`` is JSON-serialisable: ``format``, ``frame``, ``files``,
+    ``px_to_m``, ``ids`` and ``edge_flags`` (lists, in particle order), ``domain``
+    (:meth:`Domain.describe`, in the output units; rebuild it with
+    :func:`stresscorr.domains.domain_from_description`), ``annulus_fit`` (pixels, or
+    None), ``n_contacts``, ``n_wall_contacts``, ``n_listed_twice``, ``areas``,
+    ``contact_point``.
+    """
+
+    format_name = "pegs"
+
+    def __init__(
+        self,
+        positions_path: str | os.PathLike,
+        adjacency_path: str | os.PathLike,
+        *,
+        px_to_m: float = 1.0,
+        frames: Iterable[int] | None = None,
+        domain: str | Domain = "auto",
+        areas: str = "scaled-disc",
+        contact_point: str = "ratio",
+        wall_ids: Iterable[int] = (),
+        duplicate_rtol: float = 1e-6,
+    ) -> None:
+        if not (isinstance(px_to_m, (int, float)) and np.isfinite(px_to_m) and px_to_m > 0):
+            raise ValueError(f"px_to_m must be a finite number > 0, got {px_to_m!r}")
+        if not isinstance(domain, Domain) and domain not in _DOMAINS:
+            raise ValueError(f"domain must be a Domain or one of {_DOMAINS}, got {domain!r}")
+        if areas not in _AREAS:
+            raise ValueError(f"areas must be one of {_AREAS}, got {areas!r}")
+        if contact_point not in ("ratio", "radius"):
+            raise ValueError(f"contact_point must be one of ('ratio', 'radius'), got {contact_point!r}")
+        if not (duplicate_rtol >= 0):
+            raise ValueError(f"duplicate_rtol must be >= 0, got {duplicate_rtol!r}")
+        self.px_to_m = float(px_to_m)
+        self.areas = areas
+        self.contact_point = contact_point
+        self.wall_ids = frozenset(int(w) for w in wall_ids)
+        self.duplicate_rtol = float(duplicate_rtol)
+
+        pos, _ = read_table(positions_path, POSITION_COLUMNS, delimiter="auto")
+        adj, _ = read_table(adjacency_path, ADJACENCY_COLUMNS, delimiter="auto")
+        self.files = (pos.path, adj.path)
+        if len(pos) == 0:
+            raise DataFormatError(pos.path, None, "no particle rows")
+        self._pos_frame = pos.int_column("frame")
+        self._pos_ids = pos.int_column("id")
+        self._edge = pos.int_column("edge")
+        radius = pos.column("r")
+        if np.any(radius <= 0):
+            raise pos.error(int(np.argmax(radius <= 0)), f"radius must be > 0, got {float(radius[np.argmax(radius <= 0)])!r}")
+        self._pos = pos
+        self._adj = adj
+        self._adj_frame = adj.int_column("frame")
+        self._adj_ids = np.column_stack([adj.int_column("id1"), adj.int_column("id2")])
+
+        by_frame = _group(self._pos_frame)
+        contacts_by_frame = _group(self._adj_frame)
+        missing = sorted(set(contacts_by_frame) - set(by_frame))
+        if missing:
+            row = int(contacts_by_frame[missing[0]][0])
+            raise adj.error(row, f"frame {missing[0]} has contacts but no particles in {pos.path}")
+        available = tuple(sorted(by_frame))
+        if frames is None:
+            chosen = available
+        else:
+            chosen = tuple(int(f) for f in frames)
+            unknown = [f for f in chosen if f not in by_frame]
+            if unknown:
+                raise ValueError(
+                    f"frame(s) {unknown} not in {pos.path}; available: {available[0]}..{available[-1]} "
+                    f"({len(available)} frames)"
+                )
+        self._frames = chosen
+        self._rows = {f: by_frame[f] for f in chosen}
+        self._contact_rows = {f: contacts_by_frame.get(f, np.zeros(0, dtype=np.int64)) for f in chosen}
+        for f in chosen:
+            self._check_unique_ids(f)
+
+        all_rows = np.concatenate([self._rows[f] for f in chosen])
+        xy = np.column_stack([pos.column("x"), pos.column("y")])
+        self.annulus_fit = None
+        flags = self._edge[all_rows]
+        if isinstance(domain, Domain):
+            dom_px = domain
+        elif domain == "annulus" or (domain == "auto" and (flags == -1).sum() >= 3 and (flags == 1).sum() >= 3):
+            self.annulus_fit = fit_annulus(xy[all_rows], radius[all_rows], flags)
+            dom_px = self.annulus_fit.annulus
+        else:
+            lo = (xy[all_rows] - radius[all_rows, None]).min(axis=0)
+            hi = (xy[all_rows] + radius[all_rows, None]).max(axis=0)
+            dom_px = Rectangle(lo[0], lo[1], hi[0], hi[1])
+        b = dom_px.bounds
+        lo = np.minimum([b[0], b[1]], xy[all_rows].min(axis=0))
+        hi = np.maximum([b[2], b[3]], xy[all_rows].max(axis=0))
+        self.domain = dom_px.scaled(self.px_to_m)
+        self.origin = (float(lo[0] * self.px_to_m), float(lo[1] * self.px_to_m))
+        self.box = (float((hi[0] - lo[0]) * self.px_to_m), float((hi[1] - lo[1]) * self.px_to_m))
+        self._domain_px = dom_px
+        # validate every selected frame's contacts now, so that a bad file fails at once
+        self._contacts = {f: self._frame_contacts(f) for f in chosen}
+
+    @property
+    def frames(self) -> tuple[int, ...]:
+        return self._frames
+
+    def _check_unique_ids(self, frame: int) -> None:
+        rows = self._rows[frame]
+        ids = self._pos_ids[rows]
+        order = np.argsort(ids, kind="stable")
+        repeated = np.flatnonzero(np.diff(ids[order]) == 0)
+        if repeated.size:
+            row = int(rows[order[repeated[0] + 1]])
+            raise self._pos.error(row, f"particle id {int(ids[order[repeated[0]]])} appears twice in frame {frame}")
+
+    def _frame_contacts(self, frame: int) -> dict:
+        rows = self._rows[frame]
+        ids = self._pos_ids[rows]
+        order = np.argsort(ids)
+        sorted_ids = ids[order]
+        crow = self._contact_rows[frame]
+        pair_ids = self._adj_ids[crow]
+        is_wall = np.isin(pair_ids, list(self.wall_ids)) if self.wall_ids else np.zeros(pair_ids.shape, bool)
+        both_walls = is_wall.all(axis=1)
+        if np.any(both_walls):
+            raise self._adj.error(int(crow[np.argmax(both_walls)]), "a contact between two wall ids")
+        # a wall listed first: swap (the contact frame is symmetric, the numbers stay)
+        swap = is_wall[:, 0]
+        pair_ids = np.where(swap[:, None], pair_ids[:, ::-1], pair_ids)
+        wall = is_wall.any(axis=1)
+        index = np.full(pair_ids.shape, -1, dtype=np.int64)
+        for col in (0, 1):
+            valid = ~wall if col == 1 else np.ones(len(crow), bool)
+            look = np.searchsorted(sorted_ids, pair_ids[:, col])
+            look = np.minimum(look, len(sorted_ids) - 1)
+            found = sorted_ids[look] == pair_ids[:, col]
+            bad = valid & ~found
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise self._adj.error(
+                    int(crow[k]),
+                    f"contact refers to particle id {int(pair_ids[k, col])}, which is not in frame {frame} "
+                    f"of {self._pos.path}",
+                )
+            index[valid, col] = order[look[valid]]
+        same = (index[:, 0] == index[:, 1]) & ~wall
+        if np.any(same):
+            raise self._adj.error(int(crow[np.argmax(same)]), f"particle {int(pair_ids[np.argmax(same), 0])} in contact with itself")
+        ft = self._adj.column("ft")[crow]
+        fn = self._adj.column("fn")[crow]
+        keep, n_twice = dedupe_contacts(
+            index[:, 0], index[:, 1], np.column_stack([ft, fn]), self._adj.lines[crow], self._adj.path,
+            ids=ids, value_names=("ft", "fn"), reversed_sign=1.0, rtol=self.duplicate_rtol,
+            hint="; stresscorr expects both copies to list the same ft and fn "
+            "(the frame n = id1 -> id2, t = z x n is symmetric under id1 <-> id2)",
+        )
+        return {"i": index[keep, 0], "j": index[keep, 1], "ft": ft[keep], "fn": fn[keep], "n_twice": n_twice}
+
+    def _build(self, index: int) -> Sample:
+        frame = self._frames[index]
+        rows = self._rows[frame]
+        s = self.px_to_m
+        x_px = np.column_stack([self._pos.column("x")[rows], self._pos.column("y")[rows]])
+        positions = x_px * s
+        radii = self._pos.column("r")[rows] * s
+        c = self._contacts[frame]
+        wall = c["j"] < 0
+        wall_normals = np.zeros((len(c["i"]), 2))
+        if np.any(wall):
+            wall_normals[wall] = self._domain_px.boundary_normal(x_px[c["i"][wall]])
+        contacts = contacts_from_forces(
+            c["i"], c["j"], c["fn"], c["ft"], positions, radii,
+            contact_point=self.contact_point, wall_normals=wall_normals,
+        )
+        if self.areas == "scaled-disc":
+            areas = scaled_disc_areas(radii, self.domain.area)
+        else:
+            areas = np.pi * radii**2
+        stress = stress_from_contacts(len(rows), contacts, areas)
+        metadata = {
+            "format": self.format_name,
+            "frame": int(frame),
+            "files": list(self.files),
+            "px_to_m": s,
+            "ids": self._pos_ids[rows].tolist(),
+            "edge_flags": self._edge[rows].tolist(),
+            "domain": self.domain.describe(),
+            "annulus_fit": None if self.annulus_fit is None else self.annulus_fit.describe(),
+            "n_contacts": int(len(contacts)),
+            "n_wall_contacts": int(wall.sum()),
+            "n_listed_twice": int(c["n_twice"]),
+            "areas": self.areas,
+            "contact_point": self.contact_point,
+        }
+        return Sample(
+            positions, stress, self.box, areas=areas, radii=radii, contacts=contacts,
+            periodic=False, origin=self.origin, metadata=metadata,
+        )
+
+
+def read_pegs(
+    positions_path: str | os.PathLike,
+    adjacency_path: str | os.PathLike,
+    **options,
+) -> list[Sample]:
+    """Read every (selected) frame of a PeGS-style experiment; options as :class:`PegsReader`."""
+    return list(PegsReader(positions_path, adjacency_path, **options))
