@@ -186,9 +186,14 @@ class StressCorrelation:
                 weights = weights * window_weights(points, sample.box, sample.origin, self.window)[:, None]
             return points, weights, area
         stress = np.asarray(sample.stress)
-        if self.mean_mode == "particle":
-            stress = stress - np.average(stress, axis=0, weights=sample.areas * w_p)
-        return np.asarray(sample.positions), (sample.areas * w_p)[:, None] * stress, area
+        aw = sample.areas * w_p
+        offset = np.average(stress, axis=0, weights=aw) if self.mean_mode == "particle" else np.zeros(3)
+        # Built straight into a complex (3, N) buffer, handed to the adapter as its
+        # (N, 3) transpose: no real (N, 3) intermediate (memory at N = 1e6).
+        weights = np.zeros((3, sample.n_particles), dtype=complex)
+        for k in range(3):
+            np.multiply(stress[:, k] - offset[k], aw, out=weights.real[k])
+        return np.asarray(sample.positions), weights.T, area
 
     def fourier_stress(self, sample: Sample) -> np.ndarray:
         """``F_a(q)`` of one sample (weights, mean and window as configured), shape ``(3, M, M)``.
@@ -232,7 +237,7 @@ class StressCorrelation:
             need = int(np.ceil(top / sample.spacing * max(sample.box) / np.pi)) + 2
             raise ValueError(
                 f"the profile band/rings reach |q| a = {top:g} but n_modes={self.n_modes} covers only "
-                f"|q| a <= {reach:.3g} in every direction for this sample; use n_modes >= {need}"
+                f"|q| a <= {reach:.3g} in every direction for this sample; use n_modes >= {need}, a smaller band, or band=None"
             )
 
     def compute(self, sample: Sample, reset: bool = True) -> "StressCorrelation":

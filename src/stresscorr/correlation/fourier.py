@@ -181,6 +181,15 @@ class FourierTransform:
             )
         return self._plan
 
+    @staticmethod
+    def _scaled(coord: np.ndarray, start: float, length: float) -> np.ndarray:
+        """``2 pi ((x - x0) / L mod 1)``, in place on one new array."""
+        out = coord - start
+        out /= length
+        np.mod(out, 1.0, out=out)
+        out *= 2.0 * np.pi
+        return out
+
     def __call__(
         self,
         positions: np.ndarray,
@@ -205,9 +214,7 @@ class FourierTransform:
             raise ValueError(f"weights must have {self.n_trans} columns (n_trans), got {w.shape[1]}")
         lx, ly = _check_box(box)
         x0, y0 = (float(v) for v in origin)
-        two_pi = 2.0 * np.pi
-        x = np.ascontiguousarray(two_pi * np.mod((r[:, 0] - x0) / lx, 1.0))
-        y = np.ascontiguousarray(two_pi * np.mod((r[:, 1] - y0) / ly, 1.0))
+        x, y = self._scaled(r[:, 0], x0, lx), self._scaled(r[:, 1], y0, ly)
         c = np.ascontiguousarray(w.T, dtype=complex)
         plan = self._get_plan()
         plan.setpts(x, y)

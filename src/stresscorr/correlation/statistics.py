@@ -41,7 +41,10 @@ class RunningStats:
         self.n += 1
         delta = x - self._mean
         self._mean += delta / self.n
-        self._m2 += delta * (x - self._mean)
+        # m2 += delta * (x - new mean), with one temporary less (large maps)
+        x = x - self._mean
+        x *= delta
+        self._m2 += x
 
     def merge(self, other: "RunningStats") -> None:
         """Fold ``other``'s samples into this accumulator (``other`` is unchanged)."""
