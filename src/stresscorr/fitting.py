@@ -19,8 +19,13 @@ most these five numbers: not ``g`` and ``S`` separately, and for a square lattic
 ``"general"``    all five coefficients (any symmetry, any orientation).
 
 Fits are weighted least squares over the ``(q, component)`` points of the low-|q| band,
-weights ``1/stderr``, with :func:`scipy.optimize.least_squares`; parameter standard errors
-come from the Jacobian, scaled by the reduced chi-square.
+with :func:`scipy.optimize.least_squares`; parameter standard errors come from the
+Jacobian, scaled by the reduced chi-square. The default weighting (``"component"``) gives
+every point of a component the weight ``1 / median(stderr)`` of that component: weighting
+point by point with the *measured* ``1 / stderr`` is biased when there are few samples,
+because ``|s(q)|^2`` is exponentially distributed and a low estimate of the mean comes with
+a low estimate of its error (20% too small an amplitude with 6 samples, measured in the
+tests). ``"pointwise"`` is available for large ensembles.
 """
 
 from __future__ import annotations
@@ -79,7 +84,15 @@ def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.n
 
 @dataclass
 class FitResult:
-    """Outcome of :func:`fit_quartic` (values, errors, goodness of fit)."""
+    """Outcome of :func:`fit_quartic` (values, errors, goodness of fit).
+
+    ``chi2`` is ``sum ((model - mean) / stderr)^2`` over the fitted points with the measured
+    standard errors, ``dof`` the number of those points minus the parameters. With few
+    samples ``chi2 / dof`` exceeds 1 even for a perfect model, because ``|s(q)|^2`` is
+    exponentially distributed and its estimated error is correlated with its estimated
+    mean: measured on exact synthetic Airy fields, 2.3 for 12 samples and 1.14 for 40.
+    Modes ``q`` and ``-q`` carry the same information and are both counted.
+    """
 
     model: str
     params: dict[str, float]
@@ -115,6 +128,7 @@ def fit_quartic(
     mask: np.ndarray,
     *,
     model: str = "isotropic",
+    weighting: str = "component",
 ) -> FitResult:
     """Fit the Airy-ensemble prediction to measured maps inside ``mask``.
 
@@ -126,6 +140,8 @@ def fit_quartic(
     mask : ndarray of bool, shape (M, M)
         The q points to fit (e.g. the low-|q| band, q != 0).
     model : {"isotropic", "square", "general"}
+    weighting : {"component", "pointwise"}
+        ``1 / median stderr`` per component (default, unbiased) or ``1 / stderr`` per point.
     """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(map(repr, MODELS))}")
@@ -135,9 +151,15 @@ def fit_quartic(
     rows = np.array([COMPONENTS[n] for n in COMPONENTS])
     y = mean[mask][:, rows[:, 0], rows[:, 1]]
     err = stderr[mask][:, rows[:, 0], rows[:, 1]]
+    if weighting not in ("component", "pointwise"):
+        raise ValueError(f"unknown weighting {weighting!r}; choose 'component' or 'pointwise'")
     positive = err[err > 0]
     floor = np.median(positive) * 1e-3 if positive.size else 1.0
-    w = 1.0 / np.maximum(err, floor)
+    if weighting == "pointwise":
+        w = 1.0 / np.maximum(err, floor)
+    else:
+        per_component = np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else floor for k in range(err.shape[1])])
+        w = np.broadcast_to(1.0 / np.maximum(per_component, floor), err.shape)
     q_x = np.asarray(qx)[mask]
     q_y = np.asarray(qy)[mask]
     terms = _quartic_terms(q_x, q_y)
@@ -160,15 +182,25 @@ def fit_quartic(
 
     sol = least_squares(residuals, np.array(p0) / scale, method="trf", x_scale="jac")
     p = sol.x * scale
-    chi2 = float(np.sum(sol.fun**2))
     dof = int(y.size - p.size)
+    chi2_fit = float(np.sum(sol.fun**2))
     try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * (chi2 / dof if dof > 0 else 1.0)
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * (chi2_fit / dof if dof > 0 else 1.0)
         cov = cov * np.outer(scale, scale)
         perr = np.sqrt(np.diag(cov))
     except np.linalg.LinAlgError:
         cov = np.full((p.size, p.size), np.nan)
         perr = np.full(p.size, np.nan)
+    # Goodness of fit against the measured point-by-point errors (see FitResult.chi2).
+    d = terms @ _coefficients(model, p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pull = (AA / d[:, None] - y) / err
+    # Structural zeros (e.g. sigma_xx = 0 exactly on the q_y = 0 axis of an Airy field) have
+    # a round-off stderr; they carry no information and are left out of chi2.
+    tiny = 1e-6 * np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else 0.0 for k in range(err.shape[1])])
+    ok = np.isfinite(pull) & (err > tiny)
+    chi2 = float(np.sum(pull[ok] ** 2))
+    dof = int(ok.sum() - p.size)
     names = {"isotropic": ["c"], "square": ["a", "b"], "general": list(_MONOMIALS)}[model]
     params = dict(zip(names, map(float, p)))
     errors = dict(zip(names, map(float, perr)))

@@ -66,58 +66,65 @@ def plot_correlation_maps(
     *,
     title: str | None = None,
     qmax: float | None = None,
-    normalise: bool = True,
+    scale: float | None = None,
     circles: Sequence[float] = (),
+    xlabel: str = r"$q_x a$",
+    ylabel: str = r"$q_y a$",
+    figure=None,
 ) -> Figure:
     """Six 2D maps ``C_ijkl(q_x a, q_y a)`` in the paper's panel order.
 
     Parameters
     ----------
-    qx_a, qy_a : ndarray, shape (M, M)
-        Dimensionless wavevectors ``q a`` on a regular grid.
-    maps : mapping of component name to (M, M) array
+    qx_a, qy_a : ndarray
+        Dimensionless wavevectors ``q a`` on a regular grid (any axis order).
+    maps : mapping of component name to array of the same shape
     qmax : float, optional
         Half-width of the plotted window in ``q a``.
-    normalise : bool
-        Divide every map by ``max C_xxxx`` (within the window).
+    scale : float, optional
+        Every map is divided by it (default: ``max C_xxxx`` in the window). Pass the
+        maximum of a fitted theory for noisy data, so that noise does not set the scale.
     circles : sequence of float
-        Radii ``|q| a`` to outline (the q-cuts).
+        Radii ``|q| a`` to outline (e.g. the band or the q-cuts).
+    figure : Figure or SubFigure, optional
+        Draw into it instead of a new figure.
     """
     qx_a = np.asarray(qx_a)
     qy_a = np.asarray(qy_a)
     window = np.ones(qx_a.shape, dtype=bool)
     if qmax is not None:
         window = (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
-    scale = 1.0
-    if normalise:
-        peak = np.nanmax(np.asarray(maps["xxxx"])[window])
-        scale = 1.0 / peak if peak > 0 else 1.0
-    vmax = max(np.nanmax(np.abs(np.asarray(maps[n])[window])) for n in PANEL_ORDER) * scale
-    vmax_seq = np.nanmax(np.asarray(maps["xxxx"])[window]) * scale
-    vlim = min(vmax, vmax_seq) if vmax_seq > 0 else vmax
-    fig = _figure(FULL_WIDTH, 4.9)
-    axes = fig.subplots(2, 3, sharex=True, sharey=True)
+    if scale is None:
+        scale = float(np.nanmax(np.asarray(maps["xxxx"])[window]))
+    if not np.isfinite(scale) or scale <= 0:
+        scale = 1.0
+    fig = figure if figure is not None else _figure(FULL_WIDTH, 4.6)
+    axes = fig.subplots(2, 4, width_ratios=[1, 1, 1, 0.06])
     extent = _extent(qx_a, qy_a)
     images = {}
-    for ax, name in zip(axes.flat, PANEL_ORDER):
-        data = np.asarray(maps[name]) * scale
-        kwargs = dict(cmap="RdBu_r", vmin=-vlim, vmax=vlim) if name in SIGNED else dict(cmap="magma", vmin=0.0, vmax=vlim)
+    panels = axes[:, :3]
+    for ax, name in zip(panels.flat, PANEL_ORDER):
+        data = np.asarray(maps[name]) / scale
+        kwargs = dict(cmap="RdBu_r", vmin=-1.0, vmax=1.0) if name in SIGNED else dict(cmap="magma", vmin=0.0, vmax=1.0)
         images[name] = ax.imshow(_as_image(qx_a, qy_a, data), origin="lower", extent=extent, interpolation="nearest", **kwargs)
         ax.set_title(_LABEL[name])
+        t = np.linspace(0, 2 * np.pi, 200)
         for r in circles:
-            t = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(r * np.cos(t), r * np.sin(t), color="white" if name not in SIGNED else "k", lw=0.6, ls="--")
+            ax.plot(r * np.cos(t), r * np.sin(t), color="k" if name in SIGNED else "w", lw=0.6, ls="--")
         if qmax is not None:
             ax.set_xlim(-qmax, qmax)
             ax.set_ylim(-qmax, qmax)
         ax.set_aspect("equal")
-    for ax in axes[1]:
-        ax.set_xlabel(r"$q_x a$")
-    for ax in axes[:, 0]:
-        ax.set_ylabel(r"$q_y a$")
-    label = r"$C / \max C_{xxxx}$" if normalise else r"$C$"
-    fig.colorbar(images["xxxx"], ax=[axes[0, 0], axes[1, 2]], location="right", shrink=0.45, label=label + " (diag.)", anchor=(0, 1.0))
-    fig.colorbar(images["xxyy"], ax=[axes[0, 1], axes[1, 1]], location="right", shrink=0.45, label=label + " (signed)", anchor=(0, 0.0))
+    for ax in panels[0]:
+        ax.set_xticklabels([])
+    for ax in panels[:, 1:].flat:
+        ax.set_yticklabels([])
+    for ax in panels[1]:
+        ax.set_xlabel(xlabel)
+    for ax in panels[:, 0]:
+        ax.set_ylabel(ylabel)
+    fig.colorbar(images["xxxx"], cax=axes[0, 3], label="xxxx, yyyy, xyxy")
+    fig.colorbar(images["xxyy"], cax=axes[1, 3], label="xxyy, xxxy, yyxy")
     if title:
         fig.suptitle(title)
     return fig
@@ -308,25 +315,8 @@ def plot_theory(tensor, *, g: float = 1.0, qmax: float = 1.0, n_grid: int = 101,
         ax.set_xlabel(r"$\theta$")
     for ax in ax_p[:, 0]:
         ax.set_ylabel(r"$C / \max C_{xxxx}$")
-    ax_m = sub_bottom.subplots(2, 3, sharex=True, sharey=True)
-    for ax, name in zip(ax_m.flat, PANEL_ORDER):
-        i, j = COMPONENTS[name]
-        data = C[..., i, j] / peak
-        data = np.where((qx == 0) & (qy == 0), np.nan, data)
-        kwargs = dict(cmap="RdBu_r", vmin=-1, vmax=1) if name in SIGNED else dict(cmap="magma", vmin=0, vmax=1)
-        im = ax.imshow(data, origin="lower", extent=(-qmax, qmax, -qmax, qmax), **kwargs)
-        ax.set_title(_LABEL[name])
-        ax.set_aspect("equal")
-        if name == "xxxx":
-            im_seq = im
-        if name == "xxyy":
-            im_div = im
-    for ax in ax_m[1]:
-        ax.set_xlabel(r"$q_x$")
-    for ax in ax_m[:, 0]:
-        ax.set_ylabel(r"$q_y$")
-    sub_bottom.colorbar(im_seq, ax=ax_m[:, 2], shrink=0.7, label="diag.")
-    sub_bottom.colorbar(im_div, ax=ax_m[:, 2], shrink=0.7, label="signed")
+    maps = {name: np.where((qx == 0) & (qy == 0), np.nan, C[..., i, j]) for name, (i, j) in COMPONENTS.items()}
+    plot_correlation_maps(qx, qy, maps, scale=peak, xlabel=r"$q_x$", ylabel=r"$q_y$", figure=sub_bottom)
     if title:
         fig.suptitle(title)
     return fig

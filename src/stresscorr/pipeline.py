@@ -1,0 +1,546 @@
+"""The main job: configuration -> samples -> correlations -> theory -> figures -> report.
+
+Stages and what each leaves in the output directory ``DIR``:
+
+``samples``      ``DIR/samples/sample_XXXX.npz`` (simulation: one atomic file per seed, with
+                 its LAMMPS input and log; finished samples are never recomputed)
+``correlations`` ``DIR/results.h5``: maps, profiles, q-cuts, g(r), force balance, theory
+``figures``      ``DIR/figures/*.png`` and ``*.pdf``
+``report``       ``DIR/summary.json`` and ``DIR/report.html``
+
+Rerunning with the same ``DIR`` reuses every finished stage whose inputs did not change:
+``DIR/stages.json`` records, per stage, a digest of the configuration and of the sample
+files it consumed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from .config import RunConfig
+from .sample import Sample
+from .theory.notation import COMPONENTS
+
+__all__ = ["AnalysisResult", "analyze_samples", "compare_with_theory", "run_pipeline"]
+
+_NAMES = tuple(COMPONENTS)
+_PAIRS = tuple(COMPONENTS.values())
+
+
+def _log_default(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _show_progress(progress: bool | None) -> bool:
+    return sys.stderr.isatty() if progress is None else bool(progress)
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _json_default(value: Any):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def versions() -> dict[str, str]:
+    """Versions of the package and of the libraries that produce the numbers."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("stresscorr", "numpy", "scipy", "finufft", "lammps", "h5py", "matplotlib"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+# ============================================================================ analysis
+@dataclass
+class AnalysisResult:
+    """Everything measured from an ensemble of samples, on one q grid."""
+
+    qx: np.ndarray
+    qy: np.ndarray
+    spacing: float
+    box: tuple[float, float]
+    n_particles: int
+    n_samples: int
+    mean: np.ndarray
+    stderr: np.ndarray
+    theta: np.ndarray
+    profile: dict[str, np.ndarray]
+    profile_stderr: dict[str, np.ndarray]
+    qcuts: dict[float, tuple[dict[str, np.ndarray], dict[str, np.ndarray]]]
+    force_balance: float
+    force_balance_stderr: float
+    gr_r: np.ndarray
+    gr_g: np.ndarray
+    gr_length: float
+    band: tuple[float, float]
+    n_theta: int
+    ring_half_width: float
+    snapshot: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def to_tree(self) -> dict[str, Any]:
+        return {
+            "grid": {"qx": self.qx, "qy": self.qy, "spacing": self.spacing, "box": np.asarray(self.box)},
+            "maps": {"mean": self.mean, "stderr": self.stderr},
+            "profiles": {
+                "theta": self.theta,
+                "band": np.asarray(self.band),
+                **{n: {"mean": self.profile[n], "stderr": self.profile_stderr[n]} for n in _NAMES},
+            },
+            "qcuts": {
+                f"{r:g}": {n: {"mean": m[n], "stderr": e[n]} for n in _NAMES} for r, (m, e) in self.qcuts.items()
+            },
+            "qcut_values": np.array(sorted(self.qcuts)),
+            "force_balance": {"ratio": self.force_balance, "stderr": self.force_balance_stderr},
+            "pair_distribution": {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length},
+            "snapshot": self.snapshot,
+            "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta},
+            "ring_half_width": self.ring_half_width,
+        }
+
+    @classmethod
+    def from_tree(cls, tree: dict[str, Any]) -> "AnalysisResult":
+        cuts = {}
+        for r in np.atleast_1d(tree["qcut_values"]):
+            node = tree["qcuts"][f"{float(r):g}"]
+            cuts[float(r)] = ({n: node[n]["mean"] for n in _NAMES}, {n: node[n]["stderr"] for n in _NAMES})
+        prof = tree["profiles"]
+        return cls(
+            qx=tree["grid"]["qx"],
+            qy=tree["grid"]["qy"],
+            spacing=float(tree["grid"]["spacing"]),
+            box=tuple(np.asarray(tree["grid"]["box"]).tolist()),
+            n_particles=int(tree["counts"]["n_particles"]),
+            n_samples=int(tree["counts"]["n_samples"]),
+            mean=tree["maps"]["mean"],
+            stderr=tree["maps"]["stderr"],
+            theta=prof["theta"],
+            profile={n: prof[n]["mean"] for n in _NAMES},
+            profile_stderr={n: prof[n]["stderr"] for n in _NAMES},
+            qcuts=cuts,
+            force_balance=float(tree["force_balance"]["ratio"]),
+            force_balance_stderr=float(tree["force_balance"]["stderr"]),
+            gr_r=tree["pair_distribution"]["r"],
+            gr_g=tree["pair_distribution"]["g"],
+            gr_length=float(tree["pair_distribution"]["length"]),
+            band=tuple(np.asarray(prof["band"]).tolist()),
+            n_theta=int(tree["counts"]["n_theta"]),
+            ring_half_width=float(tree["ring_half_width"]),
+            snapshot=tree.get("snapshot", {}),
+        )
+
+
+def _window(option: str, samples_periodic: bool):
+    if option == "auto":
+        return None if samples_periodic else "hann"
+    return None if option == "none" else option
+
+
+def analyze_samples(
+    samples: Iterable[Sample],
+    analysis: dict[str, Any],
+    *,
+    n_total: int | None = None,
+    progress: bool | None = None,
+) -> AnalysisResult:
+    """Run the estimator, profiles, q-cuts, force balance and g(r) over ``samples``.
+
+    ``analysis`` is the ``[analysis]`` table of a :class:`~stresscorr.config.RunConfig`.
+    """
+    from tqdm import tqdm
+
+    from .correlation import StressCorrelation, pair_distribution
+
+    est = None
+    gr_sum = None
+    gr_length = None
+    first = None
+    count = 0
+    bar = tqdm(samples, total=n_total, desc="correlations", unit="sample", disable=not _show_progress(progress), leave=False)
+    for sample in bar:
+        if est is None:
+            first = sample
+            est = StressCorrelation(
+                analysis["n_modes"],
+                eps=analysis["eps"],
+                mean=analysis["mean"],
+                window=_window(analysis["window"], sample.periodic),
+                source=analysis["source"],
+                band=tuple(analysis["q_band"]),
+                n_theta=analysis["n_theta"],
+                rings=tuple(analysis["q_cuts"]),
+                ring_half_width=analysis["q_cut_width"],
+            )
+        est.compute(sample, reset=False)
+        r_max = analysis["gr_rmax"]
+        if sample.periodic:
+            r_max = min(r_max, 0.49 * min(sample.box) / (gr_length or sample.spacing * 1.1))
+        pd = pair_distribution(sample, r_max=r_max, n_bins=250, unit="peak" if gr_length is None else gr_length)
+        if gr_length is None:
+            gr_length = pd.length
+            gr_r = pd.r
+            gr_sum = np.zeros_like(pd.g)
+        gr_sum = gr_sum + pd.g[: gr_sum.size]
+        count += 1
+    if est is None:
+        raise ValueError("no samples to analyse")
+    prof = est.angular_profile()
+    cuts = {float(r): (dict(p.values), dict(p.stderr)) for r, p in est.q_cuts().items()} if est.rings else {}
+    fb = est.force_balance
+    snapshot = {"positions": np.asarray(first.positions)}
+    if first.radii is not None:
+        snapshot["radii"] = np.asarray(first.radii)
+    return AnalysisResult(
+        qx=est.qx,
+        qy=est.qy,
+        spacing=first.spacing,
+        box=first.box,
+        n_particles=first.n_particles,
+        n_samples=est.n_samples,
+        mean=est.mean,
+        stderr=est.stderr,
+        theta=prof.theta,
+        profile=dict(prof.values),
+        profile_stderr=dict(prof.stderr),
+        qcuts=cuts,
+        force_balance=float(fb.value),
+        force_balance_stderr=float(fb.stderr),
+        gr_r=gr_r,
+        gr_g=gr_sum / count,
+        gr_length=float(gr_length),
+        band=tuple(est.band),
+        n_theta=est.n_theta,
+        ring_half_width=est.ring_half_width,
+        snapshot=snapshot,
+    )
+
+
+# ============================================================================ theory
+def _to_map6(C: np.ndarray) -> np.ndarray:
+    return np.stack([C[..., a, b] for a, b in _PAIRS], axis=-1)
+
+
+def _binned(map33: np.ndarray, res: AnalysisResult, qa_range: tuple[float, float]) -> dict[str, np.ndarray]:
+    from .correlation import AngularBinning
+
+    binning = AngularBinning(res.qx, res.qy, res.spacing, qa_range, res.n_theta)
+    values = binning.apply(_to_map6(map33))
+    return {n: values[:, k] for k, n in enumerate(_NAMES)}
+
+
+def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    peak = float(np.nanmax(profile["xxxx"]))
+    if not np.isfinite(peak) or peak <= 0:
+        raise ValueError(f"cannot normalise the angular profile: max C_xxxx(theta) = {peak!r}")
+    return {n: v / peak for n, v in profile.items()}
+
+
+def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str, Any]:
+    """Fit the configured model to the band of the measured maps; R^2 of the normalised profiles.
+
+    The prediction is evaluated on the very q points of the measurement and binned in the
+    same way, so both profiles average the same modes.
+    """
+    from .fitting import compare_profiles, fit_quartic, model_maps
+
+    model = theory["model"]
+    qa = np.hypot(res.qx, res.qy) * res.spacing
+    lo, hi = res.band
+    mask = (qa > lo) & (qa <= hi)
+    stderr = res.stderr
+    if not np.all(np.isfinite(stderr[mask])):
+        # One sample: no scatter. Fall back to equal weights (chi2 then has no absolute meaning).
+        stderr = np.ones_like(res.mean) * np.nanmax(np.abs(res.mean[mask]))
+    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model=model)
+    theory_map = model_maps(fit.coefficients, res.qx, res.qy)
+    theory_profile = _binned(theory_map, res, res.band)
+    # Normalisation: both profiles are divided by the maximum of the *fitted* C_xxxx profile.
+    # The paper divides the data by its own maximum, which is biased upwards by noise (by
+    # 30% with 12 samples of 3600 particles, measured); that R^2 is reported as well.
+    peak = float(np.nanmax(theory_profile["xxxx"]))
+    if not np.isfinite(peak) or peak <= 0:
+        raise ValueError(f"the fitted {model} model has max C_xxxx(theta) = {peak!r}; cannot normalise")
+    measured_norm = {n: v / peak for n, v in res.profile.items()}
+    theory_norm = {n: v / peak for n, v in theory_profile.items()}
+    r2 = compare_profiles(measured_norm, theory_norm)
+    r2_paper = compare_profiles(_normalised(res.profile), _normalised(theory_profile))
+    cuts_theory = {r: _binned(theory_map, res, (max(r - res.ring_half_width, 0.0), r + res.ring_half_width)) for r in res.qcuts}
+    params: dict[str, float] = {}
+    if model == "isotropic":
+        params = {"gY (fitted amplitude)": fit.derived["gY"], "gY stderr": fit.derived_stderr["gY"]}
+    elif model == "square":
+        params = {
+            "C_B/C_A (fitted shape)": fit.derived["C_B_over_C_A"],
+            "C_B/C_A stderr": fit.derived_stderr["C_B_over_C_A"],
+            "g/C_A (fitted amplitude)": fit.derived["g_over_C_A"],
+        }
+    else:
+        params = {k: v for k, v in fit.params.items()}
+    return {
+        "model": model,
+        "fit": fit,
+        "theory_map": theory_map,
+        "theory_profile": theory_profile,
+        "theory_profile_normalised": theory_norm,
+        "measured_profile_normalised": measured_norm,
+        "measured_stderr_normalised": {n: res.profile_stderr[n] / peak for n in _NAMES},
+        "theory_qcuts": cuts_theory,
+        "r2": r2,
+        "r2_mean": float(np.nanmean(list(r2.values()))),
+        "r2_paper_normalisation": r2_paper,
+        "elastic_parameters": params,
+        "chi2_reduced": fit.redchi,
+        "dof": fit.dof,
+    }
+
+
+# ============================================================================ figures
+FIGURES = {
+    "structure": ("pair_distribution.png", "Pair distribution g(r) in units of the nearest-neighbour distance, and a snapshot of the first sample."),
+    "maps": ("correlation_maps.png", "Measured C_ijkl(q_x a, q_y a), ensemble mean, normalised by the maximum of C_xxxx; pinch points at q = 0."),
+    "profiles": ("angular_profiles.png", "Angular profiles over the low-|q| band (points: ensemble mean with standard errors) against elasticity theory (lines)."),
+    "qcuts": ("qcuts.png", "(a) C_xyxy(q) with the rings of the cuts; (b) C_xyxy(theta) at fixed |q| a against theory (dashed)."),
+    "theory_maps": ("theory_maps.png", "The fitted prediction of elasticity theory on the same q grid."),
+}
+
+
+def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, title: str) -> list[Path]:
+    from .plotting import plot_angular_profiles, plot_correlation_maps, plot_pair_distribution, plot_qcuts, save_figure
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    qx_a, qy_a = res.qx * res.spacing, res.qy * res.spacing
+    qmax = min(3.0, float(np.max(np.abs(qx_a))))
+    maps = {n: res.mean[..., a, b] for n, (a, b) in COMPONENTS.items()}
+    circles = sorted(res.qcuts)
+    fig = plot_pair_distribution(
+        res.gr_r, res.gr_g, positions=res.snapshot.get("positions"), radii=res.snapshot.get("radii"),
+        title=f"{title}: structure", snapshot_size=20 * res.spacing,
+    )
+    written += save_figure(fig, fig_dir / "pair_distribution")
+    # One colour scale for data and theory: the fitted theory's maximum of C_xxxx (noise in
+    # single modes would otherwise set the scale and wash the pinch points out).
+    scale = float(np.nanmax(cmp["theory_map"][..., 0, 0]))
+    fig = plot_correlation_maps(qx_a, qy_a, maps, title=f"{title}: measured ({res.n_samples} samples)", qmax=qmax, scale=scale, circles=[res.band[1]])
+    written += save_figure(fig, fig_dir / "correlation_maps")
+    theta_fine = np.linspace(0, 2 * np.pi, 721)
+    from .fitting import model_maps
+
+    fine = model_maps(cmp["fit"].coefficients, np.cos(theta_fine), np.sin(theta_fine))
+    fine_prof = {n: fine[:, a, b] for n, (a, b) in COMPONENTS.items()}
+    peak_binned = float(np.nanmax(cmp["theory_profile"]["xxxx"]))
+    fine_norm = {n: v / peak_binned for n, v in fine_prof.items()}
+    measured = {n: (cmp["measured_profile_normalised"][n], cmp["measured_stderr_normalised"][n]) for n in _NAMES}
+    fig = plot_angular_profiles(
+        res.theta, measured, (theta_fine, fine_norm), r2=cmp["r2"],
+        title=f"{title}: {res.band[0]:g} < |q|a <= {res.band[1]:g}, {res.n_samples} samples",
+    )
+    written += save_figure(fig, fig_dir / "angular_profiles")
+    if res.qcuts:
+        cuts = {}
+        for r, (m, e) in sorted(res.qcuts.items()):
+            peak = float(np.nanmax(m["xyxy"]))
+            cuts[r] = (m["xyxy"] / peak, e["xyxy"] / peak)
+        th = fine_prof["xyxy"] / float(np.nanmax(fine_prof["xyxy"]))
+        fig = plot_qcuts(res.theta, cuts, component="xyxy", theory=(theta_fine, th), map_data=(qx_a, qy_a, maps["xyxy"]), qmax=qmax, title=title)
+        written += save_figure(fig, fig_dir / "qcuts")
+    tmaps = {n: cmp["theory_map"][..., a, b] for n, (a, b) in COMPONENTS.items()}
+    fig = plot_correlation_maps(qx_a, qy_a, tmaps, title=f"{title}: elasticity theory ({cmp['model']}, fitted)", qmax=qmax, scale=scale)
+    written += save_figure(fig, fig_dir / "theory_maps")
+    return written
+
+
+# ============================================================================ driver
+class _Stages:
+    """Per-stage digests in ``DIR/stages.json`` (a stage is reused when its digest matches)."""
+
+    def __init__(self, out_dir: Path):
+        self.path = out_dir / "stages.json"
+        try:
+            self.done = json.loads(self.path.read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            self.done = {}
+
+    def fresh(self, stage: str, digest: str, outputs: Sequence[Path]) -> bool:
+        return self.done.get(stage) == digest and all(p.exists() for p in outputs)
+
+    def mark(self, stage: str, digest: str) -> None:
+        self.done[stage] = digest
+        _write_json(self.path, self.done)
+
+
+def _file_digest(paths: Sequence[Path]) -> list[str]:
+    out = []
+    for p in paths:
+        h = hashlib.sha256()
+        with open(p, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        out.append(h.hexdigest()[:16])
+    return out
+
+
+def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
+    from .io.npz import load_sample
+    from .samples.ensemble import run_ensemble
+
+    sim = config.simulation_config()
+    seeds = config.seeds()
+    result = run_ensemble(sim, seeds, out_dir, workers=config.run["workers"], progress=_show_progress(progress))
+    paths = [Path(p) for p in result.paths]
+    failed = [{"seed": f.seed, "log": str(f.log_path), "error": str(f)} for f in result.failures]
+    if not paths:
+        raise RuntimeError(f"all {len(seeds)} samples failed; first error: {failed[0]['error'] if failed else '?'}")
+    return paths, load_sample, failed, seeds
+
+
+def _data_samples(config: RunConfig):
+    from .io import load_frames
+
+    d = config.data
+    frames = load_frames(d["paths"], format=d["format"], px_to_m=d["px_to_m"], frames=d["frames"])
+    return frames
+
+
+def run_pipeline(
+    config: RunConfig,
+    out_dir: str | Path,
+    *,
+    progress: bool | None = None,
+    log: Callable[[str], None] = _log_default,
+    samples: Sequence[Sample] | None = None,
+) -> dict[str, Any]:
+    """Run every stage; return the summary (also written to ``DIR/summary.json``).
+
+    ``samples`` bypasses the sample stage (analyse these samples instead).
+    """
+    from .results import read_tree, write_tree
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stages = _Stages(out_dir)
+    timings: dict[str, float] = {}
+    failed: list[dict] = []
+    seeds: list[int] = []
+
+    t0 = time.perf_counter()
+    if samples is not None:
+        sample_list = list(samples)
+        inputs_digest = _digest([[s.n_particles, float(np.sum(s.stress))] for s in sample_list])
+        sample_iter, n_total = sample_list, len(sample_list)
+    elif config.run["source"] == "simulation":
+        paths, loader, failed, seeds = _simulated_samples(config, out_dir, progress, log)
+        inputs_digest = _digest(_file_digest(paths))
+        sample_iter, n_total = (loader(p) for p in paths), len(paths)
+        if failed:
+            log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
+    else:
+        frames = _data_samples(config)
+        inputs_digest = _digest([config.data, _file_digest([Path(p) for p in config.data["paths"]])])
+        sample_iter, n_total = iter(frames), len(frames)
+    timings["samples"] = time.perf_counter() - t0
+
+    results_path = out_dir / "results.h5"
+    digest = _digest([config.analysis, inputs_digest])
+    t0 = time.perf_counter()
+    if stages.fresh("correlations", digest, [results_path]):
+        log(f"stresscorr: correlations up to date, reusing {results_path}")
+        res = AnalysisResult.from_tree(read_tree(results_path))
+        reused = True
+    else:
+        res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress)
+        reused = False
+    timings["correlations"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cmp = compare_with_theory(res, config.theory)
+    timings["theory"] = time.perf_counter() - t0
+    if not reused:
+        tree = res.to_tree()
+        tree["theory"] = {
+            "model": cmp["model"],
+            "coefficients": cmp["fit"].coefficients,
+            "maps": cmp["theory_map"],
+            **{n: {"profile": cmp["theory_profile"][n]} for n in _NAMES},
+        }
+        write_tree(results_path, tree, attrs={"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": seeds})
+        stages.mark("correlations", digest)
+
+    t0 = time.perf_counter()
+    fig_dir = out_dir / "figures"
+    fig_digest = _digest([digest, config.theory])
+    fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
+    title = config.run["name"]
+    if not stages.fresh("figures", fig_digest, [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]):
+        make_figures(res, cmp, fig_dir, title=title)
+        stages.mark("figures", fig_digest)
+    else:
+        log("stresscorr: figures up to date")
+    timings["figures"] = time.perf_counter() - t0
+
+    system = config.simulation.get("system", "triangular") if config.run["source"] == "simulation" and samples is None else config.run["name"]
+    summary = {
+        "system": system,
+        "name": config.run["name"],
+        "n_particles": res.n_particles,
+        "n_samples": res.n_samples,
+        "n_failed": len(failed),
+        "failed_samples": failed,
+        "force_balance_ratio": res.force_balance,
+        "force_balance_stderr": res.force_balance_stderr,
+        "force_balance_reference": 0.5,
+        "theory_model": cmp["model"],
+        "theory_r2": cmp["r2"],
+        "theory_r2_mean": cmp["r2_mean"],
+        "theory_r2_paper_normalisation": cmp["r2_paper_normalisation"],
+        "theory_chi2_reduced": cmp["chi2_reduced"],
+        "theory_dof": cmp["dof"],
+        "elastic_parameters": cmp["elastic_parameters"],
+        "elastic_parameters_origin": "fitted to the measured maps in the band",
+        "q_band": list(res.band),
+        "spacing": res.spacing,
+        "box": list(res.box),
+        "stresscorr_version": versions()["stresscorr"],
+        "versions": versions(),
+        "config": config.to_dict(),
+        "seeds": seeds,
+        "timings": timings,
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+    t0 = time.perf_counter()
+    from .report import write_report
+
+    timings["report"] = 0.0
+    _write_json(out_dir / "summary.json", summary)
+    write_report(out_dir, summary, {k: v for k, v in FIGURES.items()})
+    timings["report"] = time.perf_counter() - t0
+    _write_json(out_dir / "summary.json", summary)
+    return summary

@@ -1,0 +1,96 @@
+"""The pipeline on synthetic samples with a known answer (no simulation)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from stresscorr import Sample
+from stresscorr.config import parse_config
+from stresscorr.pipeline import run_pipeline
+from stresscorr.results import read_tree
+from stresscorr.theory import ElasticTensor
+
+SUMMARY_KEYS = {"system", "n_particles", "n_samples", "force_balance_ratio", "theory_r2", "theory_r2_mean",
+                "elastic_parameters", "stresscorr_version", "config", "seeds", "timings"}
+
+
+def airy_samples(tensor, L=48, n=4, g=1.0, seed=0, jitter=0.0):
+    """Gaussian transverse stress fields with C = g A A / (A.S.A), sampled on an L x L grid (a = 1)."""
+    rng = np.random.default_rng(seed)
+    q = 2 * np.pi * np.fft.fftfreq(L)
+    qx, qy = np.meshgrid(q, q, indexing="ij")
+    A = np.stack([qy**2, qx**2, -qx * qy])
+    D = np.einsum("iab,ij,jab->ab", A, tensor.compliance("voigt"), A)
+    D[0, 0] = np.inf
+    x, y = np.meshgrid(np.arange(L) + 0.5, np.arange(L) + 0.5, indexing="ij")
+    out = []
+    for _ in range(n):
+        psi = np.fft.fft2(rng.normal(size=(L, L))) * np.sqrt(g / D)
+        stress = np.stack([np.fft.ifft2(A[k] * psi).real for k in range(3)], axis=-1) - 50.0 * np.array([1, 1, 0])
+        pos = np.stack([x.ravel(), y.ravel()], axis=1) + jitter * rng.normal(size=(L * L, 2))
+        out.append(Sample(np.mod(pos, L), stress.reshape(-1, 3), (L, L)))
+    return out
+
+
+def config(**theory):
+    return parse_config({"run": {"name": "synthetic", "source": "data"}, "data": {"paths": ["x"]},
+                         "analysis": {"n_modes": 48, "q_cuts": [0.5, 1.0, 2.0]}, "theory": theory})
+
+
+def test_isotropic_synthetic_recovers_theory(tmp_path):
+    K, mu, g = 2.0, 1.0, 0.3
+    samples = airy_samples(ElasticTensor.isotropic(K, mu), g=g, n=12)
+    summary = run_pipeline(config(model="isotropic"), tmp_path, samples=samples, progress=False, log=lambda m: None)
+    assert SUMMARY_KEYS <= set(summary)
+    assert set(summary["theory_r2"]) == {"xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy"}
+    # 12 samples, ~5 modes per angular bin: R^2 is limited by statistics, not by the model.
+    assert summary["theory_r2_mean"] > 0.9
+    assert 1.0 < summary["theory_chi2_reduced"] < 3.0  # 2.3 measured for 12 exact samples (see FitResult)
+    assert summary["force_balance_ratio"] < 1e-6
+    gY = g * 4 * K * mu / (K + mu)
+    fitted = summary["elastic_parameters"]["gY (fitted amplitude)"]
+    err = summary["elastic_parameters"]["gY stderr"]
+    assert abs(fitted - gY) < 4 * err and err < 0.1 * gY
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk["theory_r2"] == summary["theory_r2"]
+    for name in ("pair_distribution", "correlation_maps", "angular_profiles", "qcuts", "theory_maps"):
+        assert (tmp_path / "figures" / f"{name}.png").stat().st_size > 5000
+        assert (tmp_path / "figures" / f"{name}.pdf").exists()
+    html = (tmp_path / "report.html").read_text()
+    assert "data:image/png;base64," in html and "Force balance" in html
+    tree = read_tree(tmp_path / "results.h5")
+    assert tree["maps"]["mean"].shape == (48, 48, 3, 3)
+    assert tree["config"]["analysis"]["n_modes"] == 48
+
+
+def test_rerun_reuses_stages(tmp_path):
+    samples = airy_samples(ElasticTensor.isotropic(2.0, 1.0), n=2)
+    messages = []
+    run_pipeline(config(), tmp_path, samples=samples, progress=False, log=messages.append)
+    mtime = (tmp_path / "results.h5").stat().st_mtime_ns
+    run_pipeline(config(), tmp_path, samples=samples, progress=False, log=messages.append)
+    assert (tmp_path / "results.h5").stat().st_mtime_ns == mtime
+    assert any("reusing" in m for m in messages) and any("figures up to date" in m for m in messages)
+
+
+def test_square_synthetic_fits_shape(tmp_path):
+    K, mu_p, mu_s = 2.0, 1.0, 0.3
+    samples = airy_samples(ElasticTensor.square(K, mu_p, mu_s), n=6, seed=3)
+    s = run_pipeline(config(model="square"), tmp_path, samples=samples, progress=False, log=lambda m: None)
+    C_A = (K + mu_p) / (4 * K * mu_p)
+    C_B = 1 / mu_s - 1 / mu_p
+    p = s["elastic_parameters"]
+    assert abs(p["C_B/C_A (fitted shape)"] - C_B / C_A) < 4 * p["C_B/C_A stderr"]
+    assert s["theory_r2_mean"] > 0.9
+
+
+def test_white_noise_is_flagged_unbalanced(tmp_path):
+    rng = np.random.default_rng(5)
+    L = 48
+    x, y = np.meshgrid(np.arange(L) + 0.5, np.arange(L) + 0.5, indexing="ij")
+    pos = np.stack([x.ravel(), y.ravel()], axis=1)
+    samples = [Sample(pos, rng.normal(size=(L * L, 3)), (L, L)) for _ in range(3)]
+    s = run_pipeline(config(), tmp_path, samples=samples, progress=False, log=lambda m: None)
+    assert s["force_balance_ratio"] == pytest.approx(0.5, abs=0.05)
+    assert s["theory_r2_mean"] < 0.5
