@@ -34,7 +34,7 @@ def dedupe_contacts(
         The numbers a copy must repeat: a copy listed as ``(j, i)`` must carry
         ``reversed_sign * values`` (+1 for PeGS ``(ft, fn)``, whose contact frame is
         symmetric; -1 for a force vector on the first particle), one listed again as
-        ``(i, j)`` the same values. Copies agree within ``rtol`` (relative to the
+        ``(i, j)`` the same values. Wall contacts (``j = -1``) are all kept. Copies agree within ``rtol`` (relative to the
         larger of the two, plus ``1e-12`` of the largest value in the frame).
     lines : ndarray of int
         Line of each row, for the error.
@@ -51,7 +51,8 @@ def dedupe_contacts(
     if m == 0:
         return keep, 0
     lo = np.where(j < 0, i, np.minimum(i, j))
-    hi = np.where(j < 0, -1, np.maximum(i, j))
+    # wall rows are never merged: a particle may touch two walls (a corner)
+    hi = np.where(j < 0, -1 - np.arange(m), np.maximum(i, j))
     _, first, inverse, counts = np.unique(
         np.column_stack([lo, hi]), axis=0, return_index=True, return_inverse=True, return_counts=True
     )

@@ -56,7 +56,7 @@ class Table:
         bad = col != np.round(col)
         if np.any(bad):
             k = int(np.argmax(bad))
-            raise DataFormatError(self.path, int(self.lines[k]), f"{name} must be an integer, got {col[k]!r}")
+            raise DataFormatError(self.path, int(self.lines[k]), f"{name} must be an integer, got {float(col[k])!r}")
         return col.astype(np.int64)
 
     def error(self, row: int, message: str) -> DataFormatError:

@@ -16,12 +16,20 @@ Stress
 Contacts (``dump local``; optional)
     ``compute pa all property/local patom1 patom2`` and ``compute pf all pair/local fx
     fy`` dumped together: by default the first four ``ITEM: ENTRIES`` columns are
-    ``id1, id2, fx, fy`` (``contact_columns`` names them otherwise), the force on
-    ``id1`` by ``id2``. The contact point is on the line of centres (minimum image),
+    ``id1, id2, fx, fy``, the force on ``id1`` by ``id2``; when the header has exactly
+    six columns the last two are added to it as a tangential force ``tx, ty``
+    (``contact_columns`` names 4 or 6 columns explicitly). Measured with LAMMPS
+    2025.7.22: for ``pair_style granular`` the ``fx fy`` of ``pair/local`` are the
+    *normal* force only, and ``p1 p2`` are the tangential force on ``id1``, so dump
+    ``c_pa[1] c_pa[2] c_pf[1] c_pf[2] c_pf[3] c_pf[4]`` of ``pair/local fx fy p1 p2``. The contact point is on the line of centres (minimum image),
     splitting the distance in the ratio of the radii (needs the ``radius`` column). A
     pair listed twice (``newton off`` across processors) must repeat the force with
     the opposite sign when its ids are swapped; one copy is kept. When the atom dump has
     no stress columns the stress is computed from these contacts.
+LAMMPS' own xy
+    ``stress/atom`` tallies ``xy = sum r_x f_y``, *not* symmetrised: with tangential
+    forces it differs from the symmetric stress of :mod:`stresscorr.stress` by half the
+    contact torque on the particle (zero only in torque balance). xx and yy agree.
 Box
     ``ITEM: BOX BOUNDS`` (orthogonal boxes only); ``pp`` in x and y means periodic,
     ``f``/``s``/``m`` in both means a bounded domain; the z bounds are ignored.
@@ -155,8 +163,9 @@ class LammpsDumpReader(FrameReader):
         docstring).
     area : str, optional
         Name of a per-atom area column; default box area / N.
-    contact_columns : (str, str, str, str), optional
-        Names of the id1, id2, fx, fy columns of the local dump (default: the first four).
+    contact_columns : sequence of 4 or 6 str, optional
+        Names of the id1, id2, fx, fy [, tx, ty] columns of the local dump (default:
+        the first four, or all six when the header has exactly six).
     duplicate_rtol : float
         Tolerance for the two copies of a contact to agree.
     """
@@ -250,9 +259,14 @@ class LammpsDumpReader(FrameReader):
                 raise DataFormatError(name, None, f"no contact entries for timestep {fr.timestep} of {self.files[0]}")
             lf = local[fr.timestep]
             t = lf.table
-            names = tuple(columns) if columns is not None else t.names[:4]
-            if len(names) != 4 or any(not t.has(c) for c in names):
-                raise DataFormatError(name, lf.line, f"contact columns {names} (id1, id2, fx, fy) not all in {list(t.names)}")
+            if columns is not None:
+                names = tuple(columns)
+            else:
+                names = t.names if len(t.names) == 6 else t.names[:4]
+            if len(names) not in (4, 6) or any(not t.has(c) for c in names):
+                raise DataFormatError(
+                    name, lf.line, f"contact columns {names} (id1, id2, fx, fy[, tx, ty]) not all in {list(t.names)}"
+                )
             atoms = self._atoms[k]
             ids = atoms["ids"]
             pair_ids = np.column_stack([t.int_column(names[0]), t.int_column(names[1])])
@@ -265,6 +279,8 @@ class LammpsDumpReader(FrameReader):
             if np.any(i == j):
                 raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
             force = np.column_stack([t.column(names[2]), t.column(names[3])])
+            if len(names) == 6:
+                force = force + np.column_stack([t.column(names[4]), t.column(names[5])])
             keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy"), reversed_sign=-1.0, rtol=rtol)
             i, j, force = i[keep], j[keep], force[keep]
             if atoms["radii"] is None:

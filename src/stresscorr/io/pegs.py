@@ -19,7 +19,8 @@ Conventions chosen here (see also :mod:`stresscorr.stress`)
       the stresses). Contacts listed only once are kept as they are.
     * Wall contacts: rows whose ``id1`` or ``id2`` is in ``wall_ids`` (none by default;
       the annulus data list no wall contacts). The normal points from the particle to
-      the nearest wall of the domain.
+      the nearest wall of the domain. Wall rows are never merged as copies (a particle
+      may touch two walls), so a file must list each wall contact once.
     * Contact point: on the line of centres, splitting the centre distance in the ratio
       of the radii (``contact_point="ratio"``): measured radii of these data are ~10%
       small (touching centres are 1.107 (r_i + r_j) apart), and the ratio keeps one
