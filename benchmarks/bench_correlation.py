@@ -8,8 +8,9 @@ Prints, for N = 22,400 particles and M = 128, 256 modes, over ``--samples`` samp
 * the speedup over a plain numpy direct sum, timed on a subset of modes in the same run and
   extrapolated linearly to all M^2 modes (target >= 1000x);
 then a scaling series in N, and the peak memory at N = 1e6, M = 512 (target <= 300 MB),
-measured in a fresh subprocess as its ``ru_maxrss`` (the whole process: interpreter,
-libraries, the sample's own arrays and finufft's C allocations) next to the same
+measured in a fresh subprocess as its peak resident set ``VmHWM`` from /proc (the whole
+process: interpreter, libraries, the sample's own arrays and finufft's C allocations; not
+``ru_maxrss``, which Linux carries over from the parent through fork + exec) next to the same
 subprocess's RSS just before the compute, and tracemalloc's peak of the Python/numpy
 allocations during the compute.
 
@@ -84,19 +85,20 @@ opts = json.loads(sys.argv[3])
 rng = np.random.default_rng(0)
 side = np.sqrt(n)
 s = Sample(rng.uniform(0, side, (n, 2)), rng.standard_normal((n, 3)), (side, side))
-def rss_mb():
+def status_mb(key):
     with open("/proc/self/status") as f:
         for line in f:
-            if line.startswith("VmRSS"):
+            if line.startswith(key):
                 return int(line.split()[1]) / 1024
-before = rss_mb()
+before = status_mb("VmRSS")
 tracemalloc.start()
 est = StressCorrelation(m, eps=1e-9, finufft_opts=opts)
 est.compute(s)
 est.compute(s, reset=False)
 _, peak = tracemalloc.get_traced_memory()
 tracemalloc.stop()
-print(json.dumps({"rss_before_mb": before, "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+print(json.dumps({"rss_before_mb": before, "hwm_mb": status_mb("VmHWM"),
+                  "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "tracemalloc_peak_mb": peak / 2**20}))
 """
 
@@ -143,7 +145,7 @@ def main() -> None:
     n_mem, m_mem = (100_000, 256) if args.quick else (1_000_000, 512)
     mem = measure_memory(n_mem, m_mem, opts)
     print(
-        f"\npeak memory at N = {n_mem:,d}, M = {m_mem} (fresh subprocess): ru_maxrss = {mem['maxrss_mb']:.0f} MB "
+        f"\npeak memory at N = {n_mem:,d}, M = {m_mem} (fresh subprocess): VmHWM = {mem['hwm_mb']:.0f} MB "
         f"(RSS before the compute, with the sample loaded: {mem['rss_before_mb']:.0f} MB; "
         f"tracemalloc peak during compute: {mem['tracemalloc_peak_mb']:.0f} MB)"
     )

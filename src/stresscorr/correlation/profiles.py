@@ -50,7 +50,7 @@ import numpy as np
 
 from ..theory.notation import COMPONENTS
 
-__all__ = ["AngularBinning", "AngularProfile", "ForceBalance", "force_balance_sums"]
+__all__ = ["NAMES", "AngularBinning", "AngularProfile", "ForceBalance", "force_balance_sums", "theta_centres"]
 
 #: Names of the six stored components, in storage order.
 NAMES: tuple[str, ...] = tuple(COMPONENTS)
@@ -140,7 +140,16 @@ class AngularProfile:
         return self.values[name]
 
     @classmethod
-    def from_arrays(cls, theta, mean6, stderr6, counts, qa_range, n_samples) -> "AngularProfile":
+    def from_arrays(
+        cls,
+        theta: np.ndarray,
+        mean6: np.ndarray,
+        stderr6: np.ndarray,
+        counts: np.ndarray,
+        qa_range: tuple[float, float],
+        n_samples: int,
+    ) -> "AngularProfile":
+        """Build from ``(n_theta, 6)`` arrays in the storage order of :data:`NAMES`."""
         return cls(
             theta=theta,
             values={n: mean6[:, k].copy() for k, n in enumerate(NAMES)},
