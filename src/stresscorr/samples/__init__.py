@@ -1,1 +1,38 @@
-"""Sample preparation (lattices, packings) and LAMMPS simulation."""
+"""Sample preparation (lattices, packings) and LAMMPS simulation.
+
+* :class:`SimulationConfig` (:mod:`.config`): every parameter of a sample, validated.
+* :mod:`.lattices`, :mod:`.packings`: triangular and square crystals with quenched disorder,
+  jammed bidisperse amorphous packings (:class:`Packing`).
+* :mod:`.lammps_input`: the LAMMPS script as a list of strings, and the data file.
+* :func:`run_sample` (:mod:`.driver`): one sample in a child LAMMPS process -> :class:`~stresscorr.Sample`.
+* :func:`run_ensemble` (:mod:`.ensemble`): independent samples, resumable, local or Dask.
+"""
+
+from .config import SYSTEMS, SimulationConfig
+from .driver import run_sample
+from .ensemble import EnsembleResult, FailedSample, derive_seeds, load_ensemble, parse_selection, run_ensemble
+from .errors import SimulationError
+from .lammps_input import build_lammps_input, write_data_file
+from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
+from .packings import amorphous_packing, build_packing
+
+__all__ = [
+    "SYSTEMS",
+    "EnsembleResult",
+    "FailedSample",
+    "Packing",
+    "SimulationConfig",
+    "SimulationError",
+    "amorphous_packing",
+    "apply_disorder",
+    "build_lammps_input",
+    "build_packing",
+    "derive_seeds",
+    "load_ensemble",
+    "parse_selection",
+    "run_ensemble",
+    "run_sample",
+    "square_lattice",
+    "triangular_lattice",
+    "write_data_file",
+]

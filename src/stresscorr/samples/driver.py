@@ -5,7 +5,7 @@
 1. draw the packing from ``numpy.random.default_rng(SeedSequence(seed))``
    (:func:`~stresscorr.samples.packings.build_packing`), check the box, write ``sample.data``
    and ``in.lammps`` (:mod:`~stresscorr.samples.lammps_input`) into ``workdir``;
-2. run ``python -m stresscorr.samples.runner workdir`` in a child process (under ``mpiexec -n
+2. run ``python .../stresscorr/samples/runner.py workdir`` in a child process (under ``mpiexec -n
    n_mpi`` when ``n_mpi > 1``), so that a LAMMPS crash cannot take the caller down;
 3. read ``final.dump`` and ``contacts.dump``.
 
@@ -43,6 +43,7 @@ from .lammps_input import (
 )
 from .lattices import Packing
 from .packings import build_packing
+from . import runner
 from .runner import INPUT_FILE, LOG_FILE, STATUS_FILE
 
 __all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_sample", "sample_rng"]
@@ -101,7 +102,8 @@ def _classify(message: str) -> str:
 
 
 def _run_child(config: SimulationConfig, seed: int, workdir: Path, timeout: float | None) -> dict:
-    cmd = [sys.executable, "-m", "stresscorr.samples.runner", str(workdir)]
+    # run runner.py as a script: importing the package would cost ~0.3 s of start-up per sample
+    cmd = [sys.executable, str(Path(runner.__file__).resolve()), str(workdir)]
     if config.n_mpi > 1:
         mpiexec = shutil.which("mpiexec", path=str(Path(sys.prefix) / "bin")) or shutil.which("mpiexec")
         if mpiexec is None:

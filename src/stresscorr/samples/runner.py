@@ -1,6 +1,7 @@
 """Run one LAMMPS input in *this* process: the body of a sample's child process.
 
-``python -m stresscorr.samples.runner WORKDIR`` (optionally under ``mpiexec -n K``) runs
+``python path/to/runner.py WORKDIR`` (optionally under ``mpiexec -n K``; the module imports
+nothing from the package, so the child starts as fast as a bare ``lmp``) runs
 ``WORKDIR/in.lammps`` with the ``lammps`` Python module, logging to ``WORKDIR/log.lammps``,
 and writes ``WORKDIR/status.json`` (rank 0): ``{"ok": true, "ke": ..., "atoms": ...,
 "wall_s": ...}`` or ``{"ok": false, "error": "<LAMMPS message>"}``. The parent
@@ -91,7 +92,7 @@ def _one_line(message: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print("usage: python -m stresscorr.samples.runner WORKDIR", file=sys.stderr)
+        print("usage: python runner.py WORKDIR", file=sys.stderr)
         return 2
     return 0 if run_input(args[0])["ok"] else 1
 
