@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stresscorr import Sample
 from stresscorr.domains import (
     Annulus,
     Disc,
@@ -15,7 +16,11 @@ from stresscorr.domains import (
     fit_annulus,
     fit_circle,
     interior_mask,
+    select_crystalline,
+    select_interior,
+    subset,
 )
+from stresscorr.stress import contacts_from_forces
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "rigidlibrary-annulus10"
 
@@ -215,3 +220,55 @@ class TestBondOrder:
             bond_orientational_order(np.zeros((5, 2)), cutoff=-1)
         with pytest.raises(ValueError, match=r"threshold must be in \[0, 1\], got 2"):
             crystalline_mask(np.zeros((5, 2)), threshold=2)
+
+
+def small_sample():
+    x = np.array([[1.0, 2.0], [3.0, 2.0], [5.0, 2.0], [7.0, 2.0]])
+    r = np.ones(4)
+    c = contacts_from_forces([0, 1, 2, 3], [1, 2, 3, -1], [1.0, 2.0, 3.0, 4.0], [0, 0, 0, 0], x, r,
+                             wall_normals=np.tile([1.0, 0.0], (4, 1)))
+    return Sample(x, np.arange(12.0).reshape(4, 3), (8.0, 4.0), radii=r, contacts=c, periodic=False,
+                  metadata={"ids": [10, 11, 12, 13], "edge_flags": [1, 0, 0, 1], "files": ["a", "b", "c", "d"],
+                            "domain": Rectangle(0, 0, 8, 4).describe()})
+
+
+class TestSubsets:
+    def test_subset_reindexes_contacts_and_metadata(self):
+        s = subset(small_sample(), np.array([False, True, True, True]), reason="test")
+        assert s.metadata["ids"] == [11, 12, 13]
+        assert s.metadata["files"] == ["a", "b", "c", "d"]
+        assert s.metadata["selections"] == [{"reason": "test", "kept": 3, "of": 4}]
+        np.testing.assert_array_equal(s.stress, np.arange(3.0, 12.0).reshape(3, 3))
+        # contact 0-1 dropped (0 removed); 1-2, 2-3 and the wall contact of 3 kept
+        np.testing.assert_array_equal(s.contacts.i, [0, 1, 2])
+        np.testing.assert_array_equal(s.contacts.j, [1, 2, -1])
+        np.testing.assert_allclose(s.contacts.force[:, 0], [-2.0, -3.0, -4.0])
+
+    def test_select_interior_uses_metadata(self):
+        s = select_interior(small_sample())
+        assert s.metadata["ids"] == [11, 12]
+        s = select_interior(small_sample(), exclude_flagged=False, margin=0.0)
+        assert s.metadata["ids"] == [10, 11, 12, 13]  # discs touch but do not cross the walls
+        s = select_interior(small_sample(), exclude_flagged=False, margin=0.5)
+        assert s.metadata["ids"] == [11, 12]
+
+    def test_select_crystalline(self):
+        x = triangular_lattice(10, 10)
+        rng = np.random.default_rng(8)
+        gas = rng.uniform(0, 8, (80, 2)) + [12.0, 0.0]
+        pos = np.concatenate([x, gas])
+        sample = Sample(pos - pos.min(0), np.zeros((len(pos), 3)), tuple(np.ptp(pos, axis=0) + 1e-9), periodic=False)
+        kept = select_crystalline(sample, threshold=0.9)
+        assert 40 < kept.n_particles < 100 + 5
+        assert kept.metadata["selections"][0]["reason"] == "|psi_6| >= 0.9"
+
+    def test_errors(self):
+        with pytest.raises(ValueError, match="removes every particle"):
+            subset(small_sample(), np.zeros(4, bool), reason="nothing")
+        with pytest.raises(ValueError, match=r"boolean array of shape \(4,\), got int64 \(4,\)"):
+            subset(small_sample(), np.zeros(4, int))
+        bare = Sample(np.zeros((3, 2)), np.zeros((3, 3)), (1.0, 1.0))
+        with pytest.raises(ValueError, match=r"no metadata\['domain'\]; pass domain="):
+            select_interior(bare)
+        with pytest.raises(ValueError, match="a periodic sample needs a neighbour cutoff"):
+            select_crystalline(bare)

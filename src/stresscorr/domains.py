@@ -28,6 +28,8 @@ from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 from scipy.spatial import Delaunay, cKDTree
 
+from .sample import Contacts, Sample
+
 __all__ = [
     "Annulus",
     "AnnulusFit",
@@ -41,6 +43,9 @@ __all__ = [
     "fit_annulus",
     "fit_circle",
     "interior_mask",
+    "select_crystalline",
+    "select_interior",
+    "subset",
 ]
 
 
@@ -624,3 +629,84 @@ def crystalline_mask(
     if not (0 <= threshold <= 1):
         raise ValueError(f"threshold must be in [0, 1], got {threshold!r}")
     return np.abs(bond_orientational_order(positions, k=k, cutoff=cutoff, box=box)) >= threshold
+
+
+# ---------------------------------------------------------------------------- samples
+
+
+def subset(sample: Sample, keep: ArrayLike, *, reason: str = "") -> Sample:
+    """A new sample with the particles where ``keep`` is true.
+
+    Unlike :meth:`Sample.select`, contacts are kept (re-indexed) when both of their
+    particles are kept (wall contacts when their particle is), and per-particle lists in
+    the metadata (any list of length N, e.g. ``ids``, ``edge_flags``) are filtered too;
+    ``metadata["selections"]`` records ``reason`` and the counts. Stresses are not
+    recomputed: a kept particle keeps the stress of all its contacts.
+    """
+    if not isinstance(sample, Sample):
+        raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+    keep = np.asarray(keep)
+    if keep.dtype != bool or keep.shape != (sample.n_particles,):
+        raise ValueError(f"keep must be a boolean array of shape ({sample.n_particles},), got {keep.dtype} {keep.shape}")
+    if not keep.any():
+        raise ValueError(f"the selection ({reason or 'keep'}) removes every particle")
+    n = sample.n_particles
+    contacts = None
+    if sample.contacts is not None:
+        c = sample.contacts
+        new_index = np.cumsum(keep) - 1
+        ok = keep[c.i] & ((c.j < 0) | keep[np.maximum(c.j, 0)])
+        j = np.where(c.j[ok] < 0, -1, new_index[np.maximum(c.j[ok], 0)])
+        contacts = Contacts(new_index[c.i[ok]], j, c.force[ok], c.branch_i[ok], c.branch_j[ok])
+    metadata = {}
+    for key, value in sample.metadata.items():
+        if isinstance(value, (list, np.ndarray)) and len(value) == n and key != "files":
+            value = [v for v, k in zip(value, keep) if k] if isinstance(value, list) else np.asarray(value)[keep]
+        metadata[key] = value
+    metadata["selections"] = list(sample.metadata.get("selections", [])) + [
+        {"reason": reason, "kept": int(keep.sum()), "of": n}
+    ]
+    return Sample(
+        sample.positions[keep], sample.stress[keep], sample.box, areas=sample.areas[keep],
+        radii=None if sample.radii is None else sample.radii[keep], contacts=contacts,
+        periodic=sample.periodic, origin=sample.origin, metadata=metadata,
+    )
+
+
+def select_interior(
+    sample: Sample,
+    *,
+    margin: float = 0.0,
+    domain: Domain | None = None,
+    exclude_flagged: bool = True,
+) -> Sample:
+    """The particles away from the walls of a bounded sample (:func:`interior_mask`).
+
+    ``domain`` defaults to ``sample.metadata["domain"]`` (set by the readers of bounded
+    data); the particle radii are subtracted when known; particles whose
+    ``metadata["edge_flags"]`` is non-zero (touching a wall) are dropped when
+    ``exclude_flagged``.
+    """
+    if domain is None:
+        description = sample.metadata.get("domain")
+        if description is None:
+            raise ValueError("the sample has no metadata['domain']; pass domain=...")
+        domain = domain_from_description(description)
+    flags = sample.metadata.get("edge_flags") if exclude_flagged else None
+    keep = interior_mask(sample.positions, domain, margin=margin, radii=sample.radii, edge_flags=flags)
+    return subset(sample, keep, reason=f"interior (margin {margin:g}{', edge flags' if flags is not None else ''})")
+
+
+def select_crystalline(
+    sample: Sample,
+    *,
+    threshold: float = 0.7,
+    k: int = 6,
+    cutoff: float | None = None,
+) -> Sample:
+    """The particles of well-crystallised regions (:func:`crystalline_mask`)."""
+    box = sample.box if (sample.periodic and cutoff is not None) else None
+    if sample.periodic and cutoff is None:
+        raise ValueError("a periodic sample needs a neighbour cutoff for psi_k (Delaunay is for bounded samples)")
+    keep = crystalline_mask(sample.positions - np.asarray(sample.origin), threshold=threshold, k=k, cutoff=cutoff, box=box)
+    return subset(sample, keep, reason=f"|psi_{k}| >= {threshold:g}")

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stresscorr.domains import Rectangle, domain_from_description
+from stresscorr.domains import Rectangle, domain_from_description, select_interior
 from stresscorr.io.errors import DataFormatError
 from stresscorr.io.pegs import RIGIDLIBRARY_PX_TO_M, PegsReader, read_pegs
 from stresscorr.stress import contact_virial, force_imbalance, net_forces
@@ -181,3 +181,13 @@ class TestRealAnnulus:
         assert 0.55 < net[interior].mean() / mean_force < 0.75
         ratio = force_imbalance(s.n_particles, s.contacts)
         assert np.nanmedian(ratio[interior]) > 0.5
+
+    def test_interior_selection(self, annulus):
+        s = annulus[0]
+        flags = np.array(s.metadata["edge_flags"])
+        inner = select_interior(s)
+        assert inner.n_particles <= int((flags == 0).sum())
+        assert set(inner.metadata["edge_flags"]) == {0}
+        assert len(inner.metadata["ids"]) == inner.n_particles
+        deeper = select_interior(s, margin=2 * float(np.median(s.radii)))
+        assert 0.6 * inner.n_particles < deeper.n_particles < inner.n_particles
