@@ -96,24 +96,166 @@ def _add_theory_parser(sub) -> None:
     p.set_defaults(func=_cmd_theory)
 
 
-# ---------------------------------------------------------------------- demo
-def _cmd_demo(args: argparse.Namespace) -> int:
+# ---------------------------------------------------------------------- run / demo
+def _print_summary(summary: dict, out: Path) -> None:
+    r2 = summary["theory_r2"]
+    print(f"{summary['system']}: {summary['n_particles']} particles, {summary['n_samples']} samples"
+          + (f" ({summary['n_failed']} failed)" if summary.get("n_failed") else ""))
+    print("R^2 vs theory (" + summary["theory_model"] + "): " + ", ".join(f"{k} {v:.3f}" for k, v in r2.items())
+          + f"; mean {summary['theory_r2_mean']:.3f}")
+    print(f"force-balance ratio {summary['force_balance_ratio']:.3g} (0 balanced, 0.5 random)")
+    for k, v in summary.get("elastic_parameters", {}).items():
+        print(f"  {k}: {v:.6g}")
+    print(f"wrote {out / 'summary.json'}, {out / 'results.h5'}, {out / 'report.html'}, {out / 'figures'}/")
+
+
+def _load_run_config(args: argparse.Namespace):
+    from .config import load_config, load_preset
+
+    if args.preset and args.config:
+        raise CLIError("give a CONFIG file or --preset, not both")
+    if args.preset:
+        return load_preset(args.preset)
+    if not args.config:
+        raise CLIError("give a CONFIG file or --preset NAME (see 'stresscorr presets')")
+    return load_config(args.config)
+
+
+def _override_workers(config, workers):
+    if workers is None:
+        return config
+    if workers < 1:
+        raise CLIError(f"--workers must be >= 1 (got {workers})")
+    config.run["workers"] = workers
+    return config
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .pipeline import run_pipeline
+
+    config = _override_workers(_load_run_config(args), args.workers)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for lattice, params in (("isotropic", ["--K", "2", "--mu", "1"]), ("square", ["--K", "2", "--mu-p", "1", "--mu-s", "0.3"])):
-        ns = build_parser().parse_args(["theory", "--lattice", lattice, *params, "--out", str(out / f"theory_{lattice}.png")])
-        _cmd_theory(ns)
+    summary = run_pipeline(config, out, progress=None)
+    _print_summary(summary, out)
     return 0
 
 
-def _add_demo_parser(sub) -> None:
-    p = sub.add_parser("demo", help="the main job on a small built-in default")
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .config import load_preset
+    from .pipeline import run_pipeline
+
+    config = _override_workers(load_preset("demo"), args.workers)
+    out = Path(args.out)
+    summary = run_pipeline(config, out, progress=None)
+    _print_summary(summary, out)
+    return 0
+
+
+def _cmd_presets(args: argparse.Namespace) -> int:
+    from .config import list_presets
+
+    for name, text in list_presets().items():
+        print(f"{name:20s} {text}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .samples.ensemble import run_ensemble
+
+    config = _override_workers(_load_run_config(args), args.workers)
+    sim = config.simulation_config()
+    result = run_ensemble(
+        sim, config.seeds(), Path(args.out), select=args.samples, workers=config.run["workers"],
+        executor=args.executor, scheduler_address=args.scheduler, progress=_tty(),
+    )
+    return 0 if result.ok else 1
+
+
+def _tty() -> bool:
+    return sys.stderr.isatty()
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from .config import load_config, parse_config
+    from .pipeline import run_pipeline
+
+    if args.config:
+        base = load_config(args.config).to_dict()
+    else:
+        base = {}
+    base.setdefault("run", {})
+    base["run"].update({"name": args.name or Path(args.inputs[0]).parent.name or "data", "source": "data"})
+    base.pop("simulation", None)
+    base["data"] = {**base.get("data", {}), "format": args.format, "paths": [str(Path(p).resolve()) for p in args.inputs]}
+    if args.px_to_m is not None:
+        base["data"]["px_to_m"] = args.px_to_m
+    if args.model:
+        base.setdefault("theory", {})["model"] = args.model
+    config = parse_config(base, source=args.config or "command line")
+    out = Path(args.out)
+    if args.format == "npz":
+        from .io.npz import load_sample
+
+        samples = [load_sample(p) for p in args.inputs]
+        summary = run_pipeline(config, out, samples=samples, progress=None)
+    else:
+        summary = run_pipeline(config, out, progress=None)
+    _print_summary(summary, out)
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .pipeline import report_from_directory
+
+    out = Path(args.dir)
+    summary = report_from_directory(out)
+    _print_summary(summary, out)
+    return 0
+
+
+def _add_run_parsers(sub) -> None:
+    p = sub.add_parser("run", help="the main job: simulate (or read) -> correlations -> theory -> figures -> report")
+    p.add_argument("config", nargs="?", help="TOML configuration file")
+    p.add_argument("--preset", help="a built-in configuration instead (see 'stresscorr presets')")
+    p.add_argument("--out", required=True, help="output directory (rerun to resume)")
+    p.add_argument("--workers", type=int, default=None, help="samples simulated side by side")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("demo", help="the main job on a small built-in default (a few minutes on 2 cores)")
     p.add_argument("--out", default="demo-out", help="output directory")
+    p.add_argument("--workers", type=int, default=None)
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("presets", help="list the built-in configurations")
+    p.set_defaults(func=_cmd_presets)
+
+    p = sub.add_parser("simulate", help="simulate samples only (resumable; slices for job arrays)")
+    p.add_argument("config", nargs="?")
+    p.add_argument("--preset")
+    p.add_argument("--out", required=True)
+    p.add_argument("--samples", default=None, help="sample indices to run, e.g. '5-9' or '0,3,7'")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--executor", choices=["local", "dask"], default="local")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://host:8786")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("analyze", help="correlations, theory comparison and report for data files")
+    p.add_argument("inputs", nargs="+", help="input files (pegs: particle_positions Adjacency_list; npz: sample files)")
+    p.add_argument("--format", required=True, choices=["pegs", "generic", "lammps-dump", "npz"])
+    p.add_argument("--out", required=True)
+    p.add_argument("--config", default=None, help="TOML file for [analysis] and [theory] options")
+    p.add_argument("--model", choices=["isotropic", "square", "general"], default=None)
+    p.add_argument("--px-to-m", dest="px_to_m", type=float, default=None, help="length per pixel (pegs)")
+    p.add_argument("--name", default=None, help="name shown in the report")
+    p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("report", help="redo the theory comparison, figures and report of a run directory")
+    p.add_argument("dir")
+    p.set_defaults(func=_cmd_report)
 
 
 # ---------------------------------------------------------------------- main
-_REGISTRARS: list[Callable] = [_add_theory_parser, _add_demo_parser]
+_REGISTRARS: list[Callable] = [_add_theory_parser, _add_run_parsers]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -138,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stresscorr: interrupted", file=sys.stderr)
         return 130
-    except (CLIError, ValueError, TypeError, FileNotFoundError, OSError) as exc:
+    except (CLIError, ValueError, TypeError, OSError, RuntimeError) as exc:
         if args.traceback:
             raise
         print(f"stresscorr: error: {exc}", file=sys.stderr)

@@ -408,26 +408,35 @@ def _file_digest(paths: Sequence[Path]) -> list[str]:
     return out
 
 
-def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
+def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None], select=None):
     from .io.npz import load_sample
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
     seeds = config.seeds()
-    result = run_ensemble(sim, seeds, out_dir, workers=config.run["workers"], progress=_show_progress(progress))
-    paths = [Path(p) for p in result.paths]
-    failed = [{"seed": f.seed, "log": str(f.log_path), "error": str(f)} for f in result.failures]
-    if not paths:
-        raise RuntimeError(f"all {len(seeds)} samples failed; first error: {failed[0]['error'] if failed else '?'}")
-    return paths, load_sample, failed, seeds
+    result = run_ensemble(
+        sim, seeds, out_dir, workers=config.run["workers"], progress=_show_progress(progress), log=log, select=select
+    )
+    failed = [
+        {"index": f.index, "seed": f.seed, "kind": f.kind, "error": f.message, "log": f.log_path} for f in result.failed
+    ]
+    if not result.paths:
+        first = failed[0]["error"] if failed else "no sample selected"
+        raise RuntimeError(f"no finished sample to analyse ({len(failed)} failed); first error: {first}")
+    return [Path(p) for p in result.paths], load_sample, failed, seeds
 
 
-def _data_samples(config: RunConfig):
-    from .io import load_frames
+def load_data_frames(config: RunConfig) -> list[Sample]:
+    """The frames of ``[data]``, read with the format's reader."""
+    from .io.readers import load_frames
 
     d = config.data
-    frames = load_frames(d["paths"], format=d["format"], px_to_m=d["px_to_m"], frames=d["frames"])
-    return frames
+    options = {}
+    if d["px_to_m"] is not None:
+        options["px_to_m"] = d["px_to_m"]
+    if d["frames"] is not None:
+        options["frames"] = d["frames"]
+    return load_frames(d["paths"], format=d["format"], **options)
 
 
 def run_pipeline(
@@ -463,7 +472,7 @@ def run_pipeline(
         if failed:
             log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
     else:
-        frames = _data_samples(config)
+        frames = load_data_frames(config)
         inputs_digest = _digest([config.data, _file_digest([Path(p) for p in config.data["paths"]])])
         sample_iter, n_total = iter(frames), len(frames)
     timings["samples"] = time.perf_counter() - t0
@@ -480,6 +489,34 @@ def run_pipeline(
         reused = False
     timings["correlations"] = time.perf_counter() - t0
 
+    return finish_run(config, out_dir, res, reused=reused, digest=digest, seeds=seeds, failed=failed,
+                      timings=timings, log=log, from_samples=samples is not None)
+
+
+def finish_run(
+    config: RunConfig,
+    out_dir: str | Path,
+    res: AnalysisResult,
+    *,
+    reused: bool = True,
+    digest: str | None = None,
+    seeds: Sequence[int] = (),
+    failed: Sequence[dict] = (),
+    timings: dict[str, float] | None = None,
+    log: Callable[[str], None] = _log_default,
+    from_samples: bool = False,
+    force_figures: bool = False,
+) -> dict[str, Any]:
+    """Theory comparison, figures, ``summary.json`` and ``report.html`` for an analysis."""
+    from .results import write_tree
+
+    out_dir = Path(out_dir)
+    stages = _Stages(out_dir)
+    timings = dict(timings or {})
+    results_path = out_dir / "results.h5"
+    seeds = list(seeds)
+    failed = list(failed)
+    digest = digest or _digest([config.analysis, "report"])
     t0 = time.perf_counter()
     cmp = compare_with_theory(res, config.theory)
     timings["theory"] = time.perf_counter() - t0
@@ -499,14 +536,17 @@ def run_pipeline(
     fig_digest = _digest([digest, config.theory])
     fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
     title = config.run["name"]
-    if not stages.fresh("figures", fig_digest, [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]):
+    if force_figures or not stages.fresh("figures", fig_digest, [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]):
         make_figures(res, cmp, fig_dir, title=title)
         stages.mark("figures", fig_digest)
     else:
         log("stresscorr: figures up to date")
     timings["figures"] = time.perf_counter() - t0
 
-    system = config.simulation.get("system", "triangular") if config.run["source"] == "simulation" and samples is None else config.run["name"]
+    if config.run["source"] == "simulation" and not from_samples:
+        system = config.simulation_config().system
+    else:
+        system = config.run["name"]
     summary = {
         "system": system,
         "name": config.run["name"],
@@ -544,3 +584,25 @@ def run_pipeline(
     timings["report"] = time.perf_counter() - t0
     _write_json(out_dir / "summary.json", summary)
     return summary
+
+
+def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _log_default) -> dict[str, Any]:
+    """Redo the theory comparison, figures and report of a finished run from ``DIR/results.h5``."""
+    from .config import parse_config
+    from .results import read_tree
+
+    out_dir = Path(out_dir)
+    path = out_dir / "results.h5"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no results; run 'stresscorr run' or 'stresscorr analyze' first")
+    tree = read_tree(path)
+    config = parse_config(tree["config"], source=str(path))
+    res = AnalysisResult.from_tree(tree)
+    previous = {}
+    try:
+        previous = json.loads((out_dir / "summary.json").read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        pass
+    return finish_run(config, out_dir, res, seeds=tree.get("seeds", []), failed=previous.get("failed_samples", []),
+                      timings=previous.get("timings"), log=log, force_figures=True,
+                      from_samples=previous.get("system") == config.run["name"])
