@@ -12,6 +12,7 @@ from stresscorr.domains import (
     Polygon,
     Rectangle,
     bond_orientational_order,
+    boundary_taper,
     crystalline_mask,
     fit_annulus,
     fit_circle,
@@ -161,6 +162,13 @@ class TestMasks:
                                       [True, False, False, False, False])
         np.testing.assert_array_equal(interior_mask(pts, rect, edge_flags=[1, 0, 0, 0, 0]),
                                       [False, True, True, False, True])
+
+    def test_boundary_taper(self):
+        a = Annulus((0.0, 0.0), 1.0, 5.0)
+        pts = np.array([[0.5, 0], [1.0, 0], [1.5, 0], [3.0, 0], [4.5, 0], [6.0, 0]])
+        np.testing.assert_allclose(boundary_taper(pts, a, 1.0), [0, 0, 0.5, 1, 0.5, 0], atol=1e-12)
+        with pytest.raises(ValueError, match="width must be finite and > 0, got 0"):
+            boundary_taper(pts, a, 0)
 
     def test_interior_mask_errors(self):
         with pytest.raises(TypeError, match="got tuple"):

@@ -38,6 +38,7 @@ __all__ = [
     "Polygon",
     "Rectangle",
     "bond_orientational_order",
+    "boundary_taper",
     "crystalline_mask",
     "domain_from_description",
     "fit_annulus",
@@ -365,6 +366,23 @@ def domain_from_description(description: dict) -> Domain:
     if kind == "polygon":
         return Polygon(np.asarray(d["vertices"], dtype=float))
     raise ValueError(f"unknown domain kind {kind!r}; valid: 'rectangle', 'disc', 'annulus', 'polygon'")
+
+
+def boundary_taper(points: ArrayLike, domain: Domain, width: float) -> np.ndarray:
+    """A window that follows the domain: ``w = sin^2(pi d / (2 width))`` for a distance
+    ``0 <= d < width`` from the nearest wall, 1 deeper inside, 0 outside.
+
+    Unlike a taper over the bounding rectangle, it vanishes smoothly on the real walls
+    (e.g. both rings of an annulus), so the sharp domain edge does not leak into every
+    Fourier mode; the price is the data lost within ``width`` of the walls. Its
+    transform, hence the leakage, is set by the domain shape: a taper width of a few
+    grid wavelengths ``2 pi / |q|`` suppresses the edge sidelobes at that ``|q|``.
+    """
+    if not isinstance(domain, Domain):
+        raise TypeError(f"domain must be a stresscorr.domains.Domain, got {type(domain).__name__}")
+    w = _positive("width", width)
+    d = domain.distance_to_boundary(_points(points))
+    return np.where(d <= 0, 0.0, np.where(d >= w, 1.0, np.sin(0.5 * np.pi * np.clip(d, 0, w) / w) ** 2))
 
 
 # ---------------------------------------------------------------------------- fits
