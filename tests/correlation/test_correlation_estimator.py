@@ -74,7 +74,7 @@ def test_white_noise_is_flat_at_the_known_level():
     # flat: low-q and high-q halves agree
     q = np.hypot(est.qx, est.qy).ravel()[nonzero]
     lo, hi = c[q < np.median(q)].mean(axis=0), c[q >= np.median(q)].mean(axis=0)
-    assert np.all(np.abs(lo - hi) < 5 * np.sqrt(2) * err * np.sqrt(2))
+    assert np.all(np.abs(lo - hi) < 5 * 2 * err)  # each half has sqrt(2) x err, the difference 2 x err
     fb = est.force_balance
     assert abs(fb.value - 0.5) < 5 * fb.stderr + 0.02
 
@@ -174,6 +174,8 @@ def test_results_before_compute_and_bad_options():
         StressCorrelation(8, source="contacts")
     with pytest.raises(ValueError, match=r"unknown window 'hamming'; choose None or one of 'hann', 'tukey'"):
         StressCorrelation(8, window="hamming")
+    with pytest.raises(ValueError, match=r"the 'hann' window takes no parameter, got \('hann', 0.5\)"):
+        StressCorrelation(8, window=("hann", 0.5))
     with pytest.raises(ValueError, match=r"alpha must lie in \(0, 1\], got 2.0"):
         StressCorrelation(8, window=("tukey", 2.0))
     with pytest.raises(ValueError, match=r"band must satisfy 0 <= qa_min < qa_max \(finite\), got \(1.0, 0.5\)"):
@@ -197,6 +199,13 @@ def test_compute_errors():
     other = Sample(rng.uniform(0, 11, (1000, 2)), rng.normal(size=(1000, 3)), (11.0, 11.0))
     with pytest.raises(ValueError, match=r"differs from the ensemble's box \(10.0, 10.0\)"):
         est.compute(other, reset=False)
+    refused = Sample(rng.uniform(0, 10, (4000, 2)), rng.normal(size=(4000, 3)), (10.0, 10.0))
+    est_band = StressCorrelation(16).compute(s)
+    before = est_band.angular_profile()["xxxx"].copy()
+    with pytest.raises(ValueError, match="reach"):
+        est_band.compute(refused, reset=True)  # a refused sample leaves the ensemble as it was
+    assert est_band.n_samples == 1
+    np.testing.assert_array_equal(est_band.angular_profile()["xxxx"], before)
     est.compute(other)  # reset=True starts a new ensemble
     assert est.box == (11.0, 11.0)
     with pytest.raises(ValueError, match="source='bonds' needs a sample with contacts"):

@@ -241,12 +241,15 @@ class StressCorrelation:
             )
 
     def compute(self, sample: Sample, reset: bool = True) -> "StressCorrelation":
-        """Add one sample (after clearing the ensemble if ``reset``); returns ``self``."""
+        """Add one sample (after clearing the ensemble if ``reset``); returns ``self``.
+
+        The sample is fully processed before the ensemble is touched: if it is refused
+        (wrong box, grid too coarse for the band, no contacts for ``source="bonds"``), the
+        accumulated statistics are unchanged.
+        """
         if not isinstance(sample, Sample):
             raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
-        if reset:
-            self._reset()
-        if self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
+        if not reset and self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
             raise ValueError(
                 f"sample box {sample.box} differs from the ensemble's box {self._box}: the q grids would differ; "
                 "use one estimator per box"
@@ -255,18 +258,26 @@ class StressCorrelation:
         map6 = self._map6(sample)
         qx, qy = wavevectors(sample.box, self.n_modes)
         a = sample.spacing
+        pushes: list[tuple[Any, np.ndarray]] = []
+        counts: dict[Any, np.ndarray] = {}
         if self.band is not None:
             binning = AngularBinning(qx, qy, a, self.band, self.n_theta)
-            self._band.push(binning.apply(map6))
-            self._counts["band"] = binning.counts
             num, den = force_balance_sums(qx, qy, map6, binning.mask)
-            self._fb.push(np.array([num, den, num / den if den > 0 else np.nan]))
+            pushes.append(("band", binning.apply(map6)))
+            pushes.append(("fb", np.array([num, den, num / den if den > 0 else np.nan])))
+            counts["band"] = binning.counts
         for r in self.rings:
             h = self.ring_half_width
             binning = AngularBinning(qx, qy, a, (max(r - h, 0.0), r + h), self.n_theta)
-            self._ring[r].push(binning.apply(map6))
-            self._counts[r] = binning.counts
+            pushes.append((r, binning.apply(map6)))
+            counts[r] = binning.counts
+        if reset:
+            self._reset()
+        for key, value in pushes:
+            target = self._band if key == "band" else self._fb if key == "fb" else self._ring[key]
+            target.push(value)
         self._map.push(map6)
+        self._counts.update(counts)
         self._box = sample.box
         return self
 

@@ -54,6 +54,8 @@ def check_window(window: Any) -> tuple[str, float] | None:
         )
     if name not in WINDOWS:
         raise ValueError(f"unknown window {name!r}; choose None or one of {', '.join(map(repr, WINDOWS))}")
+    if name == "hann" and not isinstance(window, str) and window[1] != 1.0:
+        raise ValueError(f"the 'hann' window takes no parameter, got {window!r}; use ('tukey', alpha)")
     try:
         alpha = float(alpha)
     except (TypeError, ValueError) as exc:
