@@ -51,6 +51,20 @@ def test_bond_stress_is_transverse_at_every_q(network):
     assert rb < 1e-14 and rp > 1e-3
 
 
+def test_bond_mean_particle_removes_the_mean_at_the_particles(network):
+    qx, qy = wavevectors(network.box, 12)
+    f_field = StressCorrelation(12, source="bonds", eps=1e-12, band=None).fourier_stress(network)
+    f_part = StressCorrelation(12, source="bonds", mean="particle", eps=1e-12, band=None).fourier_stress(network)
+    c = 6
+    assert np.abs(f_part[:, c, c]).max() < 1e-10 * np.abs(f_field[:, c, c]).max()
+    # the difference is <sigma> rho_a(q); equal areas on a jittered lattice: rho_a = (A/N) sum exp(-i q r)
+    rho = (network.box_area / network.n_particles) * np.exp(
+        -1j * (qx[..., None] * network.positions[:, 0] + qy[..., None] * network.positions[:, 1])
+    ).sum(axis=-1)
+    mean = f_field[:, c, c].real / network.box_area
+    np.testing.assert_allclose(f_field - f_part, mean[:, None, None] * rho, atol=1e-9 * np.abs(f_field).max())
+
+
 def test_wall_contacts_have_one_segment():
     s = Sample(
         np.array([[1.0, 1.0], [2.0, 1.0]]),

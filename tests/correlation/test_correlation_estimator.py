@@ -184,8 +184,6 @@ def test_results_before_compute_and_bad_options():
         StressCorrelation(8, n_theta=0)
     with pytest.raises(ValueError, match=r"ring \|q\| a values must be finite and > 0, got -1.0"):
         StressCorrelation(8, rings=(0.5, -1.0))
-    with pytest.raises(ValueError, match="mean='particle' needs per-particle stresses"):
-        StressCorrelation(8, source="bonds", mean="particle")
 
 
 def test_compute_errors():

@@ -81,7 +81,10 @@ class StressCorrelation:
         ``<sigma> rho_a(q)``, ``rho_a(q) = sum_p a_p w_p e^{-i q.r_p}``: the mean stress
         times the fluctuation of the assigned areas, a spurious isotropic and
         non-force-balanced background whenever the areas are not a tiling (equal areas
-        on displaced particles). Not available with ``source="bonds"``.
+        on displaced particles). With ``source="bonds"`` the mean of the bond field,
+        ``sum_s w_s W_s / sum_p a_p w_p``, is removed as point weights
+        ``-a_p w_p <sigma>`` at the particle centres. Use it for bounded samples, whose
+        mean does not live at ``q = 0`` only.
     window : None, "hann", "tukey" or ("tukey", alpha), keyword-only
         Taper over the sample's box for bounded samples (see
         :mod:`stresscorr.correlation.windows` for the leakage it leaves).
@@ -129,8 +132,6 @@ class StressCorrelation:
         self.n_modes = _check_n_modes(n_modes)
         self.mean_mode = _choice("mean", mean, MEANS)
         self.source = _choice("source", source, SOURCES)
-        if self.source == "bonds" and self.mean_mode == "particle":
-            raise ValueError("mean='particle' needs per-particle stresses; use mean='field' with source='bonds'")
         self.window = check_window(window)
         self.band = None if band is None else _qa_range("band", band)
         self.n_theta = _positive_int("n_theta", n_theta)
@@ -184,6 +185,11 @@ class StressCorrelation:
             points, weights = bond_points(sample, q_max, self.eps)
             if self.window is not None:
                 weights = weights * window_weights(points, sample.box, sample.origin, self.window)[:, None]
+            if self.mean_mode == "particle":
+                aw = sample.areas * w_p
+                offset = weights.sum(axis=0) / aw.sum()
+                points = np.concatenate([points, np.asarray(sample.positions)])
+                weights = np.concatenate([weights, -aw[:, None] * offset[None, :]])
             return points, weights, area
         stress = np.asarray(sample.stress)
         aw = sample.areas * w_p
