@@ -15,7 +15,7 @@ def test_paper_defaults():
     sq = SimulationConfig(system="square")
     assert (sq.n_x, sq.n_y, sq.young_modulus) == (100, 100, 1e6)
     am = SimulationConfig(system="amorphous")
-    assert am.area_method == "voronoi" and am.n_particles == 4065 and am.extra_compression == 0.017
+    assert am.area_method == "voronoi" and am.n_particles == 4065 and am.extra_compression == 0.035
     assert set(SYSTEMS) == {"triangular", "square", "amorphous"}
 
 

@@ -91,7 +91,10 @@ class SimulationConfig:
         Amorphous preparation: the frictionless packing counts as jammed when its harmonic
         pressure exceeds this (in units of the harmonic stiffness).
     extra_compression : float
-        Amorphous preparation: relative compression in length beyond jamming (paper 1.7%).
+        Amorphous preparation: relative compression in length beyond jamming. The paper's
+        (experimental, non-adhesive) packing was compressed 1.7%; with the adhesive JKR contacts
+        that leaves the packing under net tension (P = -49 measured), so the default is 3.5%
+        (P = +100, like the compressed lattices).
     density : float
         Areal mass density of the discs.
     young_modulus, poisson_ratio, surface_energy : float
@@ -143,7 +146,7 @@ class SimulationConfig:
     size_ratio: float = 1.4
     small_fraction: float = 2.0 / 3.0
     jamming_pressure: float = 1e-4
-    extra_compression: float = 0.017
+    extra_compression: float = 0.035
     density: float = 1.0
     young_modulus: float | None = None
     poisson_ratio: float = 0.3

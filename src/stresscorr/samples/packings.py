@@ -10,7 +10,8 @@ Amorphous protocol (frictionless, numpy, before LAMMPS):
 3. Stepwise affine compression, each step followed by FIRE, with the step halved whenever the
    packing overshoots, until the pressure lies between ``jamming_pressure`` and twice it
    (jamming; area fraction near 0.84).
-4. A further affine compression by ``extra_compression`` in length (paper: 1.7%) and a last
+4. A further affine compression by ``extra_compression`` in length (paper's experiment:
+   1.7%; default 3.5%, which puts the adhesive JKR packing under compression) and a last
    FIRE relaxation. The full (frictional, adhesive) contact model takes over in LAMMPS.
 
 The pressure here is the harmonic virial pressure ``P = sum_contacts f r / (2 A)`` in units of
@@ -47,10 +48,26 @@ def build_packing(config: SimulationConfig, rng: np.random.Generator) -> Packing
     )
 
 
+def _pairs(positions: np.ndarray, cutoff: float, box: np.ndarray) -> np.ndarray:
+    tree = cKDTree(np.mod(positions, box), boxsize=box)
+    return tree.query_pairs(cutoff, output_type="ndarray")
+
+
 def harmonic_forces(
-    positions: np.ndarray, diameters: np.ndarray, box: tuple[float, float]
+    positions: np.ndarray,
+    diameters: np.ndarray,
+    box: tuple[float, float],
+    pairs: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Forces of the harmonic repulsion ``(k=1)`` in a periodic box, and the pressure.
+
+    Parameters
+    ----------
+    positions, diameters, box
+        The packing.
+    pairs : ndarray, shape (M, 2), optional
+        Candidate pairs (a Verlet list containing every overlapping pair); default: all pairs
+        closer than the largest diameter.
 
     Returns
     -------
@@ -59,21 +76,22 @@ def harmonic_forces(
         ``sum f_c r_c / (2 A)`` over overlapping pairs (positive when compressed).
     """
     box_arr = np.asarray(box, dtype=float)
-    tree = cKDTree(np.mod(positions, box_arr), boxsize=box_arr)
-    pairs = tree.query_pairs(float(diameters.max()), output_type="ndarray")
+    if pairs is None:
+        pairs = _pairs(positions, float(diameters.max()), box_arr)
     forces = np.zeros_like(positions)
     if len(pairs) == 0:
         return forces, 0.0
     i, j = pairs[:, 0], pairs[:, 1]
     delta = positions[i] - positions[j]
     delta -= box_arr * np.round(delta / box_arr)
-    r = np.sqrt(np.sum(delta**2, axis=1))
+    r = np.sqrt(np.einsum("ij,ij->i", delta, delta))
     overlap = 0.5 * (diameters[i] + diameters[j]) - r
     touching = overlap > 0
     i, j, delta, r, overlap = i[touching], j[touching], delta[touching], r[touching], overlap[touching]
     f = (overlap / r)[:, None] * delta  # on i, repulsive
-    np.add.at(forces, i, f)
-    np.add.at(forces, j, -f)
+    n = len(positions)
+    forces[:, 0] = np.bincount(i, f[:, 0], n) - np.bincount(j, f[:, 0], n)
+    forces[:, 1] = np.bincount(i, f[:, 1], n) - np.bincount(j, f[:, 1], n)
     pressure = float(np.sum(overlap * r) / (2.0 * box_arr[0] * box_arr[1]))
     return forces, pressure
 
@@ -85,15 +103,22 @@ def fire_minimize(
     *,
     f_tol: float = 1e-10,
     max_steps: int = 100_000,
+    skin: float = 0.3,
 ) -> tuple[np.ndarray, float]:
-    """FIRE energy minimisation of the harmonic packing (unit masses).
+    """FIRE energy minimisation of the harmonic packing (unit masses, Verlet list).
+
+    The pair list holds pairs closer than ``max(diameter) + skin`` and is rebuilt when a disc
+    has moved ``skin / 2`` since the last build, so no overlap is missed.
 
     Returns the relaxed positions (wrapped into the box) and the final pressure.
     """
+    box_arr = np.asarray(box, dtype=float)
     x = positions.copy()
     v = np.zeros_like(x)
     dt, dt_max, alpha, n_pos = 0.05, 0.2, 0.1, 0
-    f, pressure = harmonic_forces(x, diameters, box)
+    cutoff = float(diameters.max()) + skin
+    pairs, x_built = _pairs(x, cutoff, box_arr), x.copy()
+    f, pressure = harmonic_forces(x, diameters, box, pairs)
     for _ in range(max_steps):
         if np.max(np.abs(f)) < f_tol:
             break
@@ -109,8 +134,10 @@ def fire_minimize(
             dt, alpha, n_pos = 0.5 * dt, 0.1, 0
         v += dt * f
         x += dt * v
-        f, pressure = harmonic_forces(x, diameters, box)
-    return np.mod(x, np.asarray(box, dtype=float)), pressure
+        if np.max(np.sum((x - x_built) ** 2, axis=1)) > (0.5 * skin) ** 2:
+            pairs, x_built = _pairs(x, cutoff, box_arr), x.copy()
+        f, pressure = harmonic_forces(x, diameters, box, pairs)
+    return np.mod(x, box_arr), pressure
 
 
 def amorphous_packing(
@@ -121,7 +148,7 @@ def amorphous_packing(
     size_ratio: float = 1.4,
     small_fraction: float = 2.0 / 3.0,
     jamming_pressure: float = 1e-4,
-    extra_compression: float = 0.017,
+    extra_compression: float = 0.035,
     start_fraction: float = 0.80,
 ) -> Packing:
     """A jammed bidisperse packing, compressed beyond jamming (see the module docstring)."""
