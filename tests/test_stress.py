@@ -165,6 +165,22 @@ class TestInvariants:
         v += np.einsum("ca,cb->ab", c.branch_i[~pair], c.force[~pair])
         np.testing.assert_allclose(total, [v[0, 0], v[1, 1], 0.5 * (v[0, 1] + v[1, 0])], rtol=1e-12)
 
+    def test_rotation_covariance(self):
+        # rotating the packing and its forces rotates each stress: sigma' = R sigma R^T
+        rng = np.random.default_rng(5)
+        positions, radii, c = random_contacts(rng, n_walls=0)
+        normal = positions[c.j] - positions[c.i]
+        fn, ft = normal_tangential(c.force, normal)
+        angle = 0.7
+        rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        turned = contacts_from_forces(c.i, c.j, fn, ft, positions @ rot.T, radii)
+        s = stress_from_contacts(len(positions), c, 1.0)
+        s_turned = stress_from_contacts(len(positions), turned, 1.0)
+        full = np.array([[s[:, 0], s[:, 2]], [s[:, 2], s[:, 1]]]).transpose(2, 0, 1)
+        expected = rot @ full @ rot.T
+        np.testing.assert_allclose(s_turned, np.column_stack([expected[:, 0, 0], expected[:, 1, 1], expected[:, 0, 1]]),
+                                   atol=1e-12)
+
     def test_net_force_is_newton_third_law(self):
         rng = np.random.default_rng(4)
         positions, radii, c = random_contacts(rng)

@@ -278,7 +278,7 @@ class Annulus(Domain):
         return Annulus((self.centre[0] * f, self.centre[1] * f), self.inner_radius * f, self.outer_radius * f)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Polygon(Domain):
     """Simple polygon with ``vertices`` (K, 2) in order (either orientation, not closed)."""
 
