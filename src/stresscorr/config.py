@@ -102,6 +102,13 @@ def _float_list(min_len: int = 0, positive: bool = True) -> Checker:
     return check
 
 
+def _auto_or(check: Checker) -> Checker:
+    def wrapped(value):
+        return "auto" if value == "auto" else check(value)
+
+    return wrapped
+
+
 def _band(value):
     if (
         not isinstance(value, list)
@@ -154,7 +161,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "q_band": ([0.0, 1.0], _band),
         "n_theta": (36, _int(4, 3600)),
         "q_cuts": ([0.25, 0.5, 1.0, 2.0], _float_list(0)),
-        "q_cut_width": (0.08, _float(0.0, strict=True)),
+        "q_cut_width": ("auto", _auto_or(_float(0.0, strict=True))),
         "mean": ("field", _choice("field", "particle")),
         "source": ("particles", _choice("particles", "bonds")),
         "window": ("auto", _choice("auto", "none", "hann", "tukey")),

@@ -188,6 +188,10 @@ def analyze_samples(
     for sample in bar:
         if est is None:
             first = sample
+            width = analysis["q_cut_width"]
+            if width == "auto":
+                # Rings must hold whole modes: 0.6 grid steps either side of |q| a.
+                width = 0.6 * 2 * np.pi * sample.spacing / min(sample.box)
             est = StressCorrelation(
                 analysis["n_modes"],
                 eps=analysis["eps"],
@@ -197,7 +201,7 @@ def analyze_samples(
                 band=tuple(analysis["q_band"]),
                 n_theta=analysis["n_theta"],
                 rings=tuple(analysis["q_cuts"]),
-                ring_half_width=analysis["q_cut_width"],
+                ring_half_width=width,
             )
         est.compute(sample, reset=False)
         r_max = analysis["gr_rmax"]

@@ -226,7 +226,7 @@ def plot_qcuts(
     else:
         ax = fig.subplots(1, 1)
     for k, (r, (mean, err)) in enumerate(cuts.items()):
-        ax.plot(theta, mean, color=f"C{k}", lw=1.0, label=rf"$|q|a = {r:g}$")
+        ax.plot(theta, mean, color=f"C{k}", lw=1.0, marker="o", ms=2, label=rf"$|q|a = {r:g}$")
         ax.fill_between(theta, mean - err, mean + err, color=f"C{k}", alpha=0.25, lw=0)
     if theory is not None:
         ax.plot(theory[0], theory[1], "k--", lw=1.2, label="theory")
