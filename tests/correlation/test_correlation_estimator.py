@@ -212,3 +212,26 @@ def test_compute_errors():
         StressCorrelation(16).merge(StressCorrelation(16, mean="particle"))
     with pytest.raises(ValueError, match="no angular profile: the estimator was built with band=None"):
         est.angular_profile()
+
+
+def test_translation_invariance_and_rotation_covariance():
+    rng = np.random.default_rng(6)
+    n, L, m = 400, 8.0, 15  # odd M: the grid is symmetric under q -> R q
+    r = rng.uniform(0, L, (n, 2))
+    stress = rng.normal(size=(n, 3))
+    est = StressCorrelation(m, eps=1e-12, band=None)
+    base = est.compute(Sample(r, stress, (L, L))).mean
+    shifted = np.mod(r + np.array([2.7, -1.3]), L)
+    np.testing.assert_allclose(est.compute(Sample(shifted, stress, (L, L))).mean, base, atol=1e-9 * np.abs(base).max())
+    # rotate by 90 degrees: r' = (-y, x), sigma' = R sigma R^T = (yy, xx, -xy); C'(R q) = R C(q) R^T
+    rot = np.mod(np.stack([-r[:, 1], r[:, 0]], axis=1), L)
+    rot_stress = np.stack([stress[:, 1], stress[:, 0], -stress[:, 2]], axis=1)
+    c_rot = est.compute(Sample(rot, rot_stress, (L, L))).mean
+    # grid index of R q = (-m_q, n_q): i' = M - 1 - j, j' = i
+    expected = np.empty_like(base)
+    perm = np.array([1, 0, 2])
+    sign = np.array([1.0, 1.0, -1.0])
+    for i in range(m):
+        for j in range(m):
+            expected[m - 1 - j, i] = base[i, j][np.ix_(perm, perm)] * np.outer(sign, sign)
+    np.testing.assert_allclose(c_rot, expected, atol=1e-9 * np.abs(base).max())
