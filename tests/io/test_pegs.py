@@ -115,6 +115,26 @@ class TestFramesUnitsDomain:
         disc = read_pegs(*write(tmp_path, POSITIONS, []), frames=[1], areas="disc")[0]
         np.testing.assert_allclose(disc.areas, np.pi * 100)
 
+    def test_auto_domain_rejects_flags_that_are_not_rings(self, tmp_path):
+        # a box: flag -1 on the left wall, 1 on the right wall
+        rows = [f"1,{k},{10 + 20 * (k % 5)},{10 + 20 * (k // 5)},10,{-1 if k % 5 == 0 else (1 if k % 5 == 4 else 0)}"
+                for k in range(25)]
+        s = read_pegs(*write(tmp_path, rows, []))[0]
+        assert s.metadata["domain"]["kind"] == "rectangle"
+        assert s.metadata["domain_choice"].startswith("bounding-box (annulus fit rejected")
+        assert s.metadata["annulus_fit"] is None
+
+    def test_auto_domain_finds_an_annulus(self, tmp_path):
+        phi = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        rows = [f"1,{k + 1},{500 + 110 * np.cos(p)},{400 + 110 * np.sin(p)},10,-1" for k, p in enumerate(phi)]
+        rows += [f"1,{k + 41},{500 + 290 * np.cos(p)},{400 + 290 * np.sin(p)},10,1" for k, p in enumerate(phi)]
+        s = read_pegs(*write(tmp_path, rows, []))[0]
+        assert s.metadata["domain_choice"] == "annulus fitted to the edge flags"
+        d = s.metadata["domain"]
+        np.testing.assert_allclose(d["centre"], (500, 400), atol=1e-6)
+        np.testing.assert_allclose([d["inner_radius"], d["outer_radius"]], [100, 300], atol=1e-6)
+        assert s.origin == pytest.approx((200, 100)) and s.box == pytest.approx((600, 600))
+
     def test_whitespace_files(self, tmp_path):
         paths = write(tmp_path, [r.replace(",", " ") for r in POSITIONS], ["1 1 2 0 1.0"])
         assert len(read_pegs(*paths)[0].contacts) == 1

@@ -27,7 +27,10 @@ Conventions chosen here (see also :mod:`stresscorr.stress`)
       contact point per contact.
     * Domain: ``domain="auto"`` fits an annulus to the edge flags when both rings are
       flagged (:func:`stresscorr.domains.fit_annulus`, all frames read pooled: the rings
-      do not move), else the bounding rectangle of the discs. The sample ``origin`` /
+      do not move) and keeps it if it is plausible: centre inside the particles'
+      bounding box, rms residuals below the mean flagged radius, 95% of the centres
+      within one radius of the annulus (flags -1/1 on two walls of a box fail this);
+      else it takes the bounding rectangle of the discs. ``metadata["domain_choice"]`` says which. The sample ``origin`` /
       ``box`` are the domain's bounding rectangle, enlarged if needed to contain every
       particle centre of every frame read; all frames share it (one Fourier grid).
     * Areas: ``areas="scaled-disc"`` (default) shares the domain area among the
@@ -177,15 +180,26 @@ class PegsReader(FrameReader):
         xy = np.column_stack([pos.column("x"), pos.column("y")])
         self.annulus_fit = None
         flags = self._edge[all_rows]
+        self.domain_choice = "given" if isinstance(domain, Domain) else domain
         if isinstance(domain, Domain):
             dom_px = domain
         elif domain == "annulus" or (domain == "auto" and (flags == -1).sum() >= 3 and (flags == 1).sum() >= 3):
             self.annulus_fit = fit_annulus(xy[all_rows], radius[all_rows], flags)
-            dom_px = self.annulus_fit.annulus
-        else:
+            self.domain_choice = "annulus fitted to the edge flags"
+            if domain == "auto":
+                problem = self._annulus_problem(xy[all_rows], radius[all_rows], flags)
+                if problem:
+                    # flags -1/1 that are not two rings (e.g. two walls of a box): no annulus
+                    self.domain_choice = f"bounding-box (annulus fit rejected: {problem})"
+                    self.annulus_fit = None
+            if self.annulus_fit is not None:
+                dom_px = self.annulus_fit.annulus
+        if self.annulus_fit is None and not isinstance(domain, Domain):
             lo = (xy[all_rows] - radius[all_rows, None]).min(axis=0)
             hi = (xy[all_rows] + radius[all_rows, None]).max(axis=0)
             dom_px = Rectangle(lo[0], lo[1], hi[0], hi[1])
+            if self.domain_choice in ("auto", "bounding-box"):
+                self.domain_choice = "bounding-box"
         b = dom_px.bounds
         lo = np.minimum([b[0], b[1]], xy[all_rows].min(axis=0))
         hi = np.maximum([b[2], b[3]], xy[all_rows].max(axis=0))
@@ -199,6 +213,22 @@ class PegsReader(FrameReader):
     @property
     def frames(self) -> tuple[int, ...]:
         return self._frames
+
+    def _annulus_problem(self, xy: np.ndarray, radius: np.ndarray, flags: np.ndarray) -> str:
+        """Why the fitted annulus is not the container ("" if it is)."""
+        fit = self.annulus_fit
+        scale = float(np.mean(radius[flags != 0]))
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        if not np.all((np.asarray(fit.centre) > lo) & (np.asarray(fit.centre) < hi)):
+            return f"centre {tuple(round(c, 1) for c in fit.centre)} outside the particles' bounding box"
+        if not 0 < fit.inner_radius < fit.outer_radius:
+            return f"wall radii {fit.inner_radius:.3g}, {fit.outer_radius:.3g} px not ordered"
+        if max(fit.inner_rms, fit.outer_rms) > scale:
+            return f"rms {max(fit.inner_rms, fit.outer_rms):.3g} px > mean flagged radius {scale:.3g} px"
+        inside = float(np.mean(fit.annulus.distance_to_boundary(xy) > -scale))
+        if inside < 0.95:
+            return f"only {inside:.0%} of the centres within a radius of the annulus"
+        return ""
 
     def _check_unique_ids(self, frame: int) -> None:
         rows = self._rows[frame]
@@ -282,6 +312,7 @@ class PegsReader(FrameReader):
             "edge_flags": self._edge[rows].tolist(),
             "domain": self.domain.describe(),
             "annulus_fit": None if self.annulus_fit is None else self.annulus_fit.describe(),
+            "domain_choice": self.domain_choice,
             "n_contacts": int(len(contacts)),
             "n_wall_contacts": int(wall.sum()),
             "n_listed_twice": int(c["n_twice"]),
