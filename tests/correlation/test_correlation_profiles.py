@@ -82,3 +82,21 @@ def test_force_balance_reference_values():
     assert fb.numerator / fb.denominator == pytest.approx(fb.value)
     assert abs(fb.value - 0.5) < 4 * fb.stderr
     assert fb.stderr < 0.02
+
+
+def test_force_balance_spectrum_locates_the_unbalanced_modes():
+    rng = np.random.default_rng(12)
+    n = 32
+    from corr_helpers import fft_wavevectors
+
+    qx, qy, _ = fft_wavevectors(n, BOX)
+    low = (np.hypot(qx, qy) <= 1.0)[..., None]  # a = 1
+    amp = transverse_amplitude(ElasticTensor.isotropic(1.0, 1.0), n, BOX) + 0.3 * low * longitudinal_amplitude(n, BOX)
+    est = StressCorrelation(n, band=(0.0, 2.5)).compute(field_sample(amp, n, BOX, rng))
+    centres, ratio = est.force_balance_spectrum([0.0, 1.0, 2.0, 3.0])
+    np.testing.assert_allclose(centres, [0.5, 1.5, 2.5])
+    assert ratio[0] > 1e-2 and ratio[1] < 1e-12 and ratio[2] < 1e-12
+    centres, ratio = est.force_balance_spectrum()
+    assert centres.size == 16 and np.all(np.isfinite(ratio))
+    with pytest.raises(ValueError, match=r"edges must be an increasing sequence of at least 2 values >= 0, got \[1.0, 0.5\]"):
+        est.force_balance_spectrum([1.0, 0.5])

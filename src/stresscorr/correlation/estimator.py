@@ -10,7 +10,14 @@ from ..sample import Sample
 from ..theory.notation import COMPONENTS
 from .bonds import bond_points
 from .fourier import FourierTransform, _check_n_modes, wavevectors
-from .profiles import AngularBinning, AngularProfile, ForceBalance, force_balance_sums, theta_centres
+from .profiles import (
+    AngularBinning,
+    AngularProfile,
+    ForceBalance,
+    force_balance_spectrum,
+    force_balance_sums,
+    theta_centres,
+)
 from .statistics import RunningStats
 from .windows import check_window, window_weights
 
@@ -158,6 +165,7 @@ class StressCorrelation:
     def _reset(self) -> None:
         m = self.n_modes
         self._box: tuple[float, float] | None = None
+        self._spacing: float | None = None
         self._map = RunningStats((m, m, 6))
         self._band = RunningStats((self.n_theta, 6))
         self._ring = {r: RunningStats((self.n_theta, 6)) for r in self.rings}
@@ -285,6 +293,7 @@ class StressCorrelation:
         self._map.push(map6)
         self._counts.update(counts)
         self._box = sample.box
+        self._spacing = a
         return self
 
     def merge(self, other: "StressCorrelation") -> "StressCorrelation":
@@ -303,7 +312,8 @@ class StressCorrelation:
             self._ring[r].merge(other._ring[r])
         self._fb.merge(other._fb)
         self._counts = {**other._counts, **self._counts}
-        self._box = other._box if self._box is None else self._box
+        if self._box is None:
+            self._box, self._spacing = other._box, other._spacing
         return self
 
     # ------------------------------------------------------------------ results
@@ -383,6 +393,22 @@ class StressCorrelation:
             qa_range=self.band,
             n_samples=self.n_samples,
         )
+
+    def force_balance_spectrum(self, edges: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Force-balance ratio of the mean map in rings of ``|q| a``: ``(ring centres, R)``.
+
+        ``edges`` defaults to 16 equal rings up to the largest ``|q| a`` the grid covers in
+        every direction; ``a`` is the spacing of the last sample. No error bars.
+        """
+        self._require()
+        a = self._spacing
+        if edges is None:
+            reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / max(self._box) * a
+            edges = np.linspace(0.0, reach, 17)
+        e = np.asarray(edges, dtype=float)
+        if e.ndim != 1 or e.size < 2 or np.any(np.diff(e) <= 0) or e[0] < 0:
+            raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}")
+        return 0.5 * (e[1:] + e[:-1]), force_balance_spectrum(self.qx, self.qy, self._map.mean, a, e)
 
     def __repr__(self) -> str:
         return (

@@ -50,7 +50,7 @@ import numpy as np
 
 from ..theory.notation import COMPONENTS
 
-__all__ = ["NAMES", "AngularBinning", "AngularProfile", "ForceBalance", "force_balance_sums", "theta_centres"]
+__all__ = ["NAMES", "AngularBinning", "AngularProfile", "ForceBalance", "force_balance_spectrum", "force_balance_sums", "theta_centres"]
 
 #: Names of the six stored components, in storage order.
 NAMES: tuple[str, ...] = tuple(COMPONENTS)
@@ -104,6 +104,24 @@ def force_balance_sums(qx: np.ndarray, qy: np.ndarray, map6: np.ndarray, mask: n
     num = x * x * (xxxx + xyxy) + y * y * (xyxy + yyyy) + 2.0 * x * y * (xxxy + yyxy)
     den = (x * x + y * y) * (xxxx + yyyy + 2.0 * xyxy)
     return float(num.sum()), float(den.sum())
+
+
+def force_balance_spectrum(
+    qx: np.ndarray, qy: np.ndarray, map6: np.ndarray, spacing: float, edges: np.ndarray
+) -> np.ndarray:
+    """Force-balance ratio ``R`` in rings ``edges[k] < |q| a <= edges[k + 1]`` (NaN when empty).
+
+    Shows *where* in ``q`` a field departs from force balance (e.g. long-wavelength
+    ringing at low ``q`` on top of a frozen balanced field).
+    """
+    qa = np.hypot(qx, qy) * spacing
+    out = np.full(len(edges) - 1, np.nan)
+    for k in range(len(edges) - 1):
+        mask = (qa > edges[k]) & (qa <= edges[k + 1])
+        num, den = force_balance_sums(qx, qy, map6, mask)
+        if den > 0:
+            out[k] = num / den
+    return out
 
 
 @dataclass(frozen=True)
