@@ -97,6 +97,8 @@ def test_force_balance_spectrum_locates_the_unbalanced_modes():
     np.testing.assert_allclose(centres, [0.5, 1.5, 2.5])
     assert ratio[0] > 1e-2 and ratio[1] < 1e-12 and ratio[2] < 1e-12
     centres, ratio = est.force_balance_spectrum()
-    assert centres.size == 16 and np.all(np.isfinite(ratio))
+    step = 2 * np.pi / 32
+    np.testing.assert_allclose(centres, step * np.arange(1, 16))  # 15 rings of one grid step
+    assert np.all(np.isfinite(ratio)) and ratio[0] > 1e-2 and np.all(ratio[6:] < 1e-12)
     with pytest.raises(ValueError, match=r"edges must be an increasing sequence of at least 2 values >= 0, got \[1.0, 0.5\]"):
         est.force_balance_spectrum([1.0, 0.5])

@@ -397,14 +397,19 @@ class StressCorrelation:
     def force_balance_spectrum(self, edges: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Force-balance ratio of the mean map in rings of ``|q| a``: ``(ring centres, R)``.
 
-        ``edges`` defaults to 16 equal rings up to the largest ``|q| a`` the grid covers in
-        every direction; ``a`` is the spacing of the last sample. No error bars.
+        ``edges`` defaults to at most 16 rings, each a whole number of grid steps wide and
+        centred on multiples of the step, up to the largest ``|q| a`` the grid covers in
+        every direction; ``a`` is the spacing of the last sample. Empty rings are NaN.
+        No error bars.
         """
         self._require()
         a = self._spacing
         if edges is None:
-            reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / max(self._box) * a
-            edges = np.linspace(0.0, reach, 17)
+            # rings of whole grid steps, centred on multiples of the step: none is empty
+            step = 2.0 * np.pi / max(self._box) * a
+            n_max = (self.n_modes - 1) // 2
+            k = max(1, -(-n_max // 16))
+            edges = step * (0.5 + k * np.arange(n_max // k + 1))
         e = np.asarray(edges, dtype=float)
         if e.ndim != 1 or e.size < 2 or np.any(np.diff(e) <= 0) or e[0] < 0:
             raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}")
