@@ -20,6 +20,7 @@ from stresscorr.domains import (
     select_crystalline,
     select_interior,
     subset,
+    voronoi_areas,
 )
 from stresscorr.stress import contacts_from_forces
 
@@ -169,6 +170,20 @@ class TestMasks:
         np.testing.assert_allclose(boundary_taper(pts, a, 1.0), [0, 0, 0.5, 1, 0.5, 0], atol=1e-12)
         with pytest.raises(ValueError, match="width must be finite and > 0, got 0"):
             boundary_taper(pts, a, 0)
+
+    def test_voronoi_areas_of_a_lattice(self):
+        g = np.stack(np.meshgrid(np.arange(10.0) + 0.5, np.arange(6.0) + 0.5), -1).reshape(-1, 2)
+        areas = voronoi_areas(g, Rectangle(0, 0, 10, 6))
+        np.testing.assert_allclose(areas, 1.0, rtol=0.05)
+        assert areas.sum() == pytest.approx(60.0, rel=1e-3)
+
+    def test_voronoi_areas_are_clipped_to_an_annulus(self):
+        # two particles on either side of the hole share the annulus: half each
+        a = Annulus((0.0, 0.0), 1.0, 2.0)
+        areas = voronoi_areas([[-1.5, 0.0], [1.5, 0.0]], a, resolution=0.01)
+        np.testing.assert_allclose(areas, a.area / 2, rtol=0.01)
+        with pytest.raises(ValueError, match="resolution must be finite and > 0, got -1"):
+            voronoi_areas([[0.0, 0.0]], a, resolution=-1)
 
     def test_interior_mask_errors(self):
         with pytest.raises(TypeError, match="got tuple"):

@@ -114,6 +114,10 @@ class TestFramesUnitsDomain:
         np.testing.assert_array_equal(s.stress, 0.0)
         disc = read_pegs(*write(tmp_path, POSITIONS, []), frames=[1], areas="disc")[0]
         np.testing.assert_allclose(disc.areas, np.pi * 100)
+        cells = read_pegs(*write(tmp_path, POSITIONS, ["1,1,2,0,1.0"]), frames=[1], areas="voronoi")[0]
+        np.testing.assert_allclose(cells.areas, 400.0, rtol=0.02)  # three 20 x 20 cells
+        moment = read_pegs(*write(tmp_path, POSITIONS, ["1,1,2,0,1.0"]), frames=[1])[0]
+        np.testing.assert_allclose(cells.areas[:, None] * cells.stress, moment.areas[:, None] * moment.stress)
 
     def test_auto_domain_rejects_flags_that_are_not_rings(self, tmp_path):
         # a box: flag -1 on the left wall, 1 on the right wall
@@ -144,7 +148,7 @@ class TestFramesUnitsDomain:
         [
             ({"px_to_m": 0}, "px_to_m must be a finite number > 0, got 0"),
             ({"domain": "circle"}, r"domain must be a Domain or one of \('auto', 'annulus', 'bounding-box'\), got 'circle'"),
-            ({"areas": "voronoi"}, r"areas must be one of \('scaled-disc', 'disc'\), got 'voronoi'"),
+            ({"areas": "cells"}, r"areas must be one of \('scaled-disc', 'disc', 'voronoi'\), got 'cells'"),
             ({"contact_point": "x"}, "contact_point must be one of"),
             ({"domain": "annulus"}, r"needs >= 3 particles flagged -1 \(inner ring\), got 0"),
         ],

@@ -35,8 +35,10 @@ Conventions chosen here (see also :mod:`stresscorr.stress`)
       particle centre of every frame read; all frames share it (one Fourier grid).
     * Areas: ``areas="scaled-disc"`` (default) shares the domain area among the
       particles in proportion to ``r^2`` (:func:`stresscorr.stress.scaled_disc_areas`);
-      ``"disc"`` uses ``pi r^2``. The correlation estimator uses ``a_p sigma_p``, which
-      does not depend on this choice.
+      ``"disc"`` uses ``pi r^2``; ``"voronoi"`` the Voronoi cells clipped to the domain
+      (:func:`stresscorr.domains.voronoi_areas`, on a grid, ~0.1 s per frame of 1,800
+      particles). The correlation estimator transforms ``a_p sigma_p``, which does not
+      depend on this choice; only its normalisation ``sum a_p w_p^2`` does.
     * Units: lengths times ``px_to_m`` (default 1: pixels);
       :data:`RIGIDLIBRARY_PX_TO_M` = 2.7e-4 m/px for the RigidLibrary annulus data.
       Stress is force / length in (force unit of the file) / (length unit).
@@ -49,7 +51,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..domains import Domain, Rectangle, fit_annulus
+from ..domains import Domain, Rectangle, fit_annulus, voronoi_areas
 from ..sample import Sample
 from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
@@ -63,7 +65,7 @@ POSITION_COLUMNS = ("frame", "id", "x", "y", "r", "edge")
 ADJACENCY_COLUMNS = ("frame", "id1", "id2", "ft", "fn")
 RIGIDLIBRARY_PX_TO_M = 2.7e-4
 _DOMAINS = ("auto", "annulus", "bounding-box")
-_AREAS = ("scaled-disc", "disc")
+_AREAS = ("scaled-disc", "disc", "voronoi")
 
 
 def _group(frames: np.ndarray) -> dict[int, np.ndarray]:
@@ -88,7 +90,7 @@ class PegsReader(FrameReader):
     domain : {"auto", "annulus", "bounding-box"} or Domain
         The container (module docstring). A :class:`~stresscorr.domains.Domain`
         instance is in the file's units (pixels).
-    areas : {"scaled-disc", "disc"}
+    areas : {"scaled-disc", "disc", "voronoi"}
     contact_point : {"ratio", "radius"}
         See :func:`stresscorr.stress.contacts_from_forces`.
     wall_ids : iterable of int
@@ -300,6 +302,8 @@ class PegsReader(FrameReader):
         )
         if self.areas == "scaled-disc":
             areas = scaled_disc_areas(radii, self.domain.area)
+        elif self.areas == "voronoi":
+            areas = voronoi_areas(positions, self.domain)
         else:
             areas = np.pi * radii**2
         stress = stress_from_contacts(len(rows), contacts, areas)
