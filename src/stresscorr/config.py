@@ -219,10 +219,9 @@ class RunConfig:
         """The sample seeds: ``[run] seeds`` or ``n_samples`` seeds spawned from ``[run] seed``."""
         if self.run.get("seeds") is not None:
             return list(self.run["seeds"])
-        import numpy as np
+        from .samples.ensemble import derive_seeds
 
-        children = np.random.SeedSequence(self.run["seed"]).spawn(self.run["n_samples"])
-        return [int(c.generate_state(1, dtype=np.uint32)[0]) for c in children]
+        return derive_seeds(self.run["seed"], self.run["n_samples"])
 
 
 def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:

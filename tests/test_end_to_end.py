@@ -1,0 +1,112 @@
+"""End to end with LAMMPS: a tiny run, and runs killed mid-ensemble that resume losing nothing."""
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stresscorr.results import read_tree
+
+pytestmark = pytest.mark.lammps
+
+TINY = """
+[run]
+name = "tiny"
+n_samples = {n}
+seed = 7
+workers = 1
+
+[simulation]
+system = "triangular"
+n_x = 12
+n_y = 12
+relax_steps = 300
+n_steps = 200
+thermo_every = 100
+
+[analysis]
+n_modes = 24
+q_band = [0.0, 1.6]
+n_theta = 12
+q_cuts = [1.0]
+gr_rmax = 2.5
+"""
+
+
+def write_config(tmp_path, n=3):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY.format(n=n))
+    return path
+
+
+def cli(*args):
+    return [sys.executable, "-m", "stresscorr.cli", *args]
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_tiny_run_end_to_end(tmp_path):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "run"
+    proc = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["system"] == "triangular" and summary["n_particles"] == 144 and summary["n_samples"] == 3
+    assert set(summary["theory_r2"]) == {"xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy"}
+    assert np.isfinite(summary["force_balance_ratio"]) and 0 <= summary["force_balance_ratio"] <= 1
+    assert summary["versions"]["lammps"] != "not installed" and len(summary["seeds"]) == 3
+    for name in ("pair_distribution", "correlation_maps", "angular_profiles", "qcuts", "theory_maps"):
+        assert (out / "figures" / f"{name}.png").exists()
+    assert "R<sup>2</sup>" in (out / "report.html").read_text()
+    # The LAMMPS input is kept beside each sample.
+    assert (out / "samples" / "sample_0000" / "in.lammps").exists()
+    # Rerun: nothing recomputed.
+    again = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0
+    assert "skipping 3 finished sample(s)" in again.stderr and "reusing" in again.stderr
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_run_resumes_without_recomputing(tmp_path, sig):
+    n = 4
+    cfg = write_config(tmp_path, n=n)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(cli("run", str(cfg), "--out", str(out)), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    first = out / "samples" / "sample_0000.npz"
+    deadline = time.monotonic() + 300
+    while not first.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, sig)
+    proc.wait(timeout=60)
+    finished = sorted((out / "samples").glob("sample_*.npz"))
+    assert 1 <= len(finished) < n, "the run must be killed mid-ensemble"
+    before = {p.name: (sha(p), p.stat().st_mtime_ns) for p in finished}
+
+    resumed = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"skipping {len(finished)} finished sample(s)" in resumed.stderr
+    for name, (digest, mtime) in before.items():
+        p = out / "samples" / name
+        assert sha(p) == digest and p.stat().st_mtime_ns == mtime
+    assert not list(out.rglob("*.tmp")), "no half-written file may remain"
+
+    fresh = tmp_path / "fresh"
+    subprocess.run(cli("run", str(cfg), "--out", str(fresh)), capture_output=True, text=True, timeout=600, check=True)
+    for k in range(n):
+        name = f"sample_{k:04d}.npz"
+        with np.load(out / "samples" / name) as a, np.load(fresh / "samples" / name) as b:
+            np.testing.assert_array_equal(a["stress"], b["stress"])
+    # Per-sample outputs are bit-identical; the maps go through multi-threaded finufft
+    # spreading, whose summation order varies, so they agree to round-off.
+    ra, rb = read_tree(out / "results.h5"), read_tree(fresh / "results.h5")
+    np.testing.assert_allclose(ra["maps"]["mean"], rb["maps"]["mean"], rtol=1e-11, atol=1e-12 * np.abs(rb["maps"]["mean"]).max())
