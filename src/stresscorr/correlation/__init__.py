@@ -10,7 +10,7 @@ distribution function.
 from .bonds import bond_points, bond_segments, bond_transform_direct
 from .estimator import NotComputedError, StressCorrelation
 from .fourier import FourierTransform, direct_sum, mode_numbers, wavevectors
-from .profiles import AngularBinning, AngularProfile, ForceBalance, force_balance_sums
+from .profiles import AngularBinning, AngularProfile, ForceBalance, force_balance_spectrum, force_balance_sums
 from .statistics import RunningStats
 from .structure import PairDistribution, pair_distribution
 from .windows import WINDOWS, window_weights
@@ -29,6 +29,7 @@ __all__ = [
     "bond_segments",
     "bond_transform_direct",
     "direct_sum",
+    "force_balance_spectrum",
     "force_balance_sums",
     "mode_numbers",
     "pair_distribution",
