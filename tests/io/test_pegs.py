@@ -95,6 +95,8 @@ class TestFramesUnitsDomain:
         assert [s.n_particles for s in reader] == [3, 2]
         assert reader[1].metadata["frame"] == 2
         assert PegsReader(*paths, frames=[2]).frames == (2,)
+        with pytest.raises(ValueError, match=r"frames selects no frame \(got \[\]\)"):
+            PegsReader(*paths, frames=[])
         with pytest.raises(ValueError, match=r"frame\(s\) \[7\] not in .*available: 1..2 \(2 frames\)"):
             PegsReader(*paths, frames=[7])
 

@@ -104,8 +104,8 @@ class PegsReader(FrameReader):
     ``px_to_m``, ``ids`` and ``edge_flags`` (lists, in particle order), ``domain``
     (:meth:`Domain.describe`, in the output units; rebuild it with
     :func:`stresscorr.domains.domain_from_description`), ``annulus_fit`` (pixels, or
-    None), ``n_contacts``, ``n_wall_contacts``, ``n_listed_twice``, ``areas``,
-    ``contact_point``.
+    None), ``domain_choice`` (what ``domain="auto"`` chose and why), ``n_contacts``,
+    ``n_wall_contacts``, ``n_listed_twice``, ``areas``, ``contact_point``.
     """
 
     format_name = "pegs"
@@ -166,6 +166,8 @@ class PegsReader(FrameReader):
             chosen = available
         else:
             chosen = tuple(int(f) for f in frames)
+            if not chosen:
+                raise ValueError(f"frames selects no frame (got {frames!r}); use None for all frames")
             unknown = [f for f in chosen if f not in by_frame]
             if unknown:
                 raise ValueError(
