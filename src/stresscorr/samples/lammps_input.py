@@ -44,6 +44,8 @@ __all__ = [
     "FINAL_FILE",
     "build_lammps_input",
     "lammps_seed",
+    "relax_commands",
+    "setup_commands",
     "write_data_file",
 ]
 
@@ -132,45 +134,9 @@ def build_lammps_input(
     if not isinstance(config, SimulationConfig):
         raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
     c = config
-    d = c.diameter
-    cmds: list[str] = [
-        "# stresscorr sample: " + c.system + f", seed {int(seed)}",
-        "units lj",
-        "dimension 2",
-        "boundary p p p",
-        "atom_style sphere",
-        "comm_modify vel yes",
-        "newton off",
-        f"read_data {data_file}",
-        f"set group all density/disc {_num(c.density)}",
-        f"neighbor {_num(c.neighbor_skin * d)} bin",
-        "neigh_modify delay 0 every 1 check yes",
-        "pair_style granular",
-        (
-            f"pair_coeff * * jkr {_num(c.young_modulus)} {_num(c.normal_damping)} "
-            f"{_num(c.poisson_ratio)} {_num(c.surface_energy)} damping viscoelastic "
-            f"tangential mindlin NULL {_num(c.tangential_damping)} {_num(c.friction)} "
-            f"rolling sds {_num(c.rolling_stiffness)} {_num(c.rolling_damping)} "
-            f"{_num(c.rolling_friction)}"
-        ),
-        "fix integ all nve/sphere disc",
-        "fix e2d all enforce2d",
-        f"timestep {_num(c.timestep)}",
-        "compute stress all stress/atom NULL virial",
-        "variable ekin equal ke",
-        "thermo_style custom step atoms ke press pxx pyy pxy",
-        "thermo_modify lost error norm no flush yes",
-        f"thermo {_num(c.thermo_every)}",
-    ]
-    halt = f"fix halt all halt {_num(min(c.thermo_every, 100))} v_ekin > "
-    ke_limit = c.max_kinetic_energy * _particles_upper_bound(c)
-    cmds.append(halt + f"{_num(ke_limit)} error hard message yes")
-    if c.relax_steps > 0:
-        cmds += [
-            f"fix relax all viscous {_num(c.relax_gamma)}",
-            f"run {_num(c.relax_steps)}",
-            "unfix relax",
-        ]
+    cmds = [f"# stresscorr sample: {c.system}, seed {int(seed)}"]
+    cmds += setup_commands(c, data_file=data_file)
+    cmds += relax_commands(c)
     cmds += [
         f"velocity all create {_num(c.temperature)} {lammps_seed(seed)} "
         "dist gaussian mom yes rot yes",
@@ -200,6 +166,59 @@ def build_lammps_input(
             "c_cforce[2] c_cforce[3] c_cforce[4] c_cforce[5] modify format float %.17g"
         )
     return cmds
+
+
+def setup_commands(config: SimulationConfig, *, data_file: str = DATA_FILE, triclinic: bool = False) -> list[str]:
+    """System, contact model, integrator, ``stress`` compute, thermo and the ``fix halt`` guard."""
+    c = config
+    d = c.diameter
+    cmds: list[str] = [
+        "units lj",
+        "dimension 2",
+        "boundary p p p",
+        "atom_style sphere",
+        "comm_modify vel yes",
+        "newton off",
+        f"read_data {data_file}",
+    ]
+    if triclinic:
+        cmds.append("change_box all triclinic")
+    cmds += [
+        f"set group all density/disc {_num(c.density)}",
+        f"neighbor {_num(c.neighbor_skin * d)} bin",
+        "neigh_modify delay 0 every 1 check yes",
+        "pair_style granular",
+        (
+            f"pair_coeff * * jkr {_num(c.young_modulus)} {_num(c.normal_damping)} "
+            f"{_num(c.poisson_ratio)} {_num(c.surface_energy)} damping viscoelastic "
+            f"tangential mindlin NULL {_num(c.tangential_damping)} {_num(c.friction)} "
+            f"rolling sds {_num(c.rolling_stiffness)} {_num(c.rolling_damping)} "
+            f"{_num(c.rolling_friction)}"
+        ),
+        "fix integ all nve/sphere disc",
+        "fix e2d all enforce2d",
+        f"timestep {_num(c.timestep)}",
+        "compute stress all stress/atom NULL virial",
+        "variable ekin equal ke",
+        "thermo_style custom step atoms ke press pxx pyy pxy",
+        "thermo_modify lost error norm no flush yes",
+        f"thermo {_num(c.thermo_every)}",
+    ]
+    halt = f"fix halt all halt {_num(min(c.thermo_every, 100))} v_ekin > "
+    ke_limit = c.max_kinetic_energy * _particles_upper_bound(c)
+    cmds.append(halt + f"{_num(ke_limit)} error hard message yes")
+    return cmds
+
+
+def relax_commands(config: SimulationConfig) -> list[str]:
+    """The damped preparation (``fix viscous``), empty when ``relax_steps`` is 0."""
+    if config.relax_steps == 0:
+        return []
+    return [
+        f"fix relax all viscous {_num(config.relax_gamma)}",
+        f"run {_num(config.relax_steps)}",
+        "unfix relax",
+    ]
 
 
 def _particles_upper_bound(c: SimulationConfig) -> int:
