@@ -227,3 +227,12 @@ def test_unknown_format_lists_the_valid_ones(tmp_path):
 def test_wrong_number_of_paths(tmp_path):
     with pytest.raises(ValueError, match=r"format 'pegs' takes 2 file\(s\) \(particle_positions, Adjacency_list\), got 1"):
         open_frames(tmp_path / "a", format="pegs")
+
+
+def test_errors_pickle_and_carry_their_location():
+    import pickle
+
+    e = pickle.loads(pickle.dumps(DataFormatError("a.txt", 3, "bad")))
+    assert (e.path, e.line, e.message, str(e)) == ("a.txt", 3, "bad", "a.txt:3: bad")
+    f = pickle.loads(pickle.dumps(DataFileNotFoundError("b.txt")))
+    assert isinstance(f, FileNotFoundError) and str(f) == "b.txt: no such file" and f.line is None
