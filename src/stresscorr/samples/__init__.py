@@ -6,10 +6,12 @@
 * :mod:`.lammps_input`: the LAMMPS script as a list of strings, and the data file.
 * :func:`run_sample` (:mod:`.driver`): one sample in a child LAMMPS process -> :class:`~stresscorr.Sample`.
 * :func:`run_ensemble` (:mod:`.ensemble`): independent samples, resumable, local or Dask.
+* :func:`measure_elastic_constants` (:mod:`.elastic`): C11, C22, C12, C66 from affine strains.
 """
 
 from .config import SYSTEMS, SimulationConfig
 from .driver import run_sample
+from .elastic import ElasticResult, measure_elastic_constants
 from .ensemble import EnsembleResult, FailedSample, derive_seeds, load_ensemble, parse_selection, run_ensemble
 from .errors import SimulationError
 from .lammps_input import build_lammps_input, write_data_file
@@ -18,6 +20,7 @@ from .packings import amorphous_packing, build_packing
 
 __all__ = [
     "SYSTEMS",
+    "ElasticResult",
     "EnsembleResult",
     "FailedSample",
     "Packing",
@@ -29,6 +32,7 @@ __all__ = [
     "build_packing",
     "derive_seeds",
     "load_ensemble",
+    "measure_elastic_constants",
     "parse_selection",
     "run_ensemble",
     "run_sample",

@@ -1,0 +1,240 @@
+"""Elastic constants of a simulated sample from small affine strains.
+
+Each strain is applied as an **affine velocity field** with ``fix deform ... remap v`` (and the
+matching spin ``omega_z = -gamma_rate / 2`` for simple shear). Moving the particles without
+velocities (``change_box ... remap``, ``displace_atoms``) would hide the strain from the Mindlin
+tangential history, which is integrated from relative velocities, and the shear modulus would come
+out too soft (field notes).
+
+Protocol, one LAMMPS child process per strain case, all from the identical damped preparation of
+the sample (``relax_steps`` of ``fix viscous``; no thermal velocities):
+
+1. prepare (triclinic box, so that simple shear can tilt it),
+2. ramp: affine velocities ``v = rate . (x - x_lo)``, box deformed at the same rate for
+   ``ramp_steps`` (strain ``epsilon`` at the end),
+3. stop all velocities and spins, relax with ``fix viscous`` for ``settle_steps``,
+4. average the virial stress (``compute pressure NULL virial``, sign flipped: tension positive)
+   over ``average_steps``.
+
+Cases: a zero-strain control, uniaxial ``e_xx``, uniaxial ``e_yy`` and simple shear ``gamma_xy``
+(engineering), each with both signs, at every amplitude. With ``d sigma`` the change from the
+control, the Voigt constants (``sigma_xy = C66 gamma_xy``) are central differences
+``C11 = [d sigma_xx(+e_xx) - d sigma_xx(-e_xx)] / (2 e)`` etc. Linearity is reported as the
+relative asymmetry ``|d sigma(+) + d sigma(-)| / |d sigma(+) - d sigma(-)|`` and as the relative
+change of each constant between amplitudes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .config import SimulationConfig
+from .driver import _run_child, prepare_sample
+from .lammps_input import _num, relax_commands, setup_commands
+from .runner import INPUT_FILE
+
+__all__ = ["ElasticResult", "elastic_input", "measure_elastic_constants"]
+
+STRESS_FILE = "stress_avg.txt"
+#: strain cases: name -> (exx, eyy, gamma_xy) per unit amplitude
+_DIRECTIONS = {"xx": (1.0, 0.0, 0.0), "yy": (0.0, 1.0, 0.0), "xy": (0.0, 0.0, 1.0)}
+
+
+def elastic_input(
+    config: SimulationConfig,
+    strain: tuple[float, float, float],
+    *,
+    ramp_steps: int = 1000,
+    settle_steps: int = 2000,
+    average_steps: int = 1000,
+    average_every: int = 10,
+) -> list[str]:
+    """LAMMPS commands of one strain case ``(e_xx, e_yy, gamma_xy)`` (see the module docstring)."""
+    for name, n in (("ramp_steps", ramp_steps), ("settle_steps", settle_steps),
+                    ("average_steps", average_steps), ("average_every", average_every)):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"{name} must be an integer >= 1 (got {n!r})")
+    if average_steps % average_every:
+        raise ValueError(f"average_steps must be a multiple of average_every = {average_every} (got {average_steps})")
+    exx, eyy, gxy = (float(s) for s in strain)
+    tau = ramp_steps * config.timestep
+    rxx, ryy, rxy = exx / tau, eyy / tau, gxy / tau
+    cmds = [f"# stresscorr elastic case e_xx={exx!r} e_yy={eyy!r} gamma_xy={gxy!r}"]
+    cmds += setup_commands(config, triclinic=True)
+    cmds += relax_commands(config)
+    cmds += [
+        "velocity all set 0.0 0.0 0.0",
+        f"variable vxa atom {_num(rxx)}*(x-xlo)+{_num(rxy)}*(y-ylo)",
+        f"variable vya atom {_num(ryy)}*(y-ylo)",
+        "velocity all set v_vxa v_vya NULL",
+        f"set group all omega 0.0 0.0 {_num(-rxy / 2)}",
+    ]
+    deform = [f"{dim} erate {_num(rate)}" for dim, rate in (("x", rxx), ("y", ryy), ("xy", rxy)) if rate]
+    if deform:
+        cmds.append("fix strain all deform 1 " + " ".join(deform) + " remap v")
+    cmds.append(f"run {_num(ramp_steps)}")
+    if deform:
+        cmds.append("unfix strain")
+    cmds += [
+        "velocity all set 0.0 0.0 0.0",
+        "set group all omega 0.0 0.0 0.0",
+        f"fix settle all viscous {_num(config.relax_gamma)}",
+        f"run {_num(settle_steps)}",
+        "compute pvir all pressure NULL virial",
+        f"fix pav all ave/time {_num(average_every)} {_num(average_steps // average_every)} "
+        f"{_num(average_steps)} c_pvir[1] c_pvir[2] c_pvir[4] file {STRESS_FILE} format ' %.17g'",
+        f"run {_num(average_steps)}",
+    ]
+    return cmds
+
+
+def _read_stress(path: Path) -> np.ndarray:
+    rows = [ln.split() for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    pxx, pyy, pxy = (float(v) for v in rows[-1][1:4])
+    return -np.array([pxx, pyy, pxy])  # pressure -> tension-positive stress
+
+
+@dataclass(frozen=True)
+class ElasticResult:
+    """Voigt elastic constants (force per length) measured at each strain amplitude.
+
+    Attributes
+    ----------
+    amplitudes : tuple of float
+    constants : dict
+        ``{amplitude: {"C11", "C22", "C12", "C21", "C66"}}`` from central differences.
+    asymmetry : dict
+        ``{amplitude: {"xx", "yy", "xy"}}``: ``|ds(+) + ds(-)| / |ds(+) - ds(-)|`` of the
+        driven component (0 for a linear response).
+    control_stress : ndarray, shape (3,)
+        Mean stress (xx, yy, xy) of the zero-strain control.
+    responses : dict
+        ``{case name: stress (3,)}`` for every case, e.g. ``"+xx@0.0001"``.
+    """
+
+    amplitudes: tuple[float, ...]
+    constants: dict
+    asymmetry: dict
+    control_stress: np.ndarray
+    responses: dict = field(repr=False)
+
+    def _first(self, key: str) -> float:
+        return float(self.constants[self.amplitudes[0]][key])
+
+    @property
+    def C11(self) -> float:
+        return self._first("C11")
+
+    @property
+    def C22(self) -> float:
+        return self._first("C22")
+
+    @property
+    def C12(self) -> float:
+        """The symmetrised ``(C12 + C21) / 2``."""
+        return 0.5 * (self._first("C12") + self._first("C21"))
+
+    @property
+    def C66(self) -> float:
+        return self._first("C66")
+
+    @property
+    def bulk_modulus(self) -> float:
+        """2D bulk modulus ``K = (C11 + C22 + 2 C12) / 4`` (= lambda + mu if isotropic)."""
+        return 0.25 * (self.C11 + self.C22 + 2 * self.C12)
+
+    @property
+    def shear_modulus(self) -> float:
+        """Simple-shear modulus ``C66``; compare ``(C11 - C12) / 2`` for isotropy."""
+        return self.C66
+
+    def linearity(self) -> float:
+        """Largest relative change of C11, C22, C12, C66 between the amplitudes (0 if one)."""
+        if len(self.amplitudes) < 2:
+            return 0.0
+        worst = 0.0
+        base = self.constants[self.amplitudes[0]]
+        for amp in self.amplitudes[1:]:
+            for key in ("C11", "C22", "C12", "C66"):
+                worst = max(worst, abs(self.constants[amp][key] / base[key] - 1.0))
+        return worst
+
+    def tensor(self):
+        """The :class:`~stresscorr.theory.ElasticTensor` (rectangular symmetry)."""
+        from ..theory import ElasticTensor
+
+        return ElasticTensor.rectangular(self.C11, self.C22, self.C12, self.C66)
+
+
+def measure_elastic_constants(
+    config: SimulationConfig,
+    seed: int,
+    workdir: str | Path,
+    *,
+    amplitudes: Sequence[float] = (1e-4,),
+    ramp_steps: int = 1000,
+    settle_steps: int = 2000,
+    average_steps: int = 1000,
+    timeout: float | None = None,
+) -> ElasticResult:
+    """Measure the elastic constants of sample ``seed`` of ``config`` (see the module docstring).
+
+    Parameters
+    ----------
+    config : SimulationConfig
+        The sample (its ``relax_steps`` / ``relax_gamma`` prepare it; temperature is not used).
+    seed : int
+    workdir : path
+        One subfolder per strain case, with its ``in.lammps`` and ``log.lammps``.
+    amplitudes : sequence of float
+        Strain amplitudes (each in (0, 0.01]); two or more give :meth:`ElasticResult.linearity`.
+    ramp_steps, settle_steps, average_steps : int
+        Steps of the strain ramp, of the damped settling and of the stress average.
+    timeout : float, optional
+        Seconds per case.
+
+    Raises
+    ------
+    ValueError
+        For a bad amplitude or step count.
+    SimulationError
+        If a case fails (seed and log path attached).
+    """
+    amps = tuple(float(a) for a in amplitudes)
+    if not amps or any(not 0 < a <= 0.01 for a in amps):
+        raise ValueError(f"amplitudes must be strains in (0, 0.01] (got {list(amplitudes)!r})")
+    workdir = Path(workdir)
+    cases: dict[str, tuple[float, float, float]] = {"control": (0.0, 0.0, 0.0)}
+    for amp in amps:
+        for name, direction in _DIRECTIONS.items():
+            for sign in (+1, -1):
+                cases[f"{'+' if sign > 0 else '-'}{name}@{amp!r}"] = tuple(sign * amp * d for d in direction)
+    responses: dict[str, np.ndarray] = {}
+    for k, (name, strain) in enumerate(cases.items()):
+        case_dir = workdir / f"case_{k:02d}"
+        prepare_sample(config, seed, case_dir)
+        cmds = elastic_input(config, strain, ramp_steps=ramp_steps, settle_steps=settle_steps,
+                             average_steps=average_steps)
+        (case_dir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
+        _run_child(config, seed, case_dir, timeout)
+        responses[name] = _read_stress(case_dir / STRESS_FILE)
+    control = responses["control"]
+    constants, asymmetry = {}, {}
+    index = {"xx": 0, "yy": 1, "xy": 2}
+    for amp in amps:
+        d = {n: (responses[f"+{n}@{amp!r}"] - control, responses[f"-{n}@{amp!r}"] - control) for n in _DIRECTIONS}
+        slope = {n: (plus - minus) / (2 * amp) for n, (plus, minus) in d.items()}
+        constants[amp] = {
+            "C11": float(slope["xx"][0]), "C21": float(slope["xx"][1]),
+            "C22": float(slope["yy"][1]), "C12": float(slope["yy"][0]),
+            "C66": float(slope["xy"][2]),
+        }
+        asymmetry[amp] = {
+            n: float(abs(plus[index[n]] + minus[index[n]]) / abs(plus[index[n]] - minus[index[n]]))
+            for n, (plus, minus) in d.items()
+        }
+    return ElasticResult(amps, constants, asymmetry, control, responses)
