@@ -194,18 +194,12 @@ class Sample:
         """Area-weighted mean stress ``sum a_p sigma_p / sum a_p``."""
         return np.average(self.stress, axis=0, weights=self.areas)
 
-    def select(self, keep: np.ndarray) -> "Sample":
-        """A new sample with only the particles where ``keep`` is true (contacts dropped)."""
-        keep = np.asarray(keep, dtype=bool)
-        if keep.shape != (self.n_particles,):
-            raise ValueError(f"keep must have shape ({self.n_particles},), got {keep.shape}")
-        return Sample(
-            self.positions[keep],
-            self.stress[keep],
-            self.box,
-            areas=self.areas[keep],
-            radii=None if self.radii is None else self.radii[keep],
-            periodic=self.periodic,
-            origin=self.origin,
-            metadata=self.metadata,
-        )
+    def select(self, keep: np.ndarray, *, reason: str = "") -> "Sample":
+        """A new sample with only the particles where ``keep`` is true.
+
+        Contacts among kept particles are kept (re-indexed) and per-particle metadata
+        lists are filtered; see :func:`stresscorr.domains.subset`.
+        """
+        from .domains import subset
+
+        return subset(self, np.asarray(keep, dtype=bool) if np.asarray(keep).dtype == bool else keep, reason=reason)

@@ -1,1 +1,32 @@
-"""Readers of particle data and the package's result files."""
+"""Readers of particle data (PeGS, generic CSV, LAMMPS dumps) and sample files (NPZ).
+
+:func:`load_frames` is the one entry point by format name; every reader raises
+:class:`DataFormatError` (file, line, problem) for a bad file.
+"""
+
+from .errors import DataFileNotFoundError, DataFormatError
+from .generic import GenericReader, read_generic, write_generic
+from .lammps_dump import LammpsDumpReader, read_lammps_dump
+from .npz import SampleFileError, load_sample, save_sample, verify_sample
+from .pegs import RIGIDLIBRARY_PX_TO_M, PegsReader, read_pegs
+from .readers import FORMATS, load_frames, open_frames
+
+__all__ = [
+    "FORMATS",
+    "RIGIDLIBRARY_PX_TO_M",
+    "DataFileNotFoundError",
+    "DataFormatError",
+    "GenericReader",
+    "LammpsDumpReader",
+    "PegsReader",
+    "SampleFileError",
+    "load_frames",
+    "load_sample",
+    "open_frames",
+    "read_generic",
+    "read_lammps_dump",
+    "read_pegs",
+    "save_sample",
+    "verify_sample",
+    "write_generic",
+]
