@@ -202,4 +202,4 @@ class Sample:
         """
         from .domains import subset
 
-        return subset(self, np.asarray(keep, dtype=bool) if np.asarray(keep).dtype == bool else keep, reason=reason)
+        return subset(self, keep, reason=reason)
