@@ -153,6 +153,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "px_to_m": (None, _float(0.0, strict=True, optional=True)),
         "frames": (None, lambda v: v if v is None else _int_list(v)),
         "exclude_walls": (True, lambda v: _bool(v)),
+        "wall_margin": (1.0, _float(0.0)),
         "crystal_threshold": (None, _float(0.0, optional=True)),
     },
     "analysis": {

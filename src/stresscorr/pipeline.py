@@ -440,7 +440,19 @@ def load_data_frames(config: RunConfig) -> list[Sample]:
         options["px_to_m"] = d["px_to_m"]
     if d["frames"] is not None:
         options["frames"] = d["frames"]
-    return load_frames(d["paths"], format=d["format"], **options)
+    frames = load_frames(d["paths"], format=d["format"], **options)
+    if d["exclude_walls"] or d["crystal_threshold"] is not None:
+        from .domains import select_crystalline, select_interior
+
+        out = []
+        for frame in frames:
+            if d["exclude_walls"] and not frame.periodic:
+                frame = select_interior(frame, margin=d["wall_margin"] * frame.spacing)
+            if d["crystal_threshold"] is not None:
+                frame = select_crystalline(frame, threshold=d["crystal_threshold"])
+            out.append(frame)
+        frames = out
+    return frames
 
 
 def run_pipeline(
