@@ -109,3 +109,15 @@ def test_argument_errors(tmp_path):
         run_ensemble(TINY, 1, tmp_path, workers=0)
     with pytest.raises(TypeError, match=r"config must be a SimulationConfig \(got dict\)"):
         run_ensemble({}, 1, tmp_path)
+
+
+def test_an_unexpected_error_is_a_failed_sample_not_a_crash(tmp_path, monkeypatch):
+    import stresscorr.samples.driver as driver
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(driver, "prepare_sample", broken)
+    r = run_ensemble(TINY, 2, tmp_path, progress=False, log=lambda m: None)
+    assert [f.kind for f in r.failed] == ["error", "error"]
+    assert r.failed[0].message == "RuntimeError: disk full"

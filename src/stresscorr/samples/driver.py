@@ -158,7 +158,12 @@ def read_final(path: str | Path, config: SimulationConfig, cell_area: float | No
     path = Path(path)
     names, data, bounds = _read_dump(path)
     col = {n: k for k, n in enumerate(names)}
-    for need in ("id", "x", "y", "diameter", "c_stress[1]"):
+    needed = ["id", "x", "y", "diameter", "c_stress[1]", "c_stress[2]", "c_stress[4]"]
+    if config.average_steps > 0:
+        needed += ["f_avgstress[1]", "f_avgstress[2]", "f_avgstress[3]"]
+    if config.area_method == "voronoi":
+        needed.append("c_vor[1]")
+    for need in needed:
         if need not in col:
             raise SimulationError(f"{path}: column {need!r} missing", kind="bad output")
     if config.average_steps > 0:

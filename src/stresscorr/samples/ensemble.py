@@ -149,8 +149,9 @@ def run_one(config_dict: dict, seed: int, index: int, out_dir: str, timeout: flo
             keep_dumps: bool = False) -> dict:
     """Simulate and save sample ``index`` (the unit of work sent to an executor).
 
-    Takes and returns plain data so it pickles for Dask. Never raises for a failed simulation:
-    returns ``{"index", "seed", "ok": False, "kind", "message", "log_path"}`` instead.
+    Takes and returns plain data so it pickles for Dask. Never raises for a failed sample
+    (a :class:`SimulationError`, or any other error, kind ``"error"``): returns
+    ``{"index", "seed", "ok": False, "kind", "message", "log_path"}`` instead.
     """
     from .driver import run_sample
 
@@ -164,9 +165,15 @@ def run_one(config_dict: dict, seed: int, index: int, out_dir: str, timeout: flo
         sample = Sample(sample.positions, sample.stress, sample.box, areas=sample.areas,
                         radii=sample.radii, contacts=sample.contacts, metadata=meta)
         save_sample(sample, path)
-    except SimulationError as exc:
-        record = {"index": index, "seed": seed, "ok": False, "kind": exc.kind, "message": str(exc),
-                  "log_path": None if exc.log_path is None else str(exc.log_path)}
+    except Exception as exc:  # a failed sample must not stop the ensemble
+        if isinstance(exc, SimulationError):
+            kind, log_path = exc.kind, exc.log_path
+        else:
+            kind, log_path = "error", workdir / "log.lammps"
+        message = str(exc) if isinstance(exc, SimulationError) else f"{type(exc).__name__}: {exc}"
+        record = {"index": index, "seed": seed, "ok": False, "kind": kind, "message": message,
+                  "log_path": None if log_path is None else str(log_path)}
+        failed.parent.mkdir(parents=True, exist_ok=True)
         tmp = failed.with_name(failed.name + f".tmp-{os.getpid()}")
         tmp.write_text(json.dumps(record, indent=1))
         os.replace(tmp, failed)
