@@ -64,3 +64,22 @@ def test_config_error_names_file_and_key(tmp_path, capsys):
     cfg.write_text("[simulation]\ntemperature = -1\n")
     assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.strip() == "stresscorr: error: runs.toml: [simulation] temperature must be > 0 (got -1)"
+
+
+DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "rigidlibrary-annulus10"
+
+
+@pytest.mark.skipif(not DATA.exists(), reason=f"real photoelastic data not found at {DATA}")
+def test_analyze_real_photoelastic_annulus(tmp_path, capsys):
+    out = tmp_path / "annulus"
+    argv = ["analyze", str(DATA / "particle_positions.txt"), str(DATA / "Adjacency_list.txt"),
+            "--format", "pegs", "--px-to-m", "2.7e-4", "--out", str(out)]
+    assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_samples"] == 20
+    # Wall-touching particles and a one-spacing margin are dropped: ~1420 of ~1780 remain.
+    assert 1300 < summary["n_particles"] < 1600
+    # The measured forces balance only partly (README: net force ~0.65 of the mean
+    # contact force), and the diagnostic says so: far from 0, below the random value 0.5.
+    assert 0.2 < summary["force_balance_ratio"] < 0.5
+    assert (out / "figures" / "angular_profiles.png").exists()
