@@ -113,3 +113,13 @@ def test_bad_arguments(tmp_path):
         run_sample({}, 1, tmp_path)
     with pytest.raises(ValueError, match=r"seed must be a non-negative integer \(got -1\)"):
         run_sample(SimulationConfig(**TINY), -1, tmp_path)
+
+
+def test_two_mpi_ranks_give_the_same_sample(tmp_path):
+    config = SimulationConfig(**{**TINY, "n_steps": 100, "relax_steps": 100})
+    one = run_sample(config, 2, tmp_path / "one")
+    two = run_sample(config.replace(n_mpi=2), 2, tmp_path / "two")
+    assert len(two.contacts) == len(one.contacts) == 3 * 256  # each pair once across ranks
+    scale = np.abs(one.stress).max()
+    np.testing.assert_allclose(two.stress, one.stress, atol=1e-6 * scale)
+    np.testing.assert_allclose(two.positions, one.positions, atol=1e-9)
