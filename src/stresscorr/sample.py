@@ -28,18 +28,66 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+def _shape_text(shape: tuple[int | str | None, ...]) -> str:
+    """``(N, 2)``, ``(3,)``: a shape as Python writes it, ``None`` shown as ``N``."""
+    dims = ["N" if s is None else str(s) for s in shape]
+    return "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
+
+
+def _where(name: str, index: np.ndarray) -> str:
+    return f"{name}[{', '.join(str(int(k)) for k in index)}]"
+
+
 def _float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as a float64 array of ``shape`` (``None``: any length), all finite.
+
+    Raises ``TypeError`` for what is not an array of real numbers (None, strings,
+    booleans, complex numbers, ragged lists) and ``ValueError`` for a wrong shape or a
+    NaN/inf, naming ``name`` and the bad value.
+    """
+    if value is None:
+        raise TypeError(f"{name} must be an array of numbers of shape {_shape_text(shape)}, got None")
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__}") from exc
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise TypeError(f"{name} must be a rectangular array of numbers, got a ragged {type(value).__name__}") from exc
+    kind = raw.dtype.kind
+    if kind == "b":
+        raise TypeError(f"{name} must hold numbers, got booleans")
+    if kind == "c":
+        raise TypeError(f"{name} must hold real numbers, got complex values (dtype {raw.dtype})")
+    if kind not in "iuf":
+        try:
+            raw = raw.astype(float) if kind == "O" else None
+        except (TypeError, ValueError):
+            raw = None
+        if raw is None:
+            raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__} of dtype {np.asarray(value).dtype}")
+    arr = np.asarray(raw, dtype=float)
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name} contains a non-finite value ({arr[tuple(bad)]!r} at index {tuple(int(b) for b in bad)})")
+        raise ValueError(f"{name} must have shape {_shape_text(shape)}, got {arr.shape}")
+    finite = np.isfinite(arr)
+    if not np.all(finite):
+        bad = np.argwhere(~finite)[0]
+        raise ValueError(f"{name} contains a non-finite value: {_where(name, bad)} = {float(arr[tuple(bad)])!r}")
     return arr
+
+
+def _index_array(name: str, value: Any) -> np.ndarray:
+    """A 1D array of integers (contact indices); floats, booleans, None are a TypeError."""
+    if value is None:
+        raise TypeError(f"{name} must be a 1D array of integers, got None")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a 1D array of integers, got a ragged {type(value).__name__}") from exc
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be 1D, got shape {arr.shape}")
+    if arr.size and (arr.dtype.kind not in "iu"):
+        raise TypeError(f"{name} must hold integers (particle indices), got dtype {arr.dtype}")
+    if arr.dtype.kind == "u" and arr.size and arr.max() > np.iinfo(np.int64).max:
+        raise ValueError(f"{name} holds an index too large for int64: {int(arr.max())}")
+    return arr.astype(np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,21 +113,25 @@ class Contacts:
     branch_j: np.ndarray
 
     def __post_init__(self) -> None:
-        i = np.asarray(self.i)
-        j = np.asarray(self.j)
-        if i.ndim != 1 or j.shape != i.shape:
-            raise ValueError(f"contact indices i and j must be 1D of equal length, got {i.shape} and {j.shape}")
-        if i.size and not (np.issubdtype(i.dtype, np.integer) and np.issubdtype(j.dtype, np.integer)):
-            raise TypeError("contact indices i and j must be integers")
+        i = _index_array("contacts.i", self.i)
+        j = _index_array("contacts.j", self.j)
+        if j.shape != i.shape:
+            raise ValueError(f"contacts.i and contacts.j must have equal lengths, got {i.shape[0]} and {j.shape[0]}")
         m = i.shape[0]
         for name in ("force", "branch_i", "branch_j"):
             object.__setattr__(self, name, _readonly(_float_array(f"contacts.{name}", getattr(self, name), (m, 2))))
         if m and i.min() < 0:
-            raise ValueError(f"contact index i must be >= 0, got {int(i.min())}")
+            k = int(np.argmax(i < 0))
+            raise ValueError(f"contact indices i must be >= 0; contacts.i[{k}] = {int(i[k])}")
         if m and j.min() < -1:
-            raise ValueError(f"contact index j must be >= -1 (-1 = wall), got {int(j.min())}")
-        object.__setattr__(self, "i", _readonly(i.astype(np.int64)))
-        object.__setattr__(self, "j", _readonly(j.astype(np.int64)))
+            k = int(np.argmax(j < -1))
+            raise ValueError(f"contact indices j must be >= -1 (-1 = wall); contacts.j[{k}] = {int(j[k])}")
+        same = i == j
+        if np.any(same):
+            k = int(np.argmax(same))
+            raise ValueError(f"contact {k} joins particle {int(i[k])} to itself (contacts.i[{k}] == contacts.j[{k}])")
+        object.__setattr__(self, "i", _readonly(i))
+        object.__setattr__(self, "j", _readonly(j))
 
     def __len__(self) -> int:
         return int(self.i.shape[0])
@@ -129,6 +181,13 @@ class Sample:
         box = _float_array("box", self.box, (2,))
         if np.any(box <= 0):
             raise ValueError(f"box lengths must be > 0, got {tuple(box.tolist())}")
+        box_area = float(box[0] * box[1])
+        if not (np.isfinite(box_area) and box_area >= np.finfo(float).tiny and np.isfinite(box_area / n)):
+            raise ValueError(f"box area Lx * Ly = {box_area!r} of box {tuple(box.tolist())} is not a usable float64 area; rescale the lengths")
+        if not isinstance(self.periodic, (bool, np.bool_)):
+            raise TypeError(f"periodic must be True or False, got {self.periodic!r}")
+        if not isinstance(self.metadata, dict):
+            raise TypeError(f"metadata must be a dict, got {type(self.metadata).__name__}")
         origin = _float_array("origin", self.origin, (2,))
         rel = positions - origin
         # A particle exactly on the upper face of a periodic box is the image of one on
@@ -144,24 +203,30 @@ class Sample:
                 + ("; wrap periodic coordinates into the box first" if self.periodic else "")
             )
         if self.areas is None:
-            areas = np.full(n, box[0] * box[1] / n)
+            areas = np.full(n, box_area / n)
         else:
             areas = _float_array("areas", self.areas, (n,))
             if np.any(areas <= 0):
                 k = int(np.argmax(areas <= 0))
-                raise ValueError(f"areas must be > 0; areas[{k}] = {areas[k]!r}")
+                raise ValueError(f"areas must be > 0; areas[{k}] = {float(areas[k])!r}")
         radii = None
         if self.radii is not None:
             radii = _float_array("radii", self.radii, (n,))
             if np.any(radii <= 0):
                 k = int(np.argmax(radii <= 0))
-                raise ValueError(f"radii must be > 0; radii[{k}] = {radii[k]!r}")
+                raise ValueError(f"radii must be > 0; radii[{k}] = {float(radii[k])!r}")
             radii = _readonly(radii)
         if self.contacts is not None:
             if not isinstance(self.contacts, Contacts):
                 raise TypeError(f"contacts must be a Contacts instance, got {type(self.contacts).__name__}")
-            if len(self.contacts) and (self.contacts.i.max() >= n or self.contacts.j.max() >= n):
-                raise ValueError(f"a contact refers to a particle index >= N = {n}")
+            c = self.contacts
+            too_big = (c.i >= n) | (c.j >= n)
+            if np.any(too_big):
+                k = int(np.argmax(too_big))
+                raise ValueError(
+                    f"contact {k} ({int(c.i[k])}, {int(c.j[k])}) refers to a particle index >= N = {n} "
+                    "(indices are 0-based, into the sample's arrays)"
+                )
         object.__setattr__(self, "positions", _readonly(positions))
         object.__setattr__(self, "stress", _readonly(stress))
         object.__setattr__(self, "box", (float(box[0]), float(box[1])))

@@ -75,11 +75,41 @@ COMPONENT_LABELS: dict[str, str] = {name: rf"$C_{{{name}}}$" for name in COMPONE
 MANDEL_WEIGHTS = np.array([1.0, 1.0, np.sqrt(2.0)])
 
 
-def _as_matrix(matrix: np.ndarray, name: str) -> np.ndarray:
-    arr = np.asarray(matrix, dtype=float)
-    if arr.shape != (3, 3):
-        raise ValueError(f"{name} must have shape (3, 3), got {arr.shape}")
+def real_array(value: object, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``value`` as a float64 array (of ``shape`` if given).
+
+    ``TypeError`` names ``name`` for what is not an array of real numbers (None, strings,
+    booleans, complex values); ``ValueError`` for a wrong shape. NaN is left to the caller.
+    """
+    if value is None or isinstance(value, (str, bytes)):
+        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise TypeError(f"{name} must be a rectangular array of real numbers, got a ragged {type(value).__name__}") from exc
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(float)
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     return arr
+
+
+def real_number(value: object, name: str) -> float:
+    """``value`` as a finite float; ``TypeError`` for a non-number (bool, str, array), ``ValueError`` for NaN/inf."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or np.ndim(value) != 0:
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    if isinstance(value, complex) or not np.isfinite(out):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    return out
+
+
+def _as_matrix(matrix: np.ndarray, name: str) -> np.ndarray:
+    return real_array(matrix, name, (3, 3))
 
 
 def voigt_to_mandel(voigt: np.ndarray) -> np.ndarray:
@@ -96,9 +126,7 @@ def mandel_to_voigt(mandel: np.ndarray) -> np.ndarray:
 
 def tensor_to_voigt(tensor: np.ndarray) -> np.ndarray:
     """Read the Voigt stiffness off a (2, 2, 2, 2) elastic tensor (no weights)."""
-    t = np.asarray(tensor, dtype=float)
-    if t.shape != (2, 2, 2, 2):
-        raise ValueError(f"elastic tensor must have shape (2, 2, 2, 2), got {t.shape}")
+    t = real_array(tensor, "elastic tensor", (2, 2, 2, 2))
     out = np.empty((3, 3))
     for a, (i, j) in enumerate(PAIRS):
         for b, (k, l) in enumerate(PAIRS):

@@ -41,8 +41,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .notation import COMPONENTS
-from .tensors import ElasticTensor
+from .notation import COMPONENTS, real_array
+from .tensors import ElasticTensor, _check_positive
 
 __all__ = [
     "airy_correlator",
@@ -56,21 +56,29 @@ __all__ = [
 
 
 def _check_g(g: float) -> float:
-    g = float(g)
+    if isinstance(g, (bool, np.bool_, str, bytes)) or np.ndim(g) != 0:
+        raise TypeError(f"the ensemble prefactor g must be a real number, got {g!r}")
+    try:
+        g = float(g)
+    except (TypeError, ValueError):
+        raise TypeError(f"the ensemble prefactor g must be a real number, got {g!r}") from None
     if not np.isfinite(g) or g <= 0.0:
         raise ValueError(f"the ensemble prefactor g must be a finite number > 0, got {g!r}")
     return g
 
 
 def _wavevectors(qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    qx = np.asarray(qx, dtype=float)
-    qy = np.asarray(qy, dtype=float)
+    qx = real_array(qx, "qx")
+    qy = real_array(qy, "qy")
     try:
         qx, qy = np.broadcast_arrays(qx, qy)
     except ValueError as exc:
         raise ValueError(f"qx and qy must broadcast together, got shapes {qx.shape} and {qy.shape}") from exc
-    if not (np.all(np.isfinite(qx)) and np.all(np.isfinite(qy))):
-        raise ValueError("qx and qy must be finite")
+    for name, q in (("qx", qx), ("qy", qy)):
+        if not np.all(np.isfinite(q)):
+            bad = tuple(int(k) for k in np.argwhere(~np.isfinite(q))[0])
+            where = f"{name}[{', '.join(map(str, bad))}]" if bad else name
+            raise ValueError(f"qx and qy must be finite; {where} = {float(q[bad])!r}")
     return qx, qy
 
 
@@ -141,8 +149,8 @@ def angular_profiles(tensor: ElasticTensor, theta: np.ndarray, *, g: float = 1.0
 def isotropic_prefactor(K: float, mu: float, *, g: float = 1.0) -> float:
     """Amplitude ``g Y = 4 g K mu / (K + mu)`` of ``C_xxxx = g Y sin^4(theta)`` (isotropic solid)."""
     g = _check_g(g)
-    if K <= 0 or mu <= 0:
-        raise ValueError(f"K and mu must be > 0, got K={K!r}, mu={mu!r}")
+    K = _check_positive("K", K)
+    mu = _check_positive("mu", mu)
     return 4.0 * g * K * mu / (K + mu)
 
 
@@ -185,9 +193,9 @@ def square_correlations(
     ``C_xxxx = g s^4 / (C_A + C_B s^2 c^2)``. Returns shape ``theta.shape + (3, 3)``.
     """
     g = _check_g(g)
-    for name, value in (("K", K), ("mu_p", mu_p), ("mu_s", mu_s)):
-        if value <= 0:
-            raise ValueError(f"{name} must be > 0, got {value!r}")
+    K = _check_positive("K", K)
+    mu_p = _check_positive("mu_p", mu_p)
+    mu_s = _check_positive("mu_s", mu_s)
     C_A = (K + mu_p) / (4.0 * K * mu_p)
     C_B = 1.0 / mu_s - 1.0 / mu_p
     theta = np.asarray(theta, dtype=float)

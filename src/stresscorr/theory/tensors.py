@@ -32,7 +32,12 @@ _SYMMETRY_RTOL = 1e-9
 
 
 def _check_positive(name: str, value: float) -> float:
-    value = float(value)
+    if isinstance(value, (bool, np.bool_, str, bytes)) or np.ndim(value) != 0:
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {value!r}") from None
     if not np.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return value
@@ -56,9 +61,7 @@ class ElasticTensor:
     mandel: np.ndarray = field(repr=False)
 
     def __post_init__(self) -> None:
-        m = np.array(self.mandel, dtype=float, copy=True)
-        if m.shape != (3, 3):
-            raise ValueError(f"Mandel matrix must have shape (3, 3), got {m.shape}")
+        m = np.array(_nt.real_array(self.mandel, "Mandel matrix", (3, 3)), copy=True)
         if not np.all(np.isfinite(m)):
             raise ValueError(f"elastic tensor has non-finite entries: {m.tolist()}")
         scale = np.max(np.abs(m))
@@ -90,22 +93,20 @@ class ElasticTensor:
         ``2 mu``, the paper's tilde-E); ``"voigt"`` is 3x3 acting on engineering
         shear strain (shear entry ``mu``); ``"tensor"`` is the (2, 2, 2, 2) array.
         """
-        if notation == "mandel":
-            m = np.asarray(matrix, dtype=float)
-            if m.shape != (3, 3):
-                raise ValueError(f"a 'mandel' matrix must have shape (3, 3), got {m.shape}")
-        elif notation == "voigt":
-            m = _nt.voigt_to_mandel(matrix)
-        elif notation == "tensor":
-            t = np.asarray(matrix, dtype=float)
-            if t.shape != (2, 2, 2, 2):
-                raise ValueError(f"a 'tensor' must have shape (2, 2, 2, 2), got {t.shape}")
-            _check_tensor_symmetries(t)
-            m = _nt.tensor_to_mandel(t)
-        else:
+        if not isinstance(notation, str) or notation not in _NOTATIONS:
             raise ValueError(
                 f"unknown notation {notation!r}; choose one of {', '.join(map(repr, _NOTATIONS))}"
             )
+        if notation == "mandel":
+            m = _nt.real_array(matrix, "a 'mandel' matrix", (3, 3))
+        elif notation == "voigt":
+            m = _nt.voigt_to_mandel(_nt.real_array(matrix, "a 'voigt' matrix", (3, 3)))
+        else:
+            t = _nt.real_array(matrix, "a 'tensor'", (2, 2, 2, 2))
+            if not np.all(np.isfinite(t)):
+                raise ValueError(f"elastic tensor has non-finite entries: {_nt.tensor_to_mandel(t).tolist()}")
+            _check_tensor_symmetries(t)
+            m = _nt.tensor_to_mandel(t)
         return cls(m)
 
     @classmethod
@@ -144,6 +145,10 @@ class ElasticTensor:
 
         ``C16 = E_xxxy`` and ``C26 = E_yyxy`` couple normal and shear components.
         """
+        C11, C22, C12, C66, C16, C26 = (
+            _nt.real_number(v, name)
+            for v, name in zip((C11, C22, C12, C66, C16, C26), ("C11", "C22", "C12", "C66", "C16", "C26"))
+        )
         voigt = np.array([[C11, C12, C16], [C12, C22, C26], [C16, C26, C66]], dtype=float)
         return cls.from_matrix(voigt, notation="voigt")
 
@@ -151,8 +156,8 @@ class ElasticTensor:
     def from_lame(cls, lam: float, mu: float) -> "ElasticTensor":
         """Isotropic solid from the 2D Lame constants: ``K = lam + mu``."""
         mu = _check_positive("mu", mu)
-        lam = float(lam)
-        if not np.isfinite(lam) or lam + mu <= 0.0:
+        lam = _nt.real_number(lam, "lam")
+        if lam + mu <= 0.0:
             raise ValueError(f"Lame constants need lam + mu > 0 (K > 0), got lam={lam!r}, mu={mu!r}")
         return cls.isotropic(lam + mu, mu)
 
@@ -165,7 +170,7 @@ class ElasticTensor:
         ``-1 < nu < 1``.
         """
         young = _check_positive("young", young)
-        poisson = float(poisson)
+        poisson = _nt.real_number(poisson, "poisson")
         if not (-1.0 < poisson < 1.0):
             raise ValueError(f"a 2D Poisson ratio must lie in (-1, 1), got {poisson!r}")
         return cls.isotropic(young / (2.0 * (1.0 - poisson)), young / (2.0 * (1.0 + poisson)))
@@ -212,7 +217,7 @@ class ElasticTensor:
 
         ``E'_ijkl = R_ia R_jb R_kc R_ld E_abcd``.
         """
-        R = _nt.rotation_matrix(float(angle))
+        R = _nt.rotation_matrix(_nt.real_number(angle, "angle"))
         t = np.einsum("ia,jb,kc,ld,abcd->ijkl", R, R, R, R, self.tensor)
         return ElasticTensor.from_matrix(t, notation="tensor")
 
