@@ -47,6 +47,7 @@ def test_tiny_triangular_sample_end_to_end(tmp_path):
     assert len(s.contacts) == 3 * 256
     assert 150 < s.metadata["pressure"] < 220
     assert s.metadata["seed"] == 7 and s.metadata["config"] == config.to_dict()
+    assert s.metadata["lammps_version"] >= 20240829 and s.metadata["stress_source"] == "instantaneous, last step"
     for name in ("in.lammps", "sample.data", "log.lammps"):
         assert (tmp_path / "run" / name).exists()
     # the contact list reproduces LAMMPS' stress/atom

@@ -241,7 +241,8 @@ def run_sample(
         Positions, per-particle stress (tension positive, force per length), areas, radii,
         contacts (when ``config.contacts``), and metadata: ``seed``, ``lammps_seed``,
         ``system``, ``config`` (dict), ``pressure`` (``-(sxx + syy)/2`` of the area-weighted
-        mean stress), ``stress_source``, ``wall_s``, ``n_atom_steps``, ``stresscorr_version``.
+        mean stress), ``stress_source``, ``wall_s``, ``lammps_wall_s``, ``n_atom_steps``,
+        ``stresscorr_version``, ``lammps_version`` (e.g. 20250722), ``workdir``.
 
     Raises
     ------
@@ -287,6 +288,7 @@ def run_sample(
         "wall_s": time.perf_counter() - t0,
         "n_atom_steps": int(packing.n_particles * n_steps),
         "stresscorr_version": __version__,
+        "lammps_version": status.get("lammps_version"),
         "workdir": str(workdir),
     }
     return Sample(

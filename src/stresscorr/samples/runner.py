@@ -67,7 +67,8 @@ def run_input(workdir: str | Path) -> dict:
         lmp.file(INPUT_FILE)
         ke = float(lmp.get_thermo("ke"))
         atoms = int(lmp.get_natoms())
-        status = {"ok": True, "ke": ke, "atoms": atoms, "wall_s": time.perf_counter() - t0}
+        status = {"ok": True, "ke": ke, "atoms": atoms, "wall_s": time.perf_counter() - t0,
+                  "lammps_version": int(lmp.version())}
         if not math.isfinite(ke):
             status = {"ok": False, "error": f"kinetic energy is not finite at the end ({ke})"}
     except Exception as exc:  # LAMMPS errors arrive as plain Exceptions
