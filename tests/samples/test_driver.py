@@ -7,7 +7,7 @@ import pytest
 
 from stresscorr import Sample
 from stresscorr.samples.config import SimulationConfig
-from stresscorr.samples.driver import _run_child, run_sample
+from stresscorr.samples.driver import run_child, run_sample
 from stresscorr.samples.errors import SimulationError
 from stresscorr.samples.runner import INPUT_FILE
 
@@ -102,11 +102,11 @@ def test_missing_lammps_feature_and_crashed_child(tmp_path, monkeypatch):
     work.mkdir()
     (work / INPUT_FILE).write_text("units lj\npair_style nosuchstyle\n")
     with pytest.raises(SimulationError, match=r"missing feature: Unrecognized pair style 'nosuchstyle'") as info:
-        _run_child(SimulationConfig(**TINY), 9, work, None)
+        run_child(SimulationConfig(**TINY), 9, work, None)
     assert info.value.seed == 9
     monkeypatch.setattr(sys, "executable", "/bin/false")
     with pytest.raises(SimulationError, match=r"crashed: the LAMMPS process exited with code 1 without a status"):
-        _run_child(SimulationConfig(**TINY), 9, work, None)
+        run_child(SimulationConfig(**TINY), 9, work, None)
 
 
 def test_bad_arguments(tmp_path):

@@ -46,7 +46,7 @@ from .packings import build_packing
 from . import runner
 from .runner import INPUT_FILE, LOG_FILE, STATUS_FILE
 
-__all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_sample", "sample_rng"]
+__all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_child", "run_sample", "sample_rng"]
 
 
 def sample_rng(seed: int) -> np.random.Generator:
@@ -94,14 +94,15 @@ def _classify(message: str) -> str:
     low = message.lower()
     if "lost atoms" in low:
         return "lost atoms"
-    if "fix halt" in low or "halt" in low:
+    if "halt" in low:  # fix halt: kinetic energy above max_kinetic_energy
         return "unstable"
     if "unrecognized" in low or ("unknown" in low and "style" in low) or "not enabled" in low:
         return "missing feature"
     return "lammps error"
 
 
-def _run_child(config: SimulationConfig, seed: int, workdir: Path, timeout: float | None) -> dict:
+def run_child(config: SimulationConfig, seed: int, workdir: Path, timeout: float | None) -> dict:
+    """Run ``workdir/in.lammps`` in a child process; return its status or raise SimulationError."""
     # run runner.py as a script: importing the package would cost ~0.3 s of start-up per sample
     cmd = [sys.executable, str(Path(runner.__file__).resolve()), str(workdir)]
     if config.n_mpi > 1:
@@ -257,7 +258,7 @@ def run_sample(
     workdir = Path(workdir).resolve()
     t0 = time.perf_counter()
     packing = prepare_sample(config, seed, workdir)
-    status = _run_child(config, seed, workdir, timeout)
+    status = run_child(config, seed, workdir, timeout)
     try:
         final = read_final(workdir / FINAL_FILE, config, packing.cell_area)
     except (OSError, ValueError) as exc:

@@ -33,8 +33,8 @@ from typing import Sequence
 import numpy as np
 
 from .config import SimulationConfig
-from .driver import _run_child, prepare_sample
-from .lammps_input import _num, relax_commands, setup_commands
+from .driver import run_child, prepare_sample
+from .lammps_input import lammps_number, relax_commands, setup_commands
 from .runner import INPUT_FILE
 
 __all__ = ["ElasticResult", "elastic_input", "measure_elastic_constants"]
@@ -68,26 +68,26 @@ def elastic_input(
     cmds += relax_commands(config)
     cmds += [
         "velocity all set 0.0 0.0 0.0",
-        f"variable vxa atom {_num(rxx)}*(x-xlo)+{_num(rxy)}*(y-ylo)",
-        f"variable vya atom {_num(ryy)}*(y-ylo)",
+        f"variable vxa atom {lammps_number(rxx)}*(x-xlo)+{lammps_number(rxy)}*(y-ylo)",
+        f"variable vya atom {lammps_number(ryy)}*(y-ylo)",
         "velocity all set v_vxa v_vya NULL",
-        f"set group all omega 0.0 0.0 {_num(-rxy / 2)}",
+        f"set group all omega 0.0 0.0 {lammps_number(-rxy / 2)}",
     ]
-    deform = [f"{dim} erate {_num(rate)}" for dim, rate in (("x", rxx), ("y", ryy), ("xy", rxy)) if rate]
+    deform = [f"{dim} erate {lammps_number(rate)}" for dim, rate in (("x", rxx), ("y", ryy), ("xy", rxy)) if rate]
     if deform:
         cmds.append("fix strain all deform 1 " + " ".join(deform) + " remap v")
-    cmds.append(f"run {_num(ramp_steps)}")
+    cmds.append(f"run {lammps_number(ramp_steps)}")
     if deform:
         cmds.append("unfix strain")
     cmds += [
         "velocity all set 0.0 0.0 0.0",
         "set group all omega 0.0 0.0 0.0",
-        f"fix settle all viscous {_num(config.relax_gamma)}",
-        f"run {_num(settle_steps)}",
+        f"fix settle all viscous {lammps_number(config.relax_gamma)}",
+        f"run {lammps_number(settle_steps)}",
         "compute pvir all pressure NULL virial",
-        f"fix pav all ave/time {_num(average_every)} {_num(average_steps // average_every)} "
-        f"{_num(average_steps)} c_pvir[1] c_pvir[2] c_pvir[4] file {STRESS_FILE} format ' %.17g'",
-        f"run {_num(average_steps)}",
+        f"fix pav all ave/time {lammps_number(average_every)} {lammps_number(average_steps // average_every)} "
+        f"{lammps_number(average_steps)} c_pvir[1] c_pvir[2] c_pvir[4] file {STRESS_FILE} format ' %.17g'",
+        f"run {lammps_number(average_steps)}",
     ]
     return cmds
 
@@ -220,7 +220,7 @@ def measure_elastic_constants(
         cmds = elastic_input(config, strain, ramp_steps=ramp_steps, settle_steps=settle_steps,
                              average_steps=average_steps)
         (case_dir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
-        _run_child(config, seed, case_dir, timeout)
+        run_child(config, seed, case_dir, timeout)
         responses[name] = _read_stress(case_dir / STRESS_FILE)
     control = responses["control"]
     constants, asymmetry = {}, {}

@@ -43,6 +43,7 @@ __all__ = [
     "DATA_FILE",
     "FINAL_FILE",
     "build_lammps_input",
+    "lammps_number",
     "lammps_seed",
     "relax_commands",
     "setup_commands",
@@ -60,7 +61,7 @@ ATOM_COLUMNS = ("id", "type", "diameter", "x", "y", "vx", "vy", "sxx", "syy", "s
 CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
 
 
-def _num(value: float | int) -> str:
+def lammps_number(value: float | int) -> str:
     """A number as LAMMPS reads it: plain Python text, full precision, never ``np.float64(...)``."""
     if isinstance(value, (bool, np.bool_)):
         raise TypeError(f"expected a number, got a boolean ({value!r})")
@@ -94,14 +95,14 @@ def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0)
         f"{packing.n_particles} atoms",
         "1 atom types",
         "",
-        f"0.0 {_num(lx)} xlo xhi",
-        f"0.0 {_num(ly)} ylo yhi",
+        f"0.0 {lammps_number(lx)} xlo xhi",
+        f"0.0 {lammps_number(ly)} ylo yhi",
         "-0.5 0.5 zlo zhi",
         "",
         "Atoms # sphere",
         "",
     ]
-    rho = _num(density)
+    rho = lammps_number(density)
     for k, ((x, y), d) in enumerate(zip(packing.positions.tolist(), packing.diameters.tolist())):
         lines.append(f"{k + 1} 1 {d!r} {rho} {x!r} {y!r} 0.0")
     path.write_text("\n".join(lines) + "\n")
@@ -138,7 +139,7 @@ def build_lammps_input(
     cmds += setup_commands(c, data_file=data_file)
     cmds += relax_commands(c)
     cmds += [
-        f"velocity all create {_num(c.temperature)} {lammps_seed(seed)} "
+        f"velocity all create {lammps_number(c.temperature)} {lammps_seed(seed)} "
         "dist gaussian mom yes rot yes",
         "reset_timestep 0",
     ]
@@ -146,8 +147,8 @@ def build_lammps_input(
     if c.average_steps > 0:
         n_repeat = c.average_steps // c.average_every
         cmds.append(
-            f"fix avgstress all ave/atom {_num(c.average_every)} {_num(n_repeat)} "
-            f"{_num(c.n_steps)} c_stress[1] c_stress[2] c_stress[4]"
+            f"fix avgstress all ave/atom {lammps_number(c.average_every)} {lammps_number(n_repeat)} "
+            f"{lammps_number(c.n_steps)} c_stress[1] c_stress[2] c_stress[4]"
         )
         columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
     if c.area_method == "voronoi":
@@ -158,7 +159,7 @@ def build_lammps_input(
             "compute cpair all property/local patom1 patom2",
             "compute cforce all pair/local force p1 p2 p10 p11",
         ]
-    cmds.append(f"run {_num(c.n_steps)}")
+    cmds.append(f"run {lammps_number(c.n_steps)}")
     cmds.append(f"write_dump all custom {final_file} {columns} modify sort id format float %.17g")
     if c.contacts:
         cmds.append(
@@ -184,29 +185,29 @@ def setup_commands(config: SimulationConfig, *, data_file: str = DATA_FILE, tric
     if triclinic:
         cmds.append("change_box all triclinic")
     cmds += [
-        f"set group all density/disc {_num(c.density)}",
-        f"neighbor {_num(c.neighbor_skin * d)} bin",
+        f"set group all density/disc {lammps_number(c.density)}",
+        f"neighbor {lammps_number(c.neighbor_skin * d)} bin",
         "neigh_modify delay 0 every 1 check yes",
         "pair_style granular",
         (
-            f"pair_coeff * * jkr {_num(c.young_modulus)} {_num(c.normal_damping)} "
-            f"{_num(c.poisson_ratio)} {_num(c.surface_energy)} damping viscoelastic "
-            f"tangential mindlin NULL {_num(c.tangential_damping)} {_num(c.friction)} "
-            f"rolling sds {_num(c.rolling_stiffness)} {_num(c.rolling_damping)} "
-            f"{_num(c.rolling_friction)}"
+            f"pair_coeff * * jkr {lammps_number(c.young_modulus)} {lammps_number(c.normal_damping)} "
+            f"{lammps_number(c.poisson_ratio)} {lammps_number(c.surface_energy)} damping viscoelastic "
+            f"tangential mindlin NULL {lammps_number(c.tangential_damping)} {lammps_number(c.friction)} "
+            f"rolling sds {lammps_number(c.rolling_stiffness)} {lammps_number(c.rolling_damping)} "
+            f"{lammps_number(c.rolling_friction)}"
         ),
         "fix integ all nve/sphere disc",
         "fix e2d all enforce2d",
-        f"timestep {_num(c.timestep)}",
+        f"timestep {lammps_number(c.timestep)}",
         "compute stress all stress/atom NULL virial",
         "variable ekin equal ke",
         "thermo_style custom step atoms ke press pxx pyy pxy",
         "thermo_modify lost error norm no flush yes",
-        f"thermo {_num(c.thermo_every)}",
+        f"thermo {lammps_number(c.thermo_every)}",
     ]
-    halt = f"fix halt all halt {_num(min(c.thermo_every, 100))} v_ekin > "
+    halt = f"fix halt all halt {lammps_number(min(c.thermo_every, 100))} v_ekin > "
     ke_limit = c.max_kinetic_energy * _particles_upper_bound(c)
-    cmds.append(halt + f"{_num(ke_limit)} error hard message yes")
+    cmds.append(halt + f"{lammps_number(ke_limit)} error hard message yes")
     return cmds
 
 
@@ -215,8 +216,8 @@ def relax_commands(config: SimulationConfig) -> list[str]:
     if config.relax_steps == 0:
         return []
     return [
-        f"fix relax all viscous {_num(config.relax_gamma)}",
-        f"run {_num(config.relax_steps)}",
+        f"fix relax all viscous {lammps_number(config.relax_gamma)}",
+        f"run {lammps_number(config.relax_steps)}",
         "unfix relax",
     ]
 
