@@ -181,8 +181,9 @@ class Sample:
         box = _float_array("box", self.box, (2,))
         if np.any(box <= 0):
             raise ValueError(f"box lengths must be > 0, got {tuple(box.tolist())}")
-        box_area = float(box[0] * box[1])
-        if not (np.isfinite(box_area) and box_area >= np.finfo(float).tiny and np.isfinite(box_area / n)):
+        with np.errstate(over="ignore", under="ignore"):
+            box_area = float(box[0]) * float(box[1])
+        if not (np.isfinite(box_area) and box_area >= np.finfo(float).tiny):
             raise ValueError(f"box area Lx * Ly = {box_area!r} of box {tuple(box.tolist())} is not a usable float64 area; rescale the lengths")
         if not isinstance(self.periodic, (bool, np.bool_)):
             raise TypeError(f"periodic must be True or False, got {self.periodic!r}")
@@ -209,6 +210,10 @@ class Sample:
             if np.any(areas <= 0):
                 k = int(np.argmax(areas <= 0))
                 raise ValueError(f"areas must be > 0; areas[{k}] = {float(areas[k])!r}")
+            with np.errstate(over="ignore"):
+                total = float(np.sum(areas))
+            if not np.isfinite(total):
+                raise ValueError(f"areas are too large for float64: their sum overflows (largest {float(areas.max())!r})")
         radii = None
         if self.radii is not None:
             radii = _float_array("radii", self.radii, (n,))

@@ -156,6 +156,8 @@ class StressCorrelation:
         for r in ring_list:
             if not (np.isfinite(r) and r > 0):
                 raise ValueError(f"ring |q| a values must be finite and > 0, got {r!r} in rings={rings!r}")
+        if len(set(ring_list)) != len(ring_list):
+            raise ValueError(f"rings must be distinct (each ring is one q-cut), got rings={rings!r}")
         self.rings = tuple(ring_list)
         self._fourier = FourierTransform(self.n_modes, n_trans=3, eps=eps, finufft_opts=finufft_opts)
         self.eps = self._fourier.eps
@@ -209,6 +211,29 @@ class StressCorrelation:
             np.multiply(stress[:, k] - offset[k], aw, out=weights.real[k])
         return np.asarray(sample.positions), weights.T, area
 
+    def _checked_weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
+        """:meth:`_weights`, refusing a sample whose ``C(q)`` float64 cannot hold.
+
+        ``|F_a(q)| <= W_a = sum_p |w_pa|`` for every mode, so ``C <= W^2 / A``: if that
+        bound (times the ``M^2`` modes a band may sum) stays below 1e300 nothing overflows.
+        """
+        with np.errstate(over="ignore", invalid="ignore"):
+            points, weights, area = self._weights(sample)
+            total = float(np.max(np.sum(np.abs(weights), axis=0)))
+        if not (np.isfinite(area) and area > 0):
+            raise ValueError(
+                f"the normalising area sum_p a_p w_p^2 of this sample is {area!r}: the window {self.window} is zero "
+                "at every particle (all lie on the edges of the box) or the areas underflow"
+            )
+        if not np.isfinite(total) or (
+            total > 0 and 2 * np.log10(total) - np.log10(area) + 2 * np.log10(self.n_modes) > 300
+        ):
+            raise ValueError(
+                f"the stress field of this sample is too large for float64 (sum_p |a_p sigma_p| = {total:.3g}, "
+                f"area {area:.3g}): C(q) would overflow; rescale the stresses or lengths"
+            )
+        return points, weights, area
+
     def fourier_stress(self, sample: Sample) -> np.ndarray:
         """``F_a(q)`` of one sample (weights, mean and window as configured), shape ``(3, M, M)``.
 
@@ -217,7 +242,7 @@ class StressCorrelation:
         """
         if not isinstance(sample, Sample):
             raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
-        points, weights, _ = self._weights(sample)
+        points, weights, _ = self._checked_weights(sample)
         return self._fourier(points, weights, sample.box, sample.origin)
 
     def sample_map(self, sample: Sample) -> np.ndarray:
@@ -229,7 +254,7 @@ class StressCorrelation:
             raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
         if self.source == "bonds" and sample.contacts is None:
             raise ValueError("source='bonds' needs a sample with contacts (sample.contacts is None)")
-        points, weights, area = self._weights(sample)
+        points, weights, area = self._checked_weights(sample)
         f = self._fourier(points, weights, sample.box, sample.origin)
         re, im = f.real, f.imag
         out = np.empty((self.n_modes, self.n_modes, 6))
@@ -263,6 +288,8 @@ class StressCorrelation:
         """
         if not isinstance(sample, Sample):
             raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        if not isinstance(reset, (bool, np.bool_)):
+            raise TypeError(f"reset must be True or False, got {reset!r}")
         if not reset and self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
             raise ValueError(
                 f"sample box {sample.box} differs from the ensemble's box {self._box}: the q grids would differ; "
@@ -410,8 +437,11 @@ class StressCorrelation:
             n_max = (self.n_modes - 1) // 2
             k = max(1, -(-n_max // 16))
             edges = step * (0.5 + k * np.arange(n_max // k + 1))
-        e = np.asarray(edges, dtype=float)
-        if e.ndim != 1 or e.size < 2 or np.any(np.diff(e) <= 0) or e[0] < 0:
+        try:
+            e = np.asarray(edges, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}") from None
+        if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0) or e[0] < 0:
             raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}")
         return 0.5 * (e[1:] + e[:-1]), force_balance_spectrum(self.qx, self.qy, self._map.mean, a, e)
 

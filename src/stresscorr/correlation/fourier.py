@@ -39,10 +39,15 @@ Accuracy
 
 from __future__ import annotations
 
+import ctypes
+from collections.abc import Mapping
 from typing import Any
 
 import finufft
 import numpy as np
+
+#: Largest ``M``: the estimator's running statistics alone take ``96 M^2`` bytes (26 GB here).
+MAX_MODES = 16384
 
 __all__ = ["FourierTransform", "direct_sum", "mode_numbers", "wavevectors"]
 
@@ -52,7 +57,42 @@ def _check_n_modes(n_modes: Any) -> int:
         raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
     if n_modes < 2:
         raise ValueError(f"n_modes must be >= 2, got {n_modes!r}")
+    if n_modes > MAX_MODES:
+        raise ValueError(
+            f"n_modes must be <= {MAX_MODES}, got {n_modes!r} "
+            f"(an (M, M) grid of statistics would take {96 * int(n_modes) ** 2 / 2**30:.0f} GiB)"
+        )
     return int(n_modes)
+
+
+def _check_finufft_opts(opts: Any) -> dict:
+    """The extra ``finufft.Plan`` options, checked by name and type before any transform."""
+    if opts is None:
+        return {}
+    if not isinstance(opts, Mapping):
+        raise TypeError(f"finufft_opts must be a dict of finufft options, got {type(opts).__name__}")
+    opts = dict(opts)
+    fixed = {"isign", "modeord"} & opts.keys()
+    if fixed:
+        raise ValueError(f"finufft_opts may not set {sorted(fixed)}: the adapter fixes isign=-1, modeord=0")
+    try:  # the option struct of the installed finufft, to name the valid options
+        from finufft._finufft import FinufftOpts
+    except ImportError:  # pragma: no cover - another finufft layout: finufft checks at first use
+        return opts
+    fields = {name: ctype for name, ctype in FinufftOpts._fields_ if name != "modeord" and not name.startswith("fftw_")}
+    valid = sorted(fields)
+    probe = FinufftOpts()
+    for key, value in opts.items():
+        if key not in valid:
+            raise ValueError(f"unknown finufft option {key!r} in finufft_opts; valid options: {', '.join(valid)}")
+        try:
+            if isinstance(value, bool) and key != "fftw":
+                raise TypeError
+            setattr(probe, key, value)
+        except TypeError:
+            kind = "a number" if fields[key] in (ctypes.c_double, ctypes.c_float) else "an integer"
+            raise TypeError(f"finufft option {key!r} must be {kind}, got {value!r}") from None
+    return opts
 
 
 def _check_box(box: Any) -> tuple[float, float]:
@@ -151,15 +191,16 @@ class FourierTransform:
         if isinstance(n_trans, bool) or not isinstance(n_trans, (int, np.integer)) or n_trans < 1:
             raise ValueError(f"n_trans must be an integer >= 1, got {n_trans!r}")
         self.n_trans = int(n_trans)
-        eps = float(eps)
+        if isinstance(eps, (bool, np.bool_, str, bytes)) or np.ndim(eps) != 0:
+            raise TypeError(f"eps must be a number in [1e-15, 1e-1], got {eps!r}")
+        try:
+            eps = float(eps)
+        except (TypeError, ValueError):
+            raise TypeError(f"eps must be a number in [1e-15, 1e-1], got {eps!r}") from None
         if not (1e-15 <= eps <= 1e-1):
             raise ValueError(f"eps must lie in [1e-15, 1e-1], got {eps!r}")
         self.eps = eps
-        opts = dict(finufft_opts or {})
-        fixed = {"isign", "modeord"} & opts.keys()
-        if fixed:
-            raise ValueError(f"finufft_opts may not set {sorted(fixed)}: the adapter fixes isign=-1, modeord=0")
-        self._opts = opts
+        self._opts = _check_finufft_opts(finufft_opts)
         self._plan: finufft.Plan | None = None
 
     def __getstate__(self) -> dict:
