@@ -186,18 +186,21 @@ class SimulationConfig:
                     value = int(value)
                     object.__setattr__(self, name, value)
                 if isinstance(value, bool) or not isinstance(value, int):
-                    if isinstance(value, float) and value.is_integer():
+                    if isinstance(value, float) and value.is_integer() and abs(value) <= 2**53:
                         object.__setattr__(self, name, int(value))
                     else:
                         raise TypeError(f"{name} must be an integer (got {_fmt(value)})")
             elif kind.startswith("float"):
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
                     raise TypeError(f"{name} must be a number (got {_fmt(value)})")
+                value = float(value)
                 if not math.isfinite(value):
                     raise ValueError(f"{name} must be finite (got {_fmt(value)})")
                 object.__setattr__(self, name, float(value))
-            elif kind == "bool" and not isinstance(value, (bool, np.bool_)):
-                raise TypeError(f"{name} must be true or false (got {_fmt(value)})")
+            elif kind == "bool":
+                if not isinstance(value, (bool, np.bool_)):
+                    raise TypeError(f"{name} must be true or false (got {_fmt(value)})")
+                object.__setattr__(self, name, bool(value))
         self._check_ranges()
 
     def _check_ranges(self) -> None:
