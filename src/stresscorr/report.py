@@ -70,19 +70,38 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
     parts.append("<h2>Agreement with elasticity theory</h2>")
     model = s.get("theory_model", "isotropic")
     parts.append(
-        "<p>R<sup>2</sup> of the measured angular profile C(&theta;), normalised by the maximum of C<sub>xxxx</sub> "
-        f"as in the paper, against the prediction of the <b>{html.escape(str(model))}</b> model "
-        "(theory binned on the same q points and band). 1 is perfect; &le; 0 means no better than a constant.</p>"
+        "<p>R<sup>2</sup> of the measured angular profile C(&theta;) over the band "
+        f"{_fmt(s.get('q_band', ['?', '?'])[0])} &lt; |q|a &le; {_fmt(s.get('q_band', ['?', '?'])[1])} against the prediction of the "
+        f"<b>{html.escape(str(model))}</b> model, evaluated on the same q points and binned the same way. "
+        "Column 1: both divided by the maximum of the fitted C<sub>xxxx</sub> profile (for the isotropic model the shape is "
+        "parameter-free and only the amplitude is fitted). Column 2: the paper's normalisation, the data divided by its own "
+        "maximum (biased upwards by noise). 1 is perfect; &le; 0 means no better than a constant.</p>"
     )
     r2 = s.get("theory_r2", {})
+    r2p = s.get("theory_r2_paper_normalisation", {})
     rows = "".join(
-        f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in r2.items()
+        f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td>"
+        f"<td class='num'>{_fmt(r2p.get(k, float('nan')))}</td></tr>"
+        for k, v in r2.items()
     )
     mean_r2 = s.get("theory_r2_mean")
     parts.append(
-        f"<table><tr><th>component</th><th>R<sup>2</sup></th></tr>{rows}"
-        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th></tr></table>"
+        f"<table><tr><th>component</th><th>R<sup>2</sup></th><th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
+        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th><th></th></tr></table>"
     )
+    if s.get("theory_chi2_reduced") is not None:
+        parts.append(
+            f"<p class='small'>Fit to the maps: reduced &chi;<sup>2</sup> = {_fmt(s['theory_chi2_reduced'])} "
+            f"with {s.get('theory_dof', '?')} degrees of freedom (measured standard errors; with few samples a perfect "
+            "model still gives &gt; 1, see stresscorr.fitting).</p>"
+        )
+    if s.get("n_failed"):
+        items = "".join(
+            f"<li>sample {html.escape(str(f.get('index')))} (seed {html.escape(str(f.get('seed')))}): "
+            f"{html.escape(str(f.get('error')))} &mdash; log: {html.escape(str(f.get('log')))}</li>"
+            for f in s.get("failed_samples", [])
+        )
+        parts.append(f"<p class='bad'>{s['n_failed']} sample(s) failed and are not in the averages:</p><ul>{items}</ul>")
     params = s.get("elastic_parameters", {})
     if params:
         prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
