@@ -352,7 +352,12 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
     written += save_figure(fig, fig_dir / "pair_distribution")
     # One colour scale for data and theory: the fitted theory's maximum of C_xxxx (noise in
     # single modes would otherwise set the scale and wash the pinch points out).
+    # When the theory does not describe the data (R^2 < 0.5), the data's own 99th percentile
+    # sets the scale instead.
     scale = float(np.nanmax(cmp["theory_map"][..., 0, 0]))
+    if not cmp["r2_mean"] > 0.5:
+        window = (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
+        scale = float(np.nanpercentile(maps["xxxx"][window], 99))
     fig = plot_correlation_maps(qx_a, qy_a, maps, title=f"{title}: measured ({res.n_samples} samples)", qmax=qmax, scale=scale, circles=[res.band[1]])
     written += save_figure(fig, fig_dir / "correlation_maps")
     theta_fine = np.linspace(0, 2 * np.pi, 721)
@@ -363,8 +368,15 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
     peak_binned = float(np.nanmax(cmp["theory_profile"]["xxxx"]))
     fine_norm = {n: v / peak_binned for n, v in fine_prof.items()}
     measured = {n: (cmp["measured_profile_normalised"][n], cmp["measured_stderr_normalised"][n]) for n in _NAMES}
+    r2, ylabel = cmp["r2"], r"$C(\theta) / \max C^{\rm fit}_{xxxx}$"
+    if not cmp["r2_mean"] > 0.5:
+        # The fitted amplitude means little when the shape is wrong: show each curve
+        # divided by its own maximum (the paper's normalisation) and that R^2.
+        own = float(np.nanmax(res.profile["xxxx"]))
+        measured = {n: (res.profile[n] / own, res.profile_stderr[n] / own) for n in _NAMES}
+        r2, ylabel = cmp["r2_paper_normalisation"], r"$C(\theta) / \max C_{xxxx}$"
     fig = plot_angular_profiles(
-        res.theta, measured, (theta_fine, fine_norm), r2=cmp["r2"],
+        res.theta, measured, (theta_fine, fine_norm), r2=r2, ylabel=ylabel,
         title=f"{title}: {res.band[0]:g} < |q|a <= {res.band[1]:g}, {res.n_samples} samples",
     )
     written += save_figure(fig, fig_dir / "angular_profiles")
