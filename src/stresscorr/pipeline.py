@@ -29,6 +29,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from .config import RunConfig
+from .results import json_default
 from .sample import Sample
 from .theory.notation import COMPONENTS
 
@@ -52,18 +53,8 @@ def _digest(obj: Any) -> str:
 
 def _write_json(path: Path, obj: Any) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(obj, indent=2, default=json_default) + "\n", encoding="utf-8")
     os.replace(tmp, path)
-
-
-def _json_default(value: Any):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def versions() -> dict[str, str]:

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 import h5py
 import numpy as np
 
-__all__ = ["read_tree", "write_tree"]
+__all__ = ["json_default", "read_tree", "write_tree"]
 
 
 def _write_group(group: h5py.Group, tree: Mapping[str, Any]) -> None:
@@ -56,7 +56,7 @@ def write_tree(path: str | Path, tree: Mapping[str, Any], *, attrs: Mapping[str,
         with h5py.File(tmp, "w") as f:
             _write_group(f, tree)
             for key, value in (attrs or {}).items():
-                f.attrs[key] = json.dumps(value, default=_json_default)
+                f.attrs[key] = json.dumps(value, default=json_default)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -64,7 +64,8 @@ def write_tree(path: str | Path, tree: Mapping[str, Any], *, attrs: Mapping[str,
     return path
 
 
-def _json_default(value: Any):
+def json_default(value: Any):
+    """``json.dumps`` hook for numpy scalars and arrays and paths."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
