@@ -81,3 +81,21 @@ def test_r_squared_values():
     assert r_squared(y, -y) < 0
     r2 = compare_profiles({k: y for k in ("xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy")}, {k: y for k in ("xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy")})
     assert set(r2.values()) == {1.0}
+
+
+def test_noise_term_recovers_white_background():
+    """Transverse correlations plus white (unbalanced) noise: the noise model finds both."""
+    qx, qy, mask = grid()
+    C = stress_correlations(ElasticTensor.isotropic(2.0, 1.0), qx, qy)
+    white = np.array([0.3, 0.3, 0.1, 0.1, 0.0, 0.0])  # xxxx, yyyy, xyxy, xxyy, xxxy, yyxy
+    total = model_maps(theory_coefficients(ElasticTensor.isotropic(2.0, 1.0)), qx, qy, noise=white)
+    nonzero = (qx != 0) | (qy != 0)
+    np.testing.assert_allclose((total - C)[nonzero][:, 0, 0], 0.3)
+    np.testing.assert_allclose((total - C)[nonzero][:, 1, 0], 0.1)  # symmetric fill of xxyy
+    assert np.all(total[~nonzero] == 0.0)  # q = 0 stays excluded
+    y, err = noisy(total, 0.01, 4)
+    fit = fit_quartic(qx, qy, y, err, mask, model="isotropic", noise=True)
+    np.testing.assert_allclose(fit.noise, white, atol=0.02)
+    assert fit.derived["gY"] == pytest.approx(8 / 3, rel=0.03)
+    plain = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    assert plain.chi2 > 3 * fit.chi2

@@ -170,6 +170,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
     },
     "theory": {
         "model": ("isotropic", _choice("isotropic", "square", "general")),
+        "noise": (False, lambda v: _bool(v)),
         "g": (1.0, _float(0.0, strict=True)),
     },
 }

@@ -70,8 +70,12 @@ def _coefficients(model: str, p: np.ndarray) -> np.ndarray:
     return np.asarray(p, dtype=float)
 
 
-def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """``A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0."""
+def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """``A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0.
+
+    ``noise`` (six values in the order xxxx, yyyy, xyxy, xxyy, xxxy, yyxy) adds a constant
+    term at every ``q != 0``.
+    """
     qx = np.asarray(qx, dtype=float)
     qy = np.asarray(qy, dtype=float)
     A = np.stack([qy * qy, qx * qx, -qx * qy], axis=-1)
@@ -79,7 +83,13 @@ def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.n
     inv = np.zeros(D.shape)
     ok = D > 0
     inv[ok] = 1.0 / D[ok]
-    return inv[..., None, None] * A[..., :, None] * A[..., None, :]
+    out = inv[..., None, None] * A[..., :, None] * A[..., None, :]
+    if noise is not None:
+        for value, (a, b) in zip(noise, COMPONENTS.values()):
+            out[..., a, b] += np.where(ok, value, 0.0)
+            if a != b:
+                out[..., b, a] += np.where(ok, value, 0.0)
+    return out
 
 
 @dataclass
@@ -103,6 +113,7 @@ class FitResult:
     derived: dict[str, float] = field(default_factory=dict)
     derived_stderr: dict[str, float] = field(default_factory=dict)
     covariance: np.ndarray | None = None
+    noise: np.ndarray | None = None
     success: bool = True
     message: str = ""
 
@@ -129,6 +140,7 @@ def fit_quartic(
     *,
     model: str = "isotropic",
     weighting: str = "component",
+    noise: bool = False,
 ) -> FitResult:
     """Fit the Airy-ensemble prediction to measured maps inside ``mask``.
 
@@ -142,6 +154,10 @@ def fit_quartic(
     model : {"isotropic", "square", "general"}
     weighting : {"component", "pointwise"}
         ``1 / median stderr`` per component (default, unbiased) or ``1 / stderr`` per point.
+    noise : bool
+        Also fit a constant (white, q-independent) term ``N_ab`` per component: the
+        correlations of stresses that are *not* force balanced (e.g. errors of solved
+        photoelastic forces), ``C = A A / D + N``. Six more parameters.
     """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(map(repr, MODELS))}")
@@ -171,13 +187,21 @@ def fit_quartic(
     amp = float(np.mean(trace))
     c0 = 1.0 / amp if amp > 0 else 1.0 / np.abs(y).max()
     p0 = {"isotropic": [c0], "square": [c0, 2 * c0], "general": [c0, 0.0, 2 * c0, 0.0, c0]}[model]
+    n_quartic = len(p0)
     scale = np.array(p0, dtype=float)
     scale[scale == 0] = c0
+    if noise:
+        p0 = list(p0) + [0.0] * 6
+        scale = np.concatenate([scale, np.full(6, np.median(np.abs(y)) or 1.0)])
+
+    def predict(p):
+        d = terms @ _coefficients(model, p[:n_quartic])
+        d = np.where(d > 0, d, np.nan)
+        out = AA / d[:, None]
+        return out + p[n_quartic:] if noise else out
 
     def residuals(p_scaled):
-        d = terms @ _coefficients(model, p_scaled * scale)
-        d = np.where(d > 0, d, np.nan)
-        r = (AA / d[:, None] - y) * w
+        r = (predict(p_scaled * scale) - y) * w
         return np.where(np.isfinite(r), r, 1e6).ravel()
 
     sol = least_squares(residuals, np.array(p0) / scale, method="trf", x_scale="jac")
@@ -192,9 +216,8 @@ def fit_quartic(
         cov = np.full((p.size, p.size), np.nan)
         perr = np.full(p.size, np.nan)
     # Goodness of fit against the measured point-by-point errors (see FitResult.chi2).
-    d = terms @ _coefficients(model, p)
     with np.errstate(divide="ignore", invalid="ignore"):
-        pull = (AA / d[:, None] - y) / err
+        pull = (predict(p) - y) / err
     # Structural zeros (e.g. sigma_xx = 0 exactly on the q_y = 0 axis of an Airy field) have
     # a round-off stderr; they carry no information and are left out of chi2.
     tiny = 1e-6 * np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else 0.0 for k in range(err.shape[1])])
@@ -202,6 +225,8 @@ def fit_quartic(
     chi2 = float(np.sum(pull[ok] ** 2))
     dof = int(ok.sum() - p.size)
     names = {"isotropic": ["c"], "square": ["a", "b"], "general": list(_MONOMIALS)}[model]
+    if noise:
+        names = names + [f"noise_{n}" for n in COMPONENTS]
     params = dict(zip(names, map(float, p)))
     errors = dict(zip(names, map(float, perr)))
     derived: dict[str, float] = {}
@@ -220,7 +245,8 @@ def fit_quartic(
         model=model,
         params=params,
         stderr=errors,
-        coefficients=_coefficients(model, p),
+        coefficients=_coefficients(model, p[:n_quartic]),
+        noise=p[n_quartic:] if noise else None,
         chi2=chi2,
         dof=dof,
         derived=derived,

@@ -274,8 +274,8 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str
     if not np.all(np.isfinite(stderr[mask])):
         # One sample: no scatter. Fall back to equal weights (chi2 then has no absolute meaning).
         stderr = np.ones_like(res.mean) * np.nanmax(np.abs(res.mean[mask]))
-    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model=model)
-    theory_map = model_maps(fit.coefficients, res.qx, res.qy)
+    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model=model, noise=theory.get("noise", False))
+    theory_map = model_maps(fit.coefficients, res.qx, res.qy, noise=fit.noise)
     theory_profile = _binned(theory_map, res, res.band)
     # Normalisation: both profiles are divided by the maximum of the *fitted* C_xxxx profile.
     # The paper divides the data by its own maximum, which is biased upwards by noise (by
@@ -298,7 +298,9 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str
             "g/C_A (fitted amplitude)": fit.derived["g_over_C_A"],
         }
     else:
-        params = {k: v for k, v in fit.params.items()}
+        params = {k: v for k, v in fit.params.items() if not k.startswith("noise_")}
+    if fit.noise is not None:
+        params.update({f"white noise {n}": float(v) for n, v in zip(_NAMES, fit.noise)})
     return {
         "model": model,
         "fit": fit,
@@ -354,7 +356,7 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
     theta_fine = np.linspace(0, 2 * np.pi, 721)
     from .fitting import model_maps
 
-    fine = model_maps(cmp["fit"].coefficients, np.cos(theta_fine), np.sin(theta_fine))
+    fine = model_maps(cmp["fit"].coefficients, np.cos(theta_fine), np.sin(theta_fine), noise=cmp["fit"].noise)
     fine_prof = {n: fine[:, a, b] for n, (a, b) in COMPONENTS.items()}
     peak_binned = float(np.nanmax(cmp["theory_profile"]["xxxx"]))
     fine_norm = {n: v / peak_binned for n, v in fine_prof.items()}
@@ -368,6 +370,7 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
         r2, ylabel = cmp["r2_paper_normalisation"], r"$C(\theta) / \max C_{xxxx}$"
     fig = plot_angular_profiles(
         res.theta, measured, (theta_fine, fine_norm), r2=r2, ylabel=ylabel,
+        theory_label="elasticity theory" + (" + white noise (fitted)" if cmp["fit"].noise is not None else ""),
         title=f"{title}: {res.band[0]:g} < |q|a <= {res.band[1]:g}, {res.n_samples} samples",
     )
     written += save_figure(fig, fig_dir / "angular_profiles")
@@ -576,7 +579,7 @@ def finish_run(
         "force_balance_ratio": res.force_balance,
         "force_balance_stderr": res.force_balance_stderr,
         "force_balance_reference": 0.5,
-        "theory_model": cmp["model"],
+        "theory_model": cmp["model"] + (" + white noise" if cmp["fit"].noise is not None else ""),
         "theory_r2": cmp["r2"],
         "theory_r2_mean": cmp["r2_mean"],
         "theory_r2_paper_normalisation": cmp["r2_paper_normalisation"],

@@ -157,6 +157,7 @@ def plot_angular_profiles(
     title: str | None = None,
     ylabel: str = r"$C(\theta) / \max C_{xxxx}$",
     r2: Mapping[str, float] | None = None,
+    theory_label: str = "elasticity theory",
 ) -> Figure:
     """Six angular profiles: measured points with error bars and theory lines.
 
@@ -169,7 +170,7 @@ def plot_angular_profiles(
     for ax, name in zip(axes.flat, PANEL_ORDER):
         if theory is not None:
             t_fine, values = theory
-            ax.plot(t_fine, values[name], color="C3", lw=1.2, label="elasticity theory", zorder=3)
+            ax.plot(t_fine, values[name], color="C3", lw=1.2, label=theory_label, zorder=3)
         if measured is not None and theta is not None:
             mean, err = measured[name]
             ax.errorbar(theta, mean, yerr=err, fmt="o", ms=2.5, color="C0", elinewidth=0.8, capsize=1.5, label="data", zorder=2)
