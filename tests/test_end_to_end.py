@@ -110,3 +110,18 @@ def test_killed_run_resumes_without_recomputing(tmp_path, sig):
     # spreading, whose summation order varies, so they agree to round-off.
     ra, rb = read_tree(out / "results.h5"), read_tree(fresh / "results.h5")
     np.testing.assert_allclose(ra["maps"]["mean"], rb["maps"]["mean"], rtol=1e-11, atol=1e-12 * np.abs(rb["maps"]["mean"]).max())
+
+
+def test_failed_simulation_is_reported_with_its_log(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(TINY.format(n=2).replace("thermo_every = 100", "thermo_every = 100\ntimestep = 0.5"))
+    out = tmp_path / "bad"
+    proc = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("stresscorr: error: no finished sample to analyse (2 failed); first error:")
+    assert "log.lammps" in proc.stderr
+    failed = sorted((out / "samples").glob("*.failed.json"))
+    assert len(failed) == 2
+    # No result is produced from nothing.
+    assert not (out / "results.h5").exists()
