@@ -125,3 +125,22 @@ def test_failed_simulation_is_reported_with_its_log(tmp_path):
     assert len(failed) == 2
     # No result is produced from nothing.
     assert not (out / "results.h5").exists()
+
+
+def test_measured_elastic_constants_fix_everything_but_g(tmp_path):
+    cfg = tmp_path / "el.toml"
+    cfg.write_text(TINY.format(n=2) + '\n[theory]\nmodel = "isotropic"\nmeasure_elastic = true\n')
+    out = tmp_path / "el"
+    proc = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((out / "summary.json").read_text())
+    c = s["elastic_constants_measured"]["constants"]
+    # A triangular lattice is elastically isotropic: C11 = C22 and C66 = (C11 - C12) / 2.
+    assert c["C11"] == pytest.approx(c["C22"], rel=0.02)
+    assert c["C66"] == pytest.approx((c["C11"] - c["C12"]) / 2, rel=0.05)
+    m = s["measured_tensor_comparison"]
+    assert m["g"] > 0 and np.isfinite(m["g_stderr"])
+    assert set(m["r2"]) == set(s["theory_r2"])
+    assert "Independently measured elastic constants" in (out / "report.html").read_text()
+    again = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert "elastic constants up to date" in again.stderr

@@ -99,3 +99,17 @@ def test_noise_term_recovers_white_background():
     assert fit.derived["gY"] == pytest.approx(8 / 3, rel=0.03)
     plain = fit_quartic(qx, qy, y, err, mask, model="isotropic")
     assert plain.chi2 > 3 * fit.chi2
+
+
+def test_scaled_model_measures_g_for_a_known_tensor():
+    """With the elastic tensor known independently, one number is left: the prefactor g."""
+    t = ElasticTensor.square(3.0, 1.5, 0.4)
+    qx, qy, mask = grid()
+    y, err = noisy(stress_correlations(t, qx, qy, g=0.37), 0.02, 5)
+    fit = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(t))
+    assert abs(fit.derived["g"] - 0.37) < 4 * fit.derived_stderr["g"] < 0.05
+    # The wrong tensor (isotropic with the same bulk modulus) fits much worse.
+    wrong = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(ElasticTensor.isotropic(3.0, 1.5)))
+    assert wrong.chi2 > 3 * fit.chi2
+    with pytest.raises(ValueError, match="model 'scaled' needs base"):
+        fit_quartic(qx, qy, y, err, mask, model="scaled")

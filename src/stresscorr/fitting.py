@@ -17,6 +17,9 @@ most these five numbers: not ``g`` and ``S`` separately, and for a square lattic
 ``"isotropic"``  ``D = c |q|^4``: one parameter, ``c = 1/(g Y)``; the shape is parameter-free.
 ``"square"``     ``D = C_A/g (q_x^4 + q_y^4) + (2 C_A + C_B)/g q_x^2 q_y^2`` (axes along the bonds).
 ``"general"``    all five coefficients (any symmetry, any orientation).
+``"scaled"``     ``D = c D_0(q)`` for a given shape ``D_0`` (``base``, e.g. from independently
+                 measured elastic constants, :func:`theory_coefficients`): one parameter,
+                 ``c = 1/g`` when ``D_0 = A.S.A``.
 
 Fits are weighted least squares over the ``(q, component)`` points of the low-|q| band,
 with :func:`scipy.optimize.least_squares`; parameter standard errors come from the
@@ -41,7 +44,7 @@ from .theory.notation import COMPONENTS
 __all__ = ["FitResult", "fit_quartic", "model_maps", "r_squared"]
 
 _MONOMIALS = ("d40", "d31", "d22", "d13", "d04")
-MODELS = ("isotropic", "square", "general")
+MODELS = ("isotropic", "square", "general", "scaled")
 
 
 def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
@@ -60,7 +63,9 @@ def _quartic_terms(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
     return np.stack([qx**4, qx**3 * qy, qx**2 * qy**2, qx * qy**3, qy**4], axis=-1)
 
 
-def _coefficients(model: str, p: np.ndarray) -> np.ndarray:
+def _coefficients(model: str, p: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+    if model == "scaled":
+        return p[0] * base
     if model == "isotropic":
         c = p[0]
         return np.array([c, 0.0, 2 * c, 0.0, c])
@@ -141,6 +146,7 @@ def fit_quartic(
     model: str = "isotropic",
     weighting: str = "component",
     noise: bool = False,
+    base: np.ndarray | None = None,
 ) -> FitResult:
     """Fit the Airy-ensemble prediction to measured maps inside ``mask``.
 
@@ -151,16 +157,22 @@ def fit_quartic(
         Measured ensemble mean and standard error.
     mask : ndarray of bool, shape (M, M)
         The q points to fit (e.g. the low-|q| band, q != 0).
-    model : {"isotropic", "square", "general"}
+    model : {"isotropic", "square", "general", "scaled"}
     weighting : {"component", "pointwise"}
         ``1 / median stderr`` per component (default, unbiased) or ``1 / stderr`` per point.
     noise : bool
         Also fit a constant (white, q-independent) term ``N_ab`` per component: the
         correlations of stresses that are *not* force balanced (e.g. errors of solved
         photoelastic forces), ``C = A A / D + N``. Six more parameters.
+    base : array of 5, optional
+        The fixed shape ``D_0`` of the ``"scaled"`` model.
     """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(map(repr, MODELS))}")
+    if model == "scaled":
+        base = np.asarray(base, dtype=float) if base is not None else None
+        if base is None or base.shape != (5,):
+            raise ValueError("model 'scaled' needs base = the 5 quartic coefficients of the fixed shape")
     mask = np.asarray(mask, dtype=bool) & ((np.asarray(qx) != 0) | (np.asarray(qy) != 0))
     if mask.sum() < 3:
         raise ValueError(f"need at least 3 q points to fit, got {int(mask.sum())}")
@@ -186,7 +198,11 @@ def fit_quartic(
     trace = y[:, 0] + y[:, 1] + 2 * y[:, 3]
     amp = float(np.mean(trace))
     c0 = 1.0 / amp if amp > 0 else 1.0 / np.abs(y).max()
-    p0 = {"isotropic": [c0], "square": [c0, 2 * c0], "general": [c0, 0.0, 2 * c0, 0.0, c0]}[model]
+    if model == "scaled":
+        # D_0 at the band points sets the scale: c0 makes the model's trace match the data's.
+        d0 = terms @ base
+        c0 = float(np.mean(((q_x**2 + q_y**2) ** 2 / d0))) / amp if amp > 0 else 1.0
+    p0 = {"isotropic": [c0], "square": [c0, 2 * c0], "general": [c0, 0.0, 2 * c0, 0.0, c0], "scaled": [c0]}[model]
     n_quartic = len(p0)
     scale = np.array(p0, dtype=float)
     scale[scale == 0] = c0
@@ -195,7 +211,7 @@ def fit_quartic(
         scale = np.concatenate([scale, np.full(6, np.median(np.abs(y)) or 1.0)])
 
     def predict(p):
-        d = terms @ _coefficients(model, p[:n_quartic])
+        d = terms @ _coefficients(model, p[:n_quartic], base)
         d = np.where(d > 0, d, np.nan)
         out = AA / d[:, None]
         return out + p[n_quartic:] if noise else out
@@ -224,16 +240,17 @@ def fit_quartic(
     ok = np.isfinite(pull) & (err > tiny)
     chi2 = float(np.sum(pull[ok] ** 2))
     dof = int(ok.sum() - p.size)
-    names = {"isotropic": ["c"], "square": ["a", "b"], "general": list(_MONOMIALS)}[model]
+    names = {"isotropic": ["c"], "square": ["a", "b"], "general": list(_MONOMIALS), "scaled": ["c"]}[model]
     if noise:
         names = names + [f"noise_{n}" for n in COMPONENTS]
     params = dict(zip(names, map(float, p)))
     errors = dict(zip(names, map(float, perr)))
     derived: dict[str, float] = {}
     derived_err: dict[str, float] = {}
-    if model == "isotropic":
-        derived["gY"] = 1.0 / params["c"]
-        derived_err["gY"] = errors["c"] / params["c"] ** 2
+    if model in ("isotropic", "scaled"):
+        key = "gY" if model == "isotropic" else "g"
+        derived[key] = 1.0 / params["c"]
+        derived_err[key] = errors["c"] / params["c"] ** 2
     elif model == "square":
         a, b = params["a"], params["b"]
         derived["g_over_C_A"] = 1.0 / a
@@ -245,7 +262,7 @@ def fit_quartic(
         model=model,
         params=params,
         stderr=errors,
-        coefficients=_coefficients(model, p[:n_quartic]),
+        coefficients=_coefficients(model, p[:n_quartic], base),
         noise=p[n_quartic:] if noise else None,
         chi2=chi2,
         dof=dof,

@@ -258,7 +258,7 @@ def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {n: v / peak for n, v in profile.items()}
 
 
-def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str, Any]:
+def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_tensor=None) -> dict[str, Any]:
     """Fit the configured model to the band of the measured maps; R^2 of the normalised profiles.
 
     The prediction is evaluated on the very q points of the measurement and binned in the
@@ -301,7 +301,13 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str
         params = {k: v for k, v in fit.params.items() if not k.startswith("noise_")}
     if fit.noise is not None:
         params.update({f"white noise {n}": float(v) for n, v in zip(_NAMES, fit.noise)})
+    measured = None
+    if measured_tensor is not None:
+        measured = _compare_measured_tensor(res, measured_tensor, stderr, mask)
+        if model == "square" and measured_tensor is not None:
+            measured["C_B/C_A from elastic constants"] = _square_shape_ratio(measured_tensor)
     return {
+        "measured": measured,
         "model": model,
         "fit": fit,
         "theory_map": theory_map,
@@ -317,6 +323,69 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any]) -> dict[str
         "chi2_reduced": fit.redchi,
         "dof": fit.dof,
     }
+
+
+def _square_shape_ratio(tensor) -> float:
+    """``C_B / C_A`` of a tensor with square axes: ``(1/mu_s - 1/mu_p) 4 K mu_p / (K + mu_p)``."""
+    v = tensor.voigt
+    K = 0.25 * (v[0, 0] + v[1, 1] + 2 * v[0, 1])
+    mu_p = 0.25 * (v[0, 0] + v[1, 1] - 2 * v[0, 1])
+    mu_s = v[2, 2]
+    return float((1 / mu_s - 1 / mu_p) * 4 * K * mu_p / (K + mu_p))
+
+
+def _compare_measured_tensor(res: AnalysisResult, tensor, stderr: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+    """The prediction with independently measured elastic constants: only g is fitted."""
+    from .fitting import compare_profiles, fit_quartic, model_maps, theory_coefficients
+
+    base = theory_coefficients(tensor)
+    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model="scaled", base=base)
+    theory_profile = _binned(model_maps(fit.coefficients, res.qx, res.qy), res, res.band)
+    peak = float(np.nanmax(theory_profile["xxxx"]))
+    r2 = compare_profiles({n: v / peak for n, v in res.profile.items()}, {n: v / peak for n, v in theory_profile.items()})
+    return {
+        "g": fit.derived["g"],
+        "g_stderr": fit.derived_stderr["g"],
+        "r2": r2,
+        "r2_mean": float(np.nanmean(list(r2.values()))),
+        "chi2_reduced": fit.redchi,
+    }
+
+
+def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Callable[[str], None]):
+    """Elastic constants of sample ``seed`` (cached in ``DIR/elastic/elastic.json``)."""
+    from .samples.elastic import measure_elastic_constants
+    from .theory import ElasticTensor
+
+    path = out_dir / "elastic" / "elastic.json"
+    amplitudes = list(config.theory["elastic_amplitudes"])
+    key = _digest([config.simulation, seed, amplitudes])
+    try:
+        cached = json.loads(path.read_text())
+        if cached.get("key") == key:
+            log(f"stresscorr: elastic constants up to date, reusing {path}")
+            c = cached["constants"]
+            return ElasticTensor.rectangular(c["C11"], c["C22"], c["C12"], c["C66"]), cached
+    except (FileNotFoundError, json.JSONDecodeError, KeyError):
+        pass
+    log(f"stresscorr: measuring elastic constants of sample 0 (seed {seed}), {len(amplitudes)} amplitude(s)")
+    result = measure_elastic_constants(config.simulation_config(), seed, out_dir / "elastic", amplitudes=amplitudes)
+    constants = {"C11": result.C11, "C22": result.C22, "C12": result.C12, "C66": result.C66}
+    record = {
+        "key": key,
+        "seed": seed,
+        "amplitudes": amplitudes,
+        "constants": constants,
+        "bulk_modulus": result.bulk_modulus,
+        "mu_p": 0.5 * (result.C11 - result.C12),
+        "mu_s": result.C66,
+        "linearity": result.linearity(),
+        "asymmetry": {str(k): v for k, v in result.asymmetry.items()},
+        "control_stress": result.control_stress,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _write_json(path, record)
+    return ElasticTensor.rectangular(**constants), json.loads(path.read_text())
 
 
 # ============================================================================ figures
@@ -511,8 +580,13 @@ def run_pipeline(
         reused = False
     timings["correlations"] = time.perf_counter() - t0
 
+    elastic = None
+    if config.theory["measure_elastic"] and config.run["source"] == "simulation" and samples is None:
+        t0 = time.perf_counter()
+        elastic = measured_elastic_tensor(config, out_dir, seeds[0], log)
+        timings["elastic"] = time.perf_counter() - t0
     return finish_run(config, out_dir, res, reused=reused, digest=digest, seeds=seeds, failed=failed,
-                      timings=timings, log=log, from_samples=samples is not None)
+                      timings=timings, log=log, from_samples=samples is not None, elastic=elastic)
 
 
 def finish_run(
@@ -528,6 +602,7 @@ def finish_run(
     log: Callable[[str], None] = _log_default,
     from_samples: bool = False,
     force_figures: bool = False,
+    elastic: tuple | None = None,
 ) -> dict[str, Any]:
     """Theory comparison, figures, ``summary.json`` and ``report.html`` for an analysis."""
     from .results import write_tree
@@ -540,7 +615,7 @@ def finish_run(
     failed = list(failed)
     digest = digest or _digest([config.analysis, "report"])
     t0 = time.perf_counter()
-    cmp = compare_with_theory(res, config.theory)
+    cmp = compare_with_theory(res, config.theory, measured_tensor=None if elastic is None else elastic[0])
     timings["theory"] = time.perf_counter() - t0
     if not reused:
         tree = res.to_tree()
@@ -587,6 +662,10 @@ def finish_run(
         "theory_dof": cmp["dof"],
         "elastic_parameters": cmp["elastic_parameters"],
         "elastic_parameters_origin": "fitted to the measured maps in the band",
+        "elastic_constants_measured": None if elastic is None else {
+            k: elastic[1][k] for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes")
+        },
+        "measured_tensor_comparison": cmp["measured"],
         "q_band": list(res.band),
         "spacing": res.spacing,
         "box": list(res.box),

@@ -107,6 +107,35 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
         prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
         parts.append(f"<h3>Elastic parameters ({html.escape(str(s.get('elastic_parameters_origin', '')))})</h3><table>{prow}</table>")
 
+    em = s.get("elastic_constants_measured")
+    mc = s.get("measured_tensor_comparison")
+    if em and mc:
+        c = em["constants"]
+        parts.append("<h2>Independently measured elastic constants</h2>")
+        parts.append(
+            "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ") from small affine strains "
+            f"(amplitudes {html.escape(', '.join(f'{a:g}' for a in em.get('amplitudes', [])))}, both signs; "
+            f"linearity {_fmt(em.get('linearity'))}). With this tensor the prediction has a single free number, "
+            "the ensemble prefactor g (k<sub>B</sub>T or the angoricity).</p>"
+        )
+        rows = "".join(f"<tr><td>{k}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in c.items())
+        rows += f"<tr><td>K</td><td class='num'>{_fmt(em['bulk_modulus'])}</td></tr>"
+        rows += f"<tr><td>&mu;<sub>p</sub> = (C11 &minus; C12)/2</td><td class='num'>{_fmt(em['mu_p'])}</td></tr>"
+        rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em['mu_s'])}</td></tr>"
+        parts.append(f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>")
+        r2rows = "".join(
+            f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in mc["r2"].items()
+        )
+        parts.append(
+            f"<p>Fitted g = <b>{_fmt(mc['g'])} &plusmn; {_fmt(mc['g_stderr'])}</b>; R<sup>2</sup> of the profiles with the "
+            f"measured tensor (mean {_fmt(mc['r2_mean'])}):</p><table><tr><th>component</th><th>R<sup>2</sup></th></tr>{r2rows}</table>"
+        )
+        if "C_B/C_A from elastic constants" in mc:
+            parts.append(
+                f"<p>Square-lattice shape ratio C<sub>B</sub>/C<sub>A</sub>: {_fmt(mc['C_B/C_A from elastic constants'])} "
+                "from the elastic constants; the fitted value is in the table above.</p>"
+            )
+
     parts.append("<h2>Force balance</h2>")
     fb = s.get("force_balance_ratio")
     parts.append(

@@ -84,6 +84,9 @@ def elastic_input(
         "set group all omega 0.0 0.0 0.0",
         f"fix settle all viscous {lammps_number(config.relax_gamma)}",
         f"run {lammps_number(settle_steps)}",
+        # ave/time writes at multiples of Nfreq counted from step 0: restart the count so the
+        # average is written whatever relax_steps + ramp_steps + settle_steps add up to.
+        "reset_timestep 0",
         "compute pvir all pressure NULL virial",
         f"fix pav all ave/time {lammps_number(average_every)} {lammps_number(average_steps // average_every)} "
         f"{lammps_number(average_steps)} c_pvir[1] c_pvir[2] c_pvir[4] file {STRESS_FILE} format ' %.17g'",
