@@ -41,6 +41,7 @@ def test_explicit_values_override_system_defaults():
         ({"average_steps": 15, "average_every": 10}, ValueError, r"^average_steps must be a multiple of average_every = 10 \(got 15\)$"),
         ({"average_steps": 20000}, ValueError, r"^average_steps must be <= n_steps = 10000 \(got 20000\)$"),
         ({"vacancy_fraction": 0.01}, ValueError, r"cannot be used with vacancies .*use 'voronoi'"),
+        ({"jamming_engine": "scipy"}, ValueError, r"^jamming_engine must be one of \['lammps', 'numpy'\] \(got 'scipy'\)$"),
         ({"spacing": 0.3}, ValueError, r"^spacing must be in \(0.5, 1.5\] \(units of the diameter\) \(got 0.3\)$"),
         ({"system": "amorphous", "area_method": "lattice"}, ValueError, r"^area_method must be 'voronoi' for an amorphous packing \(got 'lattice'\)$"),
     ],

@@ -3,6 +3,7 @@
 * :class:`SimulationConfig` (:mod:`.config`): every parameter of a sample, validated.
 * :mod:`.lattices`, :mod:`.packings`: triangular and square crystals with quenched disorder,
   jammed bidisperse amorphous packings (:class:`Packing`).
+* :mod:`.jamming`: the amorphous preparation run by LAMMPS' FIRE.
 * :mod:`.lammps_input`: the LAMMPS script as a list of strings, and the data file.
 * :func:`run_sample` (:mod:`.driver`): one sample in a child LAMMPS process -> :class:`~stresscorr.Sample`.
 * :func:`run_ensemble` (:mod:`.ensemble`): independent samples, resumable, local or Dask.
@@ -14,6 +15,7 @@ from .driver import run_sample
 from .elastic import ElasticResult, measure_elastic_constants
 from .ensemble import EnsembleResult, FailedSample, derive_seeds, load_ensemble, parse_selection, run_ensemble
 from .errors import SimulationError
+from .jamming import jam_with_lammps
 from .lammps_input import build_lammps_input, write_data_file
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 from .packings import amorphous_packing, build_packing
@@ -31,6 +33,7 @@ __all__ = [
     "build_lammps_input",
     "build_packing",
     "derive_seeds",
+    "jam_with_lammps",
     "load_ensemble",
     "measure_elastic_constants",
     "parse_selection",

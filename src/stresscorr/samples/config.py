@@ -95,6 +95,8 @@ class SimulationConfig:
         (experimental, non-adhesive) packing was compressed 1.7%; with the adhesive JKR contacts
         that leaves the packing under net tension (P = -49 measured), so the default is 3.5%
         (P = +100, like the compressed lattices).
+    jamming_engine : {"lammps", "numpy"}
+        Amorphous preparation by LAMMPS' FIRE (fast, default) or by the numpy reference FIRE.
     density : float
         Areal mass density of the discs.
     young_modulus, poisson_ratio, surface_energy : float
@@ -147,6 +149,7 @@ class SimulationConfig:
     small_fraction: float = 2.0 / 3.0
     jamming_pressure: float = 1e-4
     extra_compression: float = 0.035
+    jamming_engine: str = "lammps"
     density: float = 1.0
     young_modulus: float | None = None
     poisson_ratio: float = 0.3
@@ -228,6 +231,7 @@ class SimulationConfig:
         need(self.average_steps % self.average_every == 0, "average_steps",
              f"a multiple of average_every = {self.average_every}")
         need(self.area_method in _AREA_METHODS, "area_method", f"one of {list(_AREA_METHODS)}")
+        need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
         if lattice:
             need(self.n_x >= 2, "n_x", ">= 2")
             need(self.n_y >= 2, "n_y", ">= 2")

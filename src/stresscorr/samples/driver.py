@@ -83,7 +83,12 @@ def prepare_sample(config: SimulationConfig, seed: int, workdir: str | Path) -> 
     """Write ``sample.data`` and ``in.lammps`` of sample ``seed`` into ``workdir``."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    packing = build_packing(config, sample_rng(seed))
+    if config.system == "amorphous" and config.jamming_engine == "lammps":
+        from .jamming import jam_with_lammps  # imports this module
+
+        packing = jam_with_lammps(config, sample_rng(seed), workdir / "jamming", seed=seed)
+    else:
+        packing = build_packing(config, sample_rng(seed))
     check_packing(packing, config, seed)
     write_data_file(packing, workdir / DATA_FILE, density=config.density)
     (workdir / INPUT_FILE).write_text("\n".join(build_lammps_input(config, seed)) + "\n")
@@ -101,7 +106,7 @@ def _classify(message: str) -> str:
     return "lammps error"
 
 
-def run_child(config: SimulationConfig, seed: int, workdir: Path, timeout: float | None) -> dict:
+def run_child(config: SimulationConfig, seed: int | None, workdir: Path, timeout: float | None) -> dict:
     """Run ``workdir/in.lammps`` in a child process; return its status or raise SimulationError."""
     # run runner.py as a script: importing the package would cost ~0.3 s of start-up per sample
     cmd = [sys.executable, str(Path(runner.__file__).resolve()), str(workdir)]

@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 from .config import SimulationConfig
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 
-__all__ = ["amorphous_packing", "build_packing", "fire_minimize", "harmonic_forces"]
+__all__ = ["amorphous_packing", "build_packing", "fire_minimize", "harmonic_forces", "random_bidisperse"]
 
 
 def build_packing(config: SimulationConfig, rng: np.random.Generator) -> Packing:
@@ -140,6 +140,30 @@ def fire_minimize(
     return np.mod(x, box_arr), pressure
 
 
+def random_bidisperse(
+    n_particles: int,
+    rng: np.random.Generator,
+    *,
+    diameter: float = 1.0,
+    size_ratio: float = 1.4,
+    small_fraction: float = 2.0 / 3.0,
+    area_fraction: float = 0.80,
+) -> Packing:
+    """The random start of the amorphous preparation: bidisperse discs, uniform positions.
+
+    ``round(small_fraction N)`` discs of ``diameter``, the rest ``size_ratio * diameter``, in a
+    periodic square box at ``area_fraction`` (overlaps allowed).
+    """
+    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) or n_particles < 4:
+        raise ValueError(f"n_particles must be an integer >= 4 (got {n_particles!r})")
+    n_small = int(round(small_fraction * n_particles))
+    diameters = np.full(n_particles, float(diameter) * size_ratio)
+    diameters[rng.permutation(n_particles)[:n_small]] = diameter
+    length = float(np.sqrt(np.pi / 4 * np.sum(diameters**2) / area_fraction))
+    positions = rng.uniform(0.0, length, size=(n_particles, 2))
+    return Packing(positions, diameters, (length, length), None)
+
+
 def amorphous_packing(
     n_particles: int,
     rng: np.random.Generator,
@@ -152,16 +176,12 @@ def amorphous_packing(
     start_fraction: float = 0.80,
 ) -> Packing:
     """A jammed bidisperse packing, compressed beyond jamming (see the module docstring)."""
-    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) or n_particles < 4:
-        raise ValueError(f"n_particles must be an integer >= 4 (got {n_particles!r})")
     if not 0 < jamming_pressure:
         raise ValueError(f"jamming_pressure must be > 0 (got {jamming_pressure!r})")
-    n_small = int(round(small_fraction * n_particles))
-    diameters = np.full(n_particles, float(diameter) * size_ratio)
-    diameters[rng.permutation(n_particles)[:n_small]] = diameter
+    start = random_bidisperse(n_particles, rng, diameter=diameter, size_ratio=size_ratio,
+                              small_fraction=small_fraction, area_fraction=start_fraction)
+    x, diameters, length = start.positions, start.diameters, start.box[0]
     disc_area = np.pi / 4 * np.sum(diameters**2)
-    length = np.sqrt(disc_area / start_fraction)
-    x = rng.uniform(0.0, length, size=(n_particles, 2))
     x, pressure = fire_minimize(x, diameters, (length, length))
     step = 0.01  # in area fraction
     while True:

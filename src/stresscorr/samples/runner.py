@@ -65,11 +65,14 @@ def run_input(workdir: str | Path) -> dict:
         lmp = lammps.lammps(cmdargs=["-log", LOG_FILE, "-screen", "none", "-nocite"])
         rank = lmp.extract_setting("world_rank") if hasattr(lmp, "extract_setting") else 0
         lmp.file(INPUT_FILE)
-        ke = float(lmp.get_thermo("ke"))
+        try:
+            ke = float(lmp.get_thermo("ke"))
+        except Exception:  # a script without a temperature compute (minimisation only)
+            ke = None
         atoms = int(lmp.get_natoms())
         status = {"ok": True, "ke": ke, "atoms": atoms, "wall_s": time.perf_counter() - t0,
                   "lammps_version": int(lmp.version())}
-        if not math.isfinite(ke):
+        if ke is not None and not math.isfinite(ke):
             status = {"ok": False, "error": f"kinetic energy is not finite at the end ({ke})"}
     except Exception as exc:  # LAMMPS errors arrive as plain Exceptions
         status = {"ok": False, "error": _one_line(str(exc)) or type(exc).__name__}

@@ -1,0 +1,143 @@
+"""The amorphous preparation run by LAMMPS' FIRE (fast; the numpy version is the reference).
+
+Same protocol as :func:`stresscorr.samples.packings.amorphous_packing`, from the same random start
+(:func:`~stresscorr.samples.packings.random_bidisperse`), but minimised in LAMMPS:
+``pair_style harmonic/cut`` with ``K = 1/2`` (LAMMPS' ``E = K (r_c - r)^2``, so the force is the
+overlap, as in :func:`~stresscorr.samples.packings.harmonic_forces`), ``r_c`` the sum of the radii,
+``min_style fire`` to a force 2-norm of ``1e-10``. The compression loop is a LAMMPS script
+(``label`` / ``jump`` / ``if``): steps of 0.01 in area fraction; on overshoot (pressure above twice
+``jamming_pressure``) the box is expanded back, re-minimised, and the step halved; jammed when the
+pressure exceeds ``jamming_pressure``; then the extra compression in length and a final FIRE. About
+10x faster than numpy (400 discs: 2.5 s).
+
+The run happens in ``workdir`` (its own ``in.lammps``, ``jam.data``, ``log.lammps``) in a child
+process, like a sample.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .config import SimulationConfig
+from .driver import run_child
+from .errors import SimulationError
+from .lammps_input import lammps_number as num
+from .lattices import Packing
+from .packings import random_bidisperse
+from .runner import INPUT_FILE, LOG_FILE
+
+__all__ = ["jam_with_lammps", "jamming_input"]
+
+JAM_DATA = "jam.data"
+JAMMED_DUMP = "jammed.dump"
+
+
+def jamming_input(
+    disc_area: float,
+    small: float,
+    large: float,
+    *,
+    jamming_pressure: float,
+    extra_compression: float,
+    f_tol: float = 1e-10,
+    max_iter: int = 100_000,
+) -> list[str]:
+    """LAMMPS commands of the jamming protocol for discs of diameters ``small`` (type 1) and
+    ``large`` (type 2) with total disc area ``disc_area``."""
+    minimize = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    p_jam, p_max = num(jamming_pressure), num(2 * jamming_pressure)
+    return [
+        "# stresscorr amorphous preparation: frictionless FIRE, stepwise compression to jamming",
+        "units lj",
+        "dimension 2",
+        "boundary p p p",
+        "atom_style atomic",
+        f"read_data {JAM_DATA}",
+        "pair_style harmonic/cut",
+        f"pair_coeff 1 1 0.5 {num(small)}",
+        f"pair_coeff 1 2 0.5 {num(0.5 * (small + large))}",
+        f"pair_coeff 2 2 0.5 {num(large)}",
+        f"neighbor {num(0.3 * small)} bin",
+        "neigh_modify delay 0 every 1 check yes",
+        "fix e2d all enforce2d",
+        "timestep 0.02",
+        "min_style fire",
+        "thermo 100000",
+        "thermo_style custom step pe press",
+        "variable P equal press",
+        f"variable phi equal {num(disc_area)}/(lx*ly)",
+        "variable step equal 0.01",
+        minimize,
+        "label compress",
+        "variable sc equal $(sqrt(v_phi/(v_phi+v_step)))",
+        "change_box all x scale ${sc} y scale ${sc} remap",
+        minimize,
+        'print "compressed: phi $(v_phi) P $(v_P) step ${step}"',
+        f'if "$(v_P) > {p_max} && ${{step}} > 1e-6" then '
+        '"variable back equal $(1.0/v_sc)" "change_box all x scale ${back} y scale ${back} remap" '
+        f'"{minimize}" "variable step equal $(v_step/2.0)" "jump SELF compress"',
+        f'if "$(v_P) > {p_jam}" then "jump SELF jammed"',
+        "jump SELF compress",
+        "label jammed",
+        'print "jammed: phi $(v_phi) P $(v_P)"',
+        f"change_box all x scale {num(1.0 - extra_compression)} y scale {num(1.0 - extra_compression)} remap",
+        minimize,
+        'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
+        f"write_dump all custom {JAMMED_DUMP} id type x y modify sort id format float %.17g",
+    ]
+
+
+def _write_atomic_data(start: Packing, small: float, path: Path) -> None:
+    lx, ly = start.box
+    lines = [
+        "LAMMPS data file written by stresscorr (amorphous preparation)", "",
+        f"{start.n_particles} atoms", "2 atom types", "",
+        f"0.0 {num(lx)} xlo xhi", f"0.0 {num(ly)} ylo yhi", "-0.5 0.5 zlo zhi", "",
+        "Masses", "", "1 1.0", "2 1.0", "", "Atoms # atomic", "",
+    ]
+    types = np.where(start.diameters == small, 1, 2)
+    for k, ((x, y), t) in enumerate(zip(start.positions.tolist(), types.tolist())):
+        lines.append(f"{k + 1} {t} {x!r} {y!r} 0.0")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def jam_with_lammps(
+    config: SimulationConfig,
+    rng: np.random.Generator,
+    workdir: str | Path,
+    *,
+    seed: int | None = None,
+    timeout: float | None = None,
+) -> Packing:
+    """Jam the amorphous packing of ``config`` with LAMMPS (see the module docstring).
+
+    Raises
+    ------
+    SimulationError
+        If the LAMMPS run fails (seed and log path attached).
+    """
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    start = random_bidisperse(config.n_particles, rng, diameter=config.diameter,
+                              size_ratio=config.size_ratio, small_fraction=config.small_fraction)
+    small, large = config.diameter, config.diameter * config.size_ratio
+    disc_area = float(np.pi / 4 * np.sum(start.diameters**2))
+    _write_atomic_data(start, small, workdir / JAM_DATA)
+    cmds = jamming_input(disc_area, small, large, jamming_pressure=config.jamming_pressure,
+                         extra_compression=config.extra_compression)
+    (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
+    run_child(config.replace(n_mpi=1), seed, workdir, timeout)
+    try:
+        with open(workdir / JAMMED_DUMP) as fh:
+            head = [next(fh) for _ in range(9)]
+            data = np.loadtxt(fh, ndmin=2)
+    except (OSError, StopIteration, ValueError) as exc:
+        raise SimulationError(f"cannot read {workdir / JAMMED_DUMP}: {exc}", seed=seed,
+                              log_path=workdir / LOG_FILE, kind="bad output") from exc
+    lo_hi = np.array([[float(v) for v in head[k].split()[:2]] for k in (5, 6)])
+    box = lo_hi[:, 1] - lo_hi[:, 0]
+    positions = np.mod(data[:, 2:4] - lo_hi[:, 0], box)
+    diameters = np.where(data[:, 1] == 1, small, large)
+    return Packing(positions, diameters, (float(box[0]), float(box[1])), None)
