@@ -617,7 +617,8 @@ def finish_run(
     t0 = time.perf_counter()
     cmp = compare_with_theory(res, config.theory, measured_tensor=None if elastic is None else elastic[0])
     timings["theory"] = time.perf_counter() - t0
-    if not reused:
+    theory_digest = _digest([digest, config.theory, None if elastic is None else elastic[1].get("key")])
+    if not reused or not stages.fresh("theory", theory_digest, [results_path]):
         tree = res.to_tree()
         tree["theory"] = {
             "model": cmp["model"],
@@ -627,6 +628,7 @@ def finish_run(
         }
         write_tree(results_path, tree, attrs={"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": seeds})
         stages.mark("correlations", digest)
+        stages.mark("theory", theory_digest)
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
@@ -676,12 +678,10 @@ def finish_run(
         "timings": timings,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
-    t0 = time.perf_counter()
     from .report import write_report
 
-    timings["report"] = 0.0
-    _write_json(out_dir / "summary.json", summary)
-    write_report(out_dir, summary, {k: v for k, v in FIGURES.items()})
+    t0 = time.perf_counter()
+    write_report(out_dir, summary, FIGURES)
     timings["report"] = time.perf_counter() - t0
     _write_json(out_dir / "summary.json", summary)
     return summary
