@@ -17,7 +17,12 @@ import numpy as np
 
 from .errors import DataFileNotFoundError, DataFormatError
 
-__all__ = ["Table", "existing_file", "parse_rows", "read_table"]
+__all__ = ["MAX_MAGNITUDE", "Table", "existing_file", "parse_rows", "read_table"]
+
+#: Largest magnitude a number in a data file may have. No measured or simulated quantity
+#: comes near it; a larger one is a corrupt field, and refusing it here keeps every
+#: product the readers form (areas, virials, box areas) far from float64 overflow.
+MAX_MAGNITUDE = 1e100
 
 
 def existing_file(path: str | os.PathLike) -> Path:
@@ -57,6 +62,13 @@ class Table:
         if np.any(bad):
             k = int(np.argmax(bad))
             raise DataFormatError(self.path, int(self.lines[k]), f"{name} must be an integer, got {float(col[k])!r}")
+        # beyond 2**53 a float no longer holds every integer (and beyond 2**63 int64 overflows)
+        huge = np.abs(col) > 2.0**53
+        if np.any(huge):
+            k = int(np.argmax(huge))
+            raise DataFormatError(
+                self.path, int(self.lines[k]), f"{name} must be an integer of magnitude <= 2**53, got {float(col[k])!r}"
+            )
         return col.astype(np.int64)
 
     def error(self, row: int, message: str) -> DataFormatError:
@@ -76,7 +88,8 @@ def parse_rows(
 ) -> Table:
     """Parse ``(line number, text)`` pairs into a :class:`Table` of ``len(names)`` floats.
 
-    ``delimiter=None`` splits on whitespace. Every field must be a finite number.
+    ``delimiter=None`` splits on whitespace. Every field must be a finite number of
+    magnitude at most :data:`MAX_MAGNITUDE`.
     """
     n = len(names)
     rows: list[list[float]] = []
@@ -97,6 +110,10 @@ def parse_rows(
                 ) from None
             if not math.isfinite(value):
                 raise DataFormatError(path, lineno, f"field {k + 1} ({names[k]}) is not finite: {token.strip()!r}")
+            if abs(value) > MAX_MAGNITUDE:
+                raise DataFormatError(
+                    path, lineno, f"field {k + 1} ({names[k]}) is out of range: {token.strip()!r} (|value| > {MAX_MAGNITUDE:g})"
+                )
             row.append(value)
         rows.append(row)
         lines.append(lineno)
@@ -105,7 +122,7 @@ def parse_rows(
 
 
 def _content_lines(p: Path, comments: str) -> Iterable[tuple[int, str]]:
-    with p.open("r", encoding="utf-8", errors="replace") as fh:
+    with p.open("r", encoding="utf-8-sig", errors="replace") as fh:  # -sig: a byte-order mark is not data
         for lineno, text in enumerate(fh, start=1):
             stripped = text.strip()
             if stripped and not stripped.startswith(comments):
@@ -138,7 +155,7 @@ def read_table(
     """
     p = existing_file(path)
     metadata: dict[str, str] = {}
-    with p.open("r", encoding="utf-8", errors="replace") as fh:
+    with p.open("r", encoding="utf-8-sig", errors="replace") as fh:
         for text in fh:
             s = text.strip()
             if s.startswith(comments) and "=" in s:

@@ -13,6 +13,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 
 from ..sample import Sample
+from .errors import DataFormatError
 
 __all__ = ["FrameReader"]
 
@@ -40,11 +41,26 @@ class FrameReader(ABC):
         n = len(self)
         if not -n <= index < n:
             raise IndexError(f"frame index {index} out of range for {n} frame(s)")
-        return self._build(index % n)
+        return self._sample(index % n)
 
     def __iter__(self) -> Iterator[Sample]:
         for k in range(len(self)):
-            yield self._build(k)
+            yield self._sample(k)
+
+    def _sample(self, index: int) -> Sample:
+        """:meth:`_build`, with any refusal of the derived values reported against the file.
+
+        The readers check their files line by line; what :class:`~stresscorr.Sample` still
+        refuses (e.g. an area that underflows to zero) is a property of the file too, so it
+        becomes a :class:`DataFormatError` naming the file and the frame.
+        """
+        try:
+            return self._build(index)
+        except DataFormatError:
+            raise
+        except ValueError as exc:
+            files = getattr(self, "files", None) or ["<unknown file>"]
+            raise DataFormatError(files[0], None, f"frame {self.frames[index]}: {exc}") from exc
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} ({self.format_name}): {len(self)} frame(s)>"

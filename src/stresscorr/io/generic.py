@@ -35,7 +35,8 @@ import numpy as np
 from ..sample import Contacts, Sample
 from ..stress import normal_tangential, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
-from ._text import Table, read_table
+from ._options import check_rtol
+from ._text import MAX_MAGNITUDE, Table, read_table
 from .base import FrameReader
 from .errors import DataFormatError
 
@@ -57,6 +58,8 @@ def _floats(path: str, key: str, value: str, n: int) -> np.ndarray:
         out = np.zeros(0)
     if out.shape != (n,) or not np.all(np.isfinite(out)):
         raise DataFormatError(path, None, f"metadata '{key}' must be {n} finite numbers, got {value!r}")
+    if np.any(np.abs(out) > MAX_MAGNITUDE):
+        raise DataFormatError(path, None, f"metadata '{key}' is out of range (|value| > {MAX_MAGNITUDE:g}): {value!r}")
     return out
 
 
@@ -90,8 +93,9 @@ class GenericReader(FrameReader):
         stress: str = "auto",
         duplicate_rtol: float = 1e-6,
     ) -> None:
-        if stress not in _STRESS:
+        if not isinstance(stress, str) or stress not in _STRESS:
             raise ValueError(f"stress must be one of {_STRESS}, got {stress!r}")
+        duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
         part, meta = read_table(particles_path, None, delimiter=",")
         _require(part, ("id", "x", "y"))
         self._part = part
@@ -126,9 +130,17 @@ class GenericReader(FrameReader):
             if self.periodic:
                 raise DataFormatError(part.path, None, "periodic = true needs '# box = Lx Ly'")
             reach = self._radii[:, None] if self._radii is not None else 0.0
-            lo = (self._xy - reach).min(axis=0)
-            hi = (self._xy + reach).max(axis=0)
-            self.origin, self.box = (float(lo[0]), float(lo[1])), (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+            with np.errstate(over="ignore", invalid="ignore"):
+                lo = (self._xy - reach).min(axis=0)
+                hi = (self._xy + reach).max(axis=0)
+                self.origin, self.box = (float(lo[0]), float(lo[1])), (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+            if not (np.all(np.isfinite(self.box)) and min(self.box) > 0):
+                raise DataFormatError(
+                    part.path, None,
+                    f"the bounding rectangle of the particles, {self.box[0]!r} x {self.box[1]!r}, is not a box "
+                    "(zero width or height, or overflow); give '# box = Lx Ly'",
+                )
+        self._check_inside(part, meta)
         self.files = [part.path]
         self._rows = _group(self._frame)
         for f, rows in self._rows.items():
@@ -145,6 +157,23 @@ class GenericReader(FrameReader):
     @property
     def frames(self) -> tuple[int, ...]:
         return self._frames
+
+    def _check_inside(self, part: Table, meta: dict[str, str]) -> None:
+        """Every centre inside the box (what :class:`~stresscorr.Sample` requires), or an error at its line."""
+        lo, length = np.asarray(self.origin), np.asarray(self.box)
+        with np.errstate(over="ignore", invalid="ignore"):
+            rel = self._xy - lo
+            tol = 1e-9 * length
+            outside = ~np.all((rel >= -tol) & (rel <= length + tol), axis=1)
+        if np.any(outside):
+            k = int(np.argmax(outside))
+            source = f"'# box = {meta['box']}', '# origin = {meta.get('origin', '0 0')}'" if "box" in meta else "the bounding rectangle"
+            raise part.error(
+                k,
+                f"particle id {int(self._ids[k])} at {tuple(self._xy[k].tolist())} lies outside the box "
+                f"[{lo[0]:g}, {lo[0] + length[0]:g}) x [{lo[1]:g}, {lo[1] + length[1]:g}) of {source}"
+                + ("; wrap periodic coordinates into the box" if self.periodic else ""),
+            )
 
     def _read_contacts(self, path: str | os.PathLike, rtol: float) -> None:
         con, _ = read_table(path, None, delimiter=",")

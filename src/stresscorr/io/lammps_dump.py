@@ -47,7 +47,8 @@ import numpy as np
 from ..sample import Contacts, Sample
 from ..stress import stress_from_contacts
 from ._contacts import dedupe_contacts
-from ._text import Table, existing_file, parse_rows
+from ._options import check_column_names, check_rtol
+from ._text import MAX_MAGNITUDE, Table, existing_file, parse_rows
 from .base import FrameReader
 from .errors import DataFormatError
 
@@ -68,7 +69,7 @@ def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
     p = existing_file(path)
     count_item = "NUMBER OF ATOMS" if item == "ATOMS" else "NUMBER OF ENTRIES"
     name = str(p)
-    with p.open("r", encoding="utf-8", errors="replace") as fh:
+    with p.open("r", encoding="utf-8-sig", errors="replace") as fh:
         lines = enumerate(fh, start=1)
 
         def expect(what: str) -> tuple[int, str]:
@@ -119,8 +120,8 @@ def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
                     vals = [float(v) for v in row.split()]
                 except ValueError:
                     raise DataFormatError(name, ln, f"box bounds are not numbers: {row!r}") from None
-                if len(vals) != 2 or not np.all(np.isfinite(vals)):
-                    raise DataFormatError(name, ln, f"expected two finite box bounds, got {row!r}")
+                if len(vals) != 2 or not np.all(np.isfinite(vals)) or max(map(abs, vals)) > MAX_MAGNITUDE:
+                    raise DataFormatError(name, ln, f"expected two finite box bounds (|bound| <= {MAX_MAGNITUDE:g}), got {row!r}")
                 bounds[axis] = vals
             lineno, text = expect(f"ITEM: {item}")
             if not text.startswith(f"ITEM: {item}"):
@@ -139,6 +140,19 @@ def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
             yield _DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0])
+
+
+def _unique_timesteps(frames: list[_DumpFrame], name: str) -> list[_DumpFrame]:
+    """The frames, or an error at the second frame of a repeated timestep (which one is meant?)."""
+    seen: dict[int, int] = {}
+    for fr in frames:
+        if fr.timestep in seen:
+            raise DataFormatError(
+                name, fr.line, f"timestep {fr.timestep} appears twice (first at line {seen[fr.timestep]}); "
+                "a restarted run re-dumps a timestep: keep one copy",
+            )
+        seen[fr.timestep] = fr.line
+    return frames
 
 
 def _stress_columns(columns: Sequence[str]) -> tuple[str, str, str] | None:
@@ -182,7 +196,14 @@ class LammpsDumpReader(FrameReader):
         contact_columns: Sequence[str] | None = None,
         duplicate_rtol: float = 1e-6,
     ) -> None:
-        self._frames_data = list(_read_dump(dump_path, "ATOMS"))
+        duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
+        if stress_columns is not None:
+            stress_columns = check_column_names("stress_columns", stress_columns, (3,))
+        if contact_columns is not None:
+            contact_columns = check_column_names("contact_columns", contact_columns, (4, 6))
+        if area is not None and not isinstance(area, str):
+            raise TypeError(f"area must be the name of a per-atom area column, got {area!r}")
+        self._frames_data = _unique_timesteps(list(_read_dump(dump_path, "ATOMS")), str(dump_path))
         self.files = [str(dump_path)]
         name = str(dump_path)
         for fr in self._frames_data:
@@ -200,12 +221,13 @@ class LammpsDumpReader(FrameReader):
                 raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
             if np.any(fr.bounds[:, 1] <= fr.bounds[:, 0]):
                 raise DataFormatError(name, fr.line, f"empty box {fr.bounds.tolist()}")
+            lx, ly = (float(v) for v in fr.bounds[:, 1] - fr.bounds[:, 0])
+            if not lx * ly >= np.finfo(float).tiny:
+                raise DataFormatError(name, fr.line, f"box {fr.bounds.tolist()} has no usable float64 area (underflow)")
         self._area = area
         cols = self._frames_data[0].table.names
         if stress_columns is None:
             stress_columns = _stress_columns(cols)
-        elif len(stress_columns) != 3:
-            raise ValueError(f"stress_columns must name 3 columns (xx, yy, xy), got {stress_columns!r}")
         if stress_columns is not None:
             for fr in self._frames_data:
                 missing = [c for c in stress_columns if not fr.table.has(c)]
@@ -246,14 +268,30 @@ class LammpsDumpReader(FrameReader):
         if periodic:
             xy = lo + np.mod(xy - lo, length)
             xy = np.where(xy >= hi, lo, xy)  # mod can round up to exactly L
-        radii = t.column("radius")[order] if t.has("radius") else None
+        else:
+            tol = 1e-9 * length
+            outside = ~np.all((xy >= lo - tol) & (xy <= hi + tol), axis=1)
+            if np.any(outside):
+                k = int(np.argmax(outside))
+                raise t.error(
+                    k,
+                    f"atom id {int(ids[k])} at {tuple(xy[k].tolist())} lies outside the box "
+                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] of timestep {fr.timestep}",
+                )
+        radii = None
+        if t.has("radius"):
+            bad = ~(t.column("radius") > 0)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise t.error(k, f"radius must be > 0, got {float(t.column('radius')[k])!r}")
+            radii = t.column("radius")[order]
         return {"ids": ids[order], "xy": xy[order], "radii": radii, "rows": order, "periodic": periodic,
                 "origin": (float(lo[0]), float(lo[1])), "box": (float(length[0]), float(length[1]))}
 
     def _read_local(self, path: str | os.PathLike, columns: Sequence[str] | None, rtol: float) -> None:
         name = str(path)
         self.files.append(name)
-        local = {fr.timestep: fr for fr in _read_dump(path, "ENTRIES")}
+        local = {fr.timestep: fr for fr in _unique_timesteps(list(_read_dump(path, "ENTRIES")), name)}
         for k, fr in enumerate(self._frames_data):
             if fr.timestep not in local:
                 raise DataFormatError(name, None, f"no contact entries for timestep {fr.timestep} of {self.files[0]}")
@@ -282,6 +320,7 @@ class LammpsDumpReader(FrameReader):
             if len(names) == 6:
                 force = force + np.column_stack([t.column(names[4]), t.column(names[5])])
             keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy"), reversed_sign=-1.0, rtol=rtol)
+            rows = np.flatnonzero(keep)
             i, j, force = i[keep], j[keep], force[keep]
             if atoms["radii"] is None:
                 raise DataFormatError(self.files[0], fr.line, "contacts need a 'radius' column to place the contact points")
@@ -290,6 +329,14 @@ class LammpsDumpReader(FrameReader):
             if atoms["periodic"]:
                 box = np.asarray(atoms["box"])
                 d -= box * np.round(d / box)
+            coincident = np.all(d == 0, axis=1)
+            if np.any(coincident):
+                k = int(np.argmax(coincident))
+                raise t.error(
+                    int(rows[k]),
+                    f"atoms {int(ids[i[k]])} and {int(ids[j[k]])} of this contact are at the same position "
+                    f"{tuple(x[i[k]].tolist())} at timestep {fr.timestep}: no contact point",
+                )
             r = atoms["radii"]
             b_i = (r[i] / (r[i] + r[j]))[:, None] * d
             self._contacts[k] = Contacts(i, j, force, b_i, b_i - d)
@@ -308,7 +355,14 @@ class LammpsDumpReader(FrameReader):
             areas = np.full(n, box[0] * box[1] / n)
         contacts = self._contacts[index]
         if self._stress_columns is not None:
-            stress = np.column_stack([fr.table.column(c)[atoms["rows"]] for c in self._stress_columns]) / areas[:, None]
+            with np.errstate(over="ignore"):
+                stress = np.column_stack([fr.table.column(c)[atoms["rows"]] for c in self._stress_columns]) / areas[:, None]
+            bad = ~np.all(np.isfinite(stress), axis=1)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise fr.table.error(
+                    int(atoms["rows"][k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
+                )
         else:
             stress = stress_from_contacts(n, contacts, areas)
         return Sample(

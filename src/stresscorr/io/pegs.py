@@ -55,6 +55,7 @@ from ..domains import Domain, Rectangle, fit_annulus, voronoi_areas
 from ..sample import Sample
 from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
+from ._options import check_int_list, check_positive, check_rtol
 from ._text import read_table
 from .base import FrameReader
 from .errors import DataFormatError
@@ -123,16 +124,16 @@ class PegsReader(FrameReader):
         wall_ids: Iterable[int] = (),
         duplicate_rtol: float = 1e-6,
     ) -> None:
-        if not (isinstance(px_to_m, (int, float)) and np.isfinite(px_to_m) and px_to_m > 0):
-            raise ValueError(f"px_to_m must be a finite number > 0, got {px_to_m!r}")
-        if not isinstance(domain, Domain) and domain not in _DOMAINS:
+        px_to_m = check_positive("px_to_m", px_to_m)
+        if not isinstance(domain, (Domain, str)) or (isinstance(domain, str) and domain not in _DOMAINS):
             raise ValueError(f"domain must be a Domain or one of {_DOMAINS}, got {domain!r}")
-        if areas not in _AREAS:
+        if not isinstance(areas, str) or areas not in _AREAS:
             raise ValueError(f"areas must be one of {_AREAS}, got {areas!r}")
-        if contact_point not in ("ratio", "radius"):
+        if not isinstance(contact_point, str) or contact_point not in ("ratio", "radius"):
             raise ValueError(f"contact_point must be one of ('ratio', 'radius'), got {contact_point!r}")
-        if not (duplicate_rtol >= 0):
-            raise ValueError(f"duplicate_rtol must be >= 0, got {duplicate_rtol!r}")
+        duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
+        wall_ids = check_int_list("wall_ids", wall_ids)
+        frame_list = None if frames is None else check_int_list("frames", frames)
         self.px_to_m = float(px_to_m)
         self.areas = areas
         self.contact_point = contact_point
@@ -165,7 +166,7 @@ class PegsReader(FrameReader):
         if frames is None:
             chosen = available
         else:
-            chosen = tuple(int(f) for f in frames)
+            chosen = frame_list
             if not chosen:
                 raise ValueError(f"frames selects no frame (got {frames!r}); use None for all frames")
             unknown = [f for f in chosen if f not in by_frame]
@@ -276,6 +277,17 @@ class PegsReader(FrameReader):
         same = (index[:, 0] == index[:, 1]) & ~wall
         if np.any(same):
             raise self._adj.error(int(crow[np.argmax(same)]), f"particle {int(pair_ids[np.argmax(same), 0])} in contact with itself")
+        xy = np.column_stack([self._pos.column("x"), self._pos.column("y")])[rows]
+        pair = ~wall
+        coincident = np.zeros(len(crow), bool)
+        coincident[pair] = np.all(xy[index[pair, 0]] == xy[index[pair, 1]], axis=1)
+        if np.any(coincident):
+            k = int(np.argmax(coincident))
+            raise self._adj.error(
+                int(crow[k]),
+                f"particles {int(pair_ids[k, 0])} and {int(pair_ids[k, 1])} of this contact are at the same position "
+                f"{tuple(xy[index[k, 0]].tolist())} in frame {frame} of {self._pos.path}: no contact direction",
+            )
         ft = self._adj.column("ft")[crow]
         fn = self._adj.column("fn")[crow]
         keep, n_twice = dedupe_contacts(

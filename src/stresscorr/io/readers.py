@@ -42,10 +42,12 @@ def open_frames(
 
     ``options`` go to the reader (e.g. ``px_to_m=2.7e-4`` for ``"pegs"``).
     """
-    if format not in FORMATS:
+    if not isinstance(format, str) or format not in FORMATS:
         raise ValueError(f"unknown format {format!r}; valid formats: {', '.join(repr(f) for f in FORMATS)}")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
+    if not isinstance(paths, Sequence) or not all(isinstance(p, (str, os.PathLike)) for p in paths):
+        raise TypeError(f"paths must be a file path or a sequence of file paths (str or os.PathLike), got {paths!r}")
     paths = list(paths)
     lo, hi = _N_PATHS[format]
     if not lo <= len(paths) <= hi:
