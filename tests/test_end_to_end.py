@@ -144,3 +144,19 @@ def test_measured_elastic_constants_fix_everything_but_g(tmp_path):
     assert "Independently measured elastic constants" in (out / "report.html").read_text()
     again = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
     assert "elastic constants up to date" in again.stderr
+
+
+def test_simulate_slices_then_analyze_npz(tmp_path):
+    cfg = write_config(tmp_path, n=3)
+    out = tmp_path / "sim"
+    for part in ("0-1", "2"):
+        proc = subprocess.run(cli("simulate", str(cfg), "--out", str(out), "--samples", part),
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+    files = sorted((out / "samples").glob("sample_*.npz"))
+    assert [f.name for f in files] == ["sample_0000.npz", "sample_0001.npz", "sample_0002.npz"]
+    ana = tmp_path / "ana"
+    proc = subprocess.run(cli("analyze", *map(str, files), "--format", "npz", "--config", str(cfg), "--out", str(ana)),
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((ana / "summary.json").read_text())["n_samples"] == 3
