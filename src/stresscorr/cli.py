@@ -184,7 +184,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     else:
         base = {}
     base.setdefault("run", {})
-    base["run"].update({"name": args.name or Path(args.inputs[0]).parent.name or "data", "source": "data"})
+    parent = Path(args.inputs[0]).resolve().parent
+    if parent.name == "samples":  # a run directory's sample files: name it after the run
+        parent = parent.parent
+    base["run"].update({"name": args.name or parent.name or "data", "source": "data"})
     base.pop("simulation", None)
     base["data"] = {**base.get("data", {}), "format": args.format, "paths": [str(Path(p).resolve()) for p in args.inputs]}
     if args.px_to_m is not None:
@@ -193,13 +196,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         base.setdefault("theory", {})["model"] = args.model
     config = parse_config(base, source=args.config or "command line")
     out = Path(args.out)
-    if args.format == "npz":
-        from .io.npz import load_sample
-
-        samples = [load_sample(p) for p in args.inputs]
-        summary = run_pipeline(config, out, samples=samples, progress=None)
-    else:
-        summary = run_pipeline(config, out, progress=None)
+    summary = run_pipeline(config, out, progress=None)
     _print_summary(summary, out)
     return 0
 

@@ -510,12 +510,21 @@ def load_data_frames(config: RunConfig) -> list[Sample]:
     from .io.readers import load_frames
 
     d = config.data
+    if d["format"] == "npz":
+        from .io.npz import load_sample
+
+        frames = [load_sample(p) for p in d["paths"]]
+        return _select_frames(frames, d)
     options = {}
     if d["px_to_m"] is not None:
         options["px_to_m"] = d["px_to_m"]
     if d["frames"] is not None:
         options["frames"] = d["frames"]
-    frames = load_frames(d["paths"], format=d["format"], **options)
+    return _select_frames(load_frames(d["paths"], format=d["format"], **options), d)
+
+
+def _select_frames(frames: list[Sample], d: dict[str, Any]) -> list[Sample]:
+    """Apply the ``[data]`` selections (walls of bounded samples, psi_6 crystalline regions)."""
     if d["exclude_walls"] or d["crystal_threshold"] is not None:
         from .domains import select_crystalline, select_interior
 
