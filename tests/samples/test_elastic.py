@@ -44,3 +44,14 @@ def test_perfect_triangular_lattice_is_isotropic_and_linear(tmp_path):
 def test_bad_amplitudes(tmp_path):
     with pytest.raises(ValueError, match=r"amplitudes must be strains in \(0, 0.01\] \(got \[0.1\]\)"):
         measure_elastic_constants(SMALL, 1, tmp_path, amplitudes=(0.1,))
+
+
+@pytest.mark.lammps
+def test_shared_preparation_equals_separate_preparations(tmp_path):
+    poly = SMALL.replace(polydispersity=0.01)  # frictional contacts carry tangential history
+    kw = dict(amplitudes=(1e-4,), ramp_steps=100, settle_steps=200, average_steps=100)
+    shared = measure_elastic_constants(poly, 3, tmp_path / "shared", **kw)
+    separate = measure_elastic_constants(poly, 3, tmp_path / "separate", share_preparation=False, **kw)
+    for name, stress in separate.responses.items():
+        np.testing.assert_allclose(shared.responses[name], stress, rtol=1e-10, atol=1e-9)
+    assert (tmp_path / "shared" / "prepared" / "prepared.restart").exists()

@@ -169,23 +169,38 @@ def build_lammps_input(
     return cmds
 
 
-def setup_commands(config: SimulationConfig, *, data_file: str = DATA_FILE, triclinic: bool = False) -> list[str]:
-    """System, contact model, integrator, ``stress`` compute, thermo and the ``fix halt`` guard."""
+def setup_commands(
+    config: SimulationConfig,
+    *,
+    data_file: str = DATA_FILE,
+    triclinic: bool = False,
+    restart: str | None = None,
+) -> list[str]:
+    """System, contact model, integrator, ``stress`` compute, thermo and the ``fix halt`` guard.
+
+    With ``restart``, the particles (and the granular contact history, which LAMMPS keeps in
+    restart files) come from that restart file instead of ``data_file``; the pair style is
+    specified again, as LAMMPS requires for ``granular``.
+    """
     c = config
     d = c.diameter
-    cmds: list[str] = [
-        "units lj",
-        "dimension 2",
-        "boundary p p p",
-        "atom_style sphere",
-        "comm_modify vel yes",
-        "newton off",
-        f"read_data {data_file}",
-    ]
-    if triclinic:
-        cmds.append("change_box all triclinic")
+    if restart is not None:
+        cmds: list[str] = ["units lj", "dimension 2", "atom_style sphere", "comm_modify vel yes",
+                           "newton off", f"read_restart {restart}"]
+    else:
+        cmds = [
+            "units lj",
+            "dimension 2",
+            "boundary p p p",
+            "atom_style sphere",
+            "comm_modify vel yes",
+            "newton off",
+            f"read_data {data_file}",
+        ]
+        if triclinic:
+            cmds.append("change_box all triclinic")
+        cmds.append(f"set group all density/disc {lammps_number(c.density)}")
     cmds += [
-        f"set group all density/disc {lammps_number(c.density)}",
         f"neighbor {lammps_number(c.neighbor_skin * d)} bin",
         "neigh_modify delay 0 every 1 check yes",
         "pair_style granular",
