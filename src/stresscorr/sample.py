@@ -38,12 +38,12 @@ def _where(name: str, index: np.ndarray) -> str:
     return f"{name}[{', '.join(str(int(k)) for k in index)}]"
 
 
-def _float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> np.ndarray:
+def _float_array(name: str, value: Any, shape: tuple[int | None, ...], why: str = "") -> np.ndarray:
     """``value`` as a float64 array of ``shape`` (``None``: any length), all finite.
 
     Raises ``TypeError`` for what is not an array of real numbers (None, strings,
     booleans, complex numbers, ragged lists) and ``ValueError`` for a wrong shape or a
-    NaN/inf, naming ``name`` and the bad value.
+    NaN/inf, naming ``name`` and the bad value; ``why`` explains the expected shape.
     """
     if value is None:
         raise TypeError(f"{name} must be an array of numbers of shape {_shape_text(shape)}, got None")
@@ -65,7 +65,7 @@ def _float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> np.nda
             raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__} of dtype {np.asarray(value).dtype}")
     arr = np.asarray(raw, dtype=float)
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
-        raise ValueError(f"{name} must have shape {_shape_text(shape)}, got {arr.shape}")
+        raise ValueError(f"{name} must have shape {_shape_text(shape)}{why}, got {arr.shape}")
     finite = np.isfinite(arr)
     if not np.all(finite):
         bad = np.argwhere(~finite)[0]
@@ -177,12 +177,12 @@ class Sample:
         n = positions.shape[0]
         if n == 0:
             raise ValueError("a sample needs at least one particle (positions is empty)")
-        stress = _float_array("stress", self.stress, (n, 3))
+        per_particle = f" (N = {n} particles in positions)"
+        stress = _float_array("stress", self.stress, (n, 3), per_particle)
         box = _float_array("box", self.box, (2,))
         if np.any(box <= 0):
             raise ValueError(f"box lengths must be > 0, got {tuple(box.tolist())}")
-        with np.errstate(over="ignore", under="ignore"):
-            box_area = float(box[0]) * float(box[1])
+        box_area = float(box[0]) * float(box[1])  # Python floats: overflow gives inf, underflow 0
         if not (np.isfinite(box_area) and box_area >= np.finfo(float).tiny):
             raise ValueError(f"box area Lx * Ly = {box_area!r} of box {tuple(box.tolist())} is not a usable float64 area; rescale the lengths")
         if not isinstance(self.periodic, (bool, np.bool_)):
@@ -190,7 +190,8 @@ class Sample:
         if not isinstance(self.metadata, dict):
             raise TypeError(f"metadata must be a dict, got {type(self.metadata).__name__}")
         origin = _float_array("origin", self.origin, (2,))
-        rel = positions - origin
+        with np.errstate(over="ignore"):  # |x - x0| beyond float64 is simply outside
+            rel = positions - origin
         # A particle exactly on the upper face of a periodic box is the image of one on
         # the lower face; allow a rounding tolerance rather than rejecting it.
         tol = 1e-9 * box
@@ -198,15 +199,15 @@ class Sample:
         if np.any(outside):
             k = int(np.argmax(outside))
             raise ValueError(
-                f"{int(outside.sum())} particle(s) lie outside the box "
-                f"[{origin[0]:g}, {origin[0] + box[0]:g}) x [{origin[1]:g}, {origin[1] + box[1]:g}); "
+                f"positions of {int(outside.sum())} particle(s) lie outside the box "
+                f"[{origin[0]:g}, {origin[0] + box[0]:g}) x [{origin[1]:g}, {origin[1] + box[1]:g}) (origin + box); "
                 f"first: index {k} at {tuple(positions[k].tolist())}"
                 + ("; wrap periodic coordinates into the box first" if self.periodic else "")
             )
         if self.areas is None:
             areas = np.full(n, box_area / n)
         else:
-            areas = _float_array("areas", self.areas, (n,))
+            areas = _float_array("areas", self.areas, (n,), per_particle)
             if np.any(areas <= 0):
                 k = int(np.argmax(areas <= 0))
                 raise ValueError(f"areas must be > 0; areas[{k}] = {float(areas[k])!r}")
@@ -216,7 +217,7 @@ class Sample:
                 raise ValueError(f"areas are too large for float64: their sum overflows (largest {float(areas.max())!r})")
         radii = None
         if self.radii is not None:
-            radii = _float_array("radii", self.radii, (n,))
+            radii = _float_array("radii", self.radii, (n,), per_particle)
             if np.any(radii <= 0):
                 k = int(np.argmax(radii <= 0))
                 raise ValueError(f"radii must be > 0; radii[{k}] = {float(radii[k])!r}")

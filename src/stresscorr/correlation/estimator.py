@@ -185,6 +185,11 @@ class StressCorrelation:
     def _weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
         """Points, weights (P, 3) and the normalising area of one sample."""
         w_p = window_weights(sample.positions, sample.box, sample.origin, self.window)
+        if not np.any(w_p > 0):
+            raise ValueError(
+                f"the window {self.window} is zero at every particle of this sample "
+                "(they all lie on the edges of its box): nothing to transform"
+            )
         if sample.periodic and self.window is None:
             area = sample.box_area
         else:

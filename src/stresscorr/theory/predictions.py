@@ -133,7 +133,8 @@ def stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *
     scale = np.zeros(denom.shape)
     nonzero = denom > 0.0
     scale[nonzero] = g / denom[nonzero]
-    return scale[..., None, None] * A[..., :, None] * A[..., None, :]
+    # A_a A_b first: exactly symmetric in (a, b) (scale * A_a * A_b would round differently)
+    return scale[..., None, None] * (A[..., :, None] * A[..., None, :])
 
 
 def angular_profiles(tensor: ElasticTensor, theta: np.ndarray, *, g: float = 1.0) -> dict[str, np.ndarray]:
