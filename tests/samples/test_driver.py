@@ -124,3 +124,12 @@ def test_two_mpi_ranks_give_the_same_sample(tmp_path):
     scale = np.abs(one.stress).max()
     np.testing.assert_allclose(two.stress, one.stress, atol=1e-6 * scale)
     np.testing.assert_allclose(two.positions, one.positions, atol=1e-9)
+
+
+def test_simulation_error_survives_pickling():
+    import pickle
+
+    err = SimulationError("Lost atoms: original 4 current 3", seed=12, log_path="/x/log.lammps", kind="lost atoms")
+    assert str(err) == "lost atoms: Lost atoms: original 4 current 3 (sample seed 12; log: /x/log.lammps)"
+    back = pickle.loads(pickle.dumps(err))
+    assert (back.seed, str(back.log_path), back.kind, str(back)) == (12, "/x/log.lammps", "lost atoms", str(err))
