@@ -21,6 +21,9 @@ The protocol (2D discs, periodic box, LAMMPS ``lj`` units):
    ``contacts.dump`` (atom ids, signed normal force magnitude, tangential force on the first
    atom, x_i - x_j) when ``contacts`` is true.
 
+The pieces :func:`setup_commands` (system, contact model, integrator, guards; from a data file or
+a restart file) and :func:`relax_commands` are shared with :mod:`~stresscorr.samples.elastic`.
+
 ``compute stress/atom NULL virial`` is stress times area, tension positive, with the pair
 virial split half and half between the two discs of each contact; its columns 1, 2, 4 are
 xx, yy, xy.

@@ -6,7 +6,9 @@ Conventions owned here
       cell area for lattices (``None`` for amorphous packings).
     * Triangular lattice: rows along x with nearest-neighbour distance ``a``, row spacing
       ``a sqrt(3)/2``, odd rows shifted by ``a/2``; box ``n_x a`` by ``n_y a sqrt(3)/2``
-      (``n_y`` even, so the lattice is periodic). Cell area ``a^2 sqrt(3)/2``.
+      (``n_y`` even, so the lattice is periodic). Cell area ``a^2 sqrt(3)/2``. Sites are offset by
+      ``(a/4, h/2)`` (triangular, ``h`` the row spacing) or ``(a/2, a/2)`` (square) from the box
+      corner, so that none lies on a box face.
     * Square lattice: box ``n_x a`` by ``n_y a``, cell area ``a^2``.
     * Disorder is quenched on fixed sites: diameters ``d (1 + p xi)`` with ``xi`` standard
       normal clipped at +-3 (so ``p`` is the relative standard deviation up to the clipping),
