@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stresscorr import Sample
@@ -218,7 +218,7 @@ def test_valid_files_read(case, workdir):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-@settings(max_examples=N_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=N_EXAMPLES, deadline=None)
 @given(which=st.integers(0, 1), ops=st.lists(MUTATION, min_size=1, max_size=4))
 def test_mutated_files_read_or_raise_data_format_error(case, workdir, which, ops):
     fmt, build, options = CASES[case]

@@ -42,6 +42,11 @@ def examples(n: int) -> int:
 
 
 # ---------------------------------------------------------------- (a) the estimator
+def estimator(*args, **kwargs) -> StressCorrelation:
+    """One finufft thread: these grids are tiny, and thread start-up would dominate."""
+    return StressCorrelation(*args, finufft_opts={"nthreads": 1}, **kwargs)
+
+
 @st.composite
 def samples(draw, *, max_n: int = 30, periodic=None) -> Sample:
     """A random sample: N in [1, max_n], box and origin, positions inside, stresses and areas."""
@@ -60,7 +65,7 @@ def samples(draw, *, max_n: int = 30, periodic=None) -> Sample:
 
 def estimators():
     return st.builds(
-        lambda m, mean, window, band: StressCorrelation(m, mean=mean, window=window, band=band),
+        lambda m, mean, window, band: estimator(m, mean=mean, window=window, band=band),
         st.integers(2, 12),
         st.sampled_from(["field", "particle"]),
         st.sampled_from([None, "hann", ("tukey", 0.5)]),
@@ -78,7 +83,7 @@ def minus_q(c: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
 
 def weight_scale(est: StressCorrelation, s: Sample) -> np.ndarray:
     """``W_a W_b / A``: the size of C that finufft's eps is relative to."""
-    points, weights, area = est._weights(s)
+    _, weights, area = est._weights(s)
     w = np.abs(weights).sum(axis=0)
     return np.outer(w, w) / area
 
@@ -106,7 +111,7 @@ def test_estimator_map_invariants(est, s):
 @given(s=samples(max_n=1, periodic=True), m=st.integers(2, 10))
 def test_one_particle_is_white_noise(s, m):
     """``|F(q)|^2 = a^2 sigma_a sigma_b`` at every mode: C flat at ``a^2 sigma sigma^T / A``."""
-    c = StressCorrelation(m, band=None).compute(s).mean
+    c = estimator(m, band=None).compute(s).mean
     a, sigma = s.areas[0], s.stress[0]
     flat = a * a * np.outer(sigma, sigma) / s.box_area
     mask = np.ones((m, m), bool)
@@ -119,14 +124,14 @@ def test_one_particle_is_white_noise(s, m):
 def test_zero_mode_is_the_total_weight(s, m, window):
     """``F(0) = sum_p w_p a_p sigma_p`` with ``mean="field"`` and 0 with ``mean="particle"``."""
     c = m // 2
-    field = StressCorrelation(m, window=window, band=None)
-    particle = StressCorrelation(m, window=window, mean="particle", band=None)
+    field = estimator(m, window=window, band=None)
+    particle = estimator(m, window=window, mean="particle", band=None)
     try:
         f_field = field.fourier_stress(s)[:, c, c]
         f_particle = particle.fourier_stress(s)[:, c, c]
     except ValueError:
         assume(False)  # e.g. a window that is zero at every particle
-    points, weights, _ = field._weights(s)
+    _, weights, _ = field._weights(s)
     scale = np.abs(weights).sum(axis=0)
     np.testing.assert_allclose(f_field, weights.sum(axis=0), rtol=0, atol=1e-8 * scale.max())
     np.testing.assert_allclose(f_particle, 0.0, atol=1e-8 * scale.max() + 1e-300)
@@ -135,18 +140,18 @@ def test_zero_mode_is_the_total_weight(s, m, window):
 @settings(max_examples=examples(30), deadline=None)
 @given(s=samples(periodic=True), m=st.integers(2, 10), factor=st.floats(-10.0, 10.0), shift=st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
 def test_quadratic_in_stress_and_translation_invariant(s, m, factor, shift):
-    est = StressCorrelation(m, band=None)
+    est = estimator(m, band=None)
     c = est.compute(s).mean
     scale = weight_scale(est, s).max()
     scaled = Sample(s.positions, factor * s.stress, s.box, areas=s.areas, origin=s.origin)
     np.testing.assert_allclose(
-        StressCorrelation(m, band=None).compute(scaled).mean, factor**2 * c, rtol=1e-6, atol=1e-7 * factor**2 * scale + 1e-300
+        estimator(m, band=None).compute(scaled).mean, factor**2 * c, rtol=1e-6, atol=1e-7 * factor**2 * scale + 1e-300
     )
     lo, box = np.asarray(s.origin), np.asarray(s.box)
     moved = lo + np.mod(s.positions - lo + np.asarray(shift) * box, box)
     moved = np.where(moved >= lo + box, lo, moved)
     translated = Sample(moved, s.stress, s.box, areas=s.areas, origin=s.origin)
-    np.testing.assert_allclose(StressCorrelation(m, band=None).compute(translated).mean, c, rtol=0, atol=1e-7 * scale + 1e-300)
+    np.testing.assert_allclose(estimator(m, band=None).compute(translated).mean, c, rtol=0, atol=1e-7 * scale + 1e-300)
 
 
 # ---------------------------------------------------------------- (b) the Sample constructor
