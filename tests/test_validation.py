@@ -14,9 +14,12 @@ import pytest
 from stresscorr import Contacts, Sample
 from stresscorr.config import ConfigError, load_config, load_preset, parse_config
 from stresscorr.correlation import StressCorrelation
+from stresscorr.domains import Rectangle, domain_from_description
 from stresscorr.io.errors import DataFileNotFoundError, DataFormatError
+from stresscorr.io.npz import SampleFileError, load_sample, save_sample
 from stresscorr.io.readers import load_frames, open_frames
 from stresscorr.samples.config import SimulationConfig
+from stresscorr.stress import contacts_from_forces
 from stresscorr.theory import ElasticTensor, stress_correlations
 
 P = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.3]])
@@ -267,6 +270,38 @@ READER_ARGUMENT_CASES = [
 @pytest.mark.parametrize("call, exc, message", [c[1:] for c in READER_ARGUMENT_CASES], ids=[c[0] for c in READER_ARGUMENT_CASES])
 def test_reader_arguments(call, exc, message):
     check(call, exc, message)
+
+
+# ---------------------------------------------------------------- sample files (.npz), domains, contact forces
+def npz_with_header(tmp_path, header):
+    path = tmp_path / "s.npz"
+    np.savez(path, header=np.array(header))
+    return path
+
+
+HELPER_CASES = [
+    ("npz: missing", lambda tmp: load_sample(tmp / "none.npz"), SampleFileError, r"none.npz: no such file$"),
+    ("npz: truncated", lambda tmp: load_sample(truncated_npz(tmp)), SampleFileError, r"t.npz: not a readable .npz file \(truncated or corrupt\?\)"),
+    ("npz: not a sample file", lambda tmp: load_sample(npz_with_header(tmp, "{not json")), SampleFileError, r"s.npz: corrupt header"),
+    ("npz: header not an object", lambda tmp: load_sample(npz_with_header(tmp, "[1, 2]")), SampleFileError, r"s.npz: corrupt header: a JSON object was expected, got list$"),
+    ("Rectangle text", lambda tmp: Rectangle("a", 0, 1, 1), TypeError, r"^xmin must be a number, got 'a'$"),
+    ("Rectangle inverted", lambda tmp: Rectangle(1, 1, 0, 0), ValueError, r"^a Rectangle needs xmin < xmax and ymin < ymax, got \(1.0, 1.0, 0.0, 0.0\)$"),
+    ("domain description key", lambda tmp: domain_from_description({"kind": "disc"}), ValueError, r"^a 'disc' domain description needs the key\(s\) \['centre', 'radius'\], got \['kind'\]$"),
+    ("contact forces text", lambda tmp: contacts_from_forces([0], [1], ["a"], [0], P[:2], [0.1, 0.1]), TypeError, r"^normal_force and tangential_force must be arrays of numbers"),
+]
+
+
+def truncated_npz(tmp_path):
+    whole = tmp_path / "whole.npz"
+    save_sample(sample(), whole)
+    cut = tmp_path / "t.npz"
+    cut.write_bytes(whole.read_bytes()[:200])
+    return cut
+
+
+@pytest.mark.parametrize("call, exc, message", [c[1:] for c in HELPER_CASES], ids=[c[0] for c in HELPER_CASES])
+def test_sample_files_domains_contacts(tmp_path, call, exc, message):
+    check(lambda: call(tmp_path), exc, message)
 
 
 # ---------------------------------------------------------------- SimulationConfig.from_dict

@@ -60,8 +60,17 @@ def _points(points: ArrayLike) -> np.ndarray:
     return p
 
 
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, (bool, np.bool_, str, bytes)) or np.ndim(value) != 0:
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number, got {value!r}") from None
+
+
 def _positive(name: str, value: Any) -> float:
-    v = float(value)
+    v = _number(name, value)
     if not (v > 0 and np.isfinite(v)):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     return v
@@ -137,7 +146,7 @@ class Rectangle(Domain):
     ymax: float
 
     def __post_init__(self) -> None:
-        vals = [float(getattr(self, k)) for k in ("xmin", "ymin", "xmax", "ymax")]
+        vals = [_number(k, getattr(self, k)) for k in ("xmin", "ymin", "xmax", "ymax")]
         if not all(np.isfinite(vals)) or vals[2] <= vals[0] or vals[3] <= vals[1]:
             raise ValueError(f"a Rectangle needs xmin < xmax and ymin < ymax, got {tuple(vals)}")
         for k, v in zip(("xmin", "ymin", "xmax", "ymax"), vals):
@@ -358,6 +367,11 @@ def domain_from_description(description: dict) -> Domain:
         raise ValueError(f"a domain description is a dict with a 'kind', got {description!r}")
     kind = description["kind"]
     d = description
+    needed = {"rectangle": ("bounds",), "disc": ("centre", "radius"), "annulus": ("centre", "inner_radius", "outer_radius"),
+              "polygon": ("vertices",)}.get(kind, ())
+    missing = [key for key in needed if key not in d]
+    if missing:
+        raise ValueError(f"a {kind!r} domain description needs the key(s) {missing}, got {sorted(d)}")
     if kind == "rectangle":
         return Rectangle(*d["bounds"])
     if kind == "disc":

@@ -154,8 +154,13 @@ def contacts_from_forces(
     if i.size and not (np.issubdtype(i.dtype, np.integer) and np.issubdtype(j.dtype, np.integer)):
         raise TypeError(f"i and j must be integer arrays, got {i.dtype} and {j.dtype}")
     m = i.shape[0]
-    fn = np.asarray(normal_force, dtype=float)
-    ft = np.asarray(tangential_force, dtype=float)
+    try:
+        fn = np.asarray(normal_force, dtype=float)
+        ft = np.asarray(tangential_force, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"normal_force and tangential_force must be arrays of numbers, got {normal_force!r} and {tangential_force!r}"
+        ) from None
     for name, arr in (("normal_force", fn), ("tangential_force", ft)):
         if arr.shape != (m,):
             raise ValueError(f"{name} must have shape ({m},), got {arr.shape}")

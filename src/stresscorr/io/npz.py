@@ -130,6 +130,8 @@ def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
         header = json.loads(str(arrays.pop("header")))
     except json.JSONDecodeError as exc:
         raise SampleFileError(path, f"corrupt header ({exc})") from exc
+    if not isinstance(header, dict):
+        raise SampleFileError(path, f"corrupt header: a JSON object was expected, got {type(header).__name__}")
     if header.get("format") != _FORMAT:
         raise SampleFileError(path, f"format {header.get('format')!r} is not {_FORMAT!r}")
     if header.get("version") != _VERSION:
