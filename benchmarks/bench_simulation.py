@@ -16,6 +16,8 @@ Usage::
     python benchmarks/bench_simulation.py --json out.json
 
 The machine is shared: read the numbers as best-of-N, and rerun before trusting a small overhead.
+"outside LAMMPS" (package time minus the LAMMPS time measured inside the child) is the part of the
+overhead that does not depend on how busy the cores are.
 """
 
 from __future__ import annotations
@@ -81,9 +83,12 @@ def main(argv: list[str] | None = None) -> dict:
             bare.append(_time_bare(lmp, tmp / f"pkg{k}", tmp / f"bare{k}"))
             print(f"  rep {k}: package {package[-1]:.2f} s, bare lmp {bare[-1]:.2f} s", flush=True)
         t_pkg, t_bare = min(package), min(bare)
+        outside = [p - i for p, i in zip(package, inner)]
         results.update(
             package_s=package, bare_s=bare, lammps_in_child_s=inner,
             overhead=t_pkg / t_bare - 1.0,
+            median_pair_overhead=float(sorted(p / b - 1.0 for p, b in zip(package, bare))[len(bare) // 2]),
+            outside_lammps_s=outside,
             atom_steps_per_s=atom_steps / t_bare,
         )
         quiet = dict(progress=False, log=lambda msg: None)
@@ -98,7 +103,10 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"{n_atoms} disks x {results['steps']} steps (relaxation + NVE), best of {repeat}:")
     print(f"  package run_sample : {t_pkg:7.2f} s")
     print(f"  bare lmp -in       : {t_bare:7.2f} s   ({results['atom_steps_per_s'] / 1e6:.2f} M atom-steps/s)")
-    print(f"  overhead           : {100 * results['overhead']:+6.1f} %   (target <= 5 %)")
+    print(f"  overhead           : {100 * results['overhead']:+6.1f} %   (target <= 5 %; "
+          f"median of pairs {100 * results['median_pair_overhead']:+.1f} %)")
+    print(f"  outside LAMMPS     : {min(results['outside_lammps_s']):7.2f} s   (packing, files, child start, "
+          "reading the dumps: insensitive to the load on the cores)")
     print(f"  2 samples: sequential {t_seq:.2f} s, side by side {t_par:.2f} s, "
           f"speedup {results['side_by_side_speedup']:.2f}x")
     if args.json:
