@@ -78,3 +78,16 @@ def test_white_noise_is_flagged_unbalanced(tmp_path):
     s = run_pipeline(config(), tmp_path, samples=samples, progress=False, log=lambda m: None)
     assert s["force_balance_ratio"] == pytest.approx(0.5, abs=0.05)
     assert s["theory_r2_mean"] < 0.5
+
+
+def test_boxes_that_differ_slightly_are_conformed(tmp_path):
+    """Packings prepared to a target pressure differ in box by ~1e-3: rescaled, recorded."""
+    base = airy_samples(ElasticTensor.isotropic(2.0, 1.0), n=2)
+    s = base[1]
+    stretched = Sample(s.positions * 1.002, s.stress, (s.box[0] * 1.002, s.box[1] * 1.002))
+    summary = run_pipeline(config(), tmp_path, samples=[base[0], stretched], progress=False, log=lambda m: None)
+    assert summary["n_samples"] == 2
+    assert summary["box_stretch_max"] == pytest.approx(0.002, rel=0.01)
+    far = Sample(s.positions * 1.05, s.stress, (s.box[0] * 1.05, s.box[1] * 1.05))
+    with pytest.raises(ValueError, match=r"differs from the first sample's .* by 4.76% \(> 1%\)"):
+        run_pipeline(config(), tmp_path / "far", samples=[base[0], far], progress=False, log=lambda m: None)

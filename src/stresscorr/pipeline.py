@@ -96,6 +96,7 @@ class AnalysisResult:
     n_theta: int
     ring_half_width: float
     snapshot: dict[str, np.ndarray] = field(default_factory=dict)
+    box_stretch: float = 0.0
 
     def to_tree(self) -> dict[str, Any]:
         return {
@@ -115,6 +116,7 @@ class AnalysisResult:
             "snapshot": self.snapshot,
             "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta},
             "ring_half_width": self.ring_half_width,
+            "box_stretch": self.box_stretch,
         }
 
     @classmethod
@@ -146,6 +148,7 @@ class AnalysisResult:
             n_theta=int(tree["counts"]["n_theta"]),
             ring_half_width=float(tree["ring_half_width"]),
             snapshot=tree.get("snapshot", {}),
+            box_stretch=float(tree.get("box_stretch", 0.0)),
         )
 
 
@@ -153,6 +156,36 @@ def _window(option: str, samples_periodic: bool):
     if option == "auto":
         return None if samples_periodic else "hann"
     return None if option == "none" else option
+
+
+#: Largest relative box difference between samples that is absorbed by rescaling.
+BOX_TOLERANCE = 0.01
+
+
+def _conform_box(sample: Sample, reference: Sample) -> tuple[Sample, float]:
+    """``sample`` with its positions rescaled affinely onto the reference sample's box.
+
+    One estimator needs one q grid. Samples prepared to a target pressure (amorphous
+    packings) differ in box size by ~1e-3; stretching the positions by that much changes
+    the correlations far less than their statistical error. Differences above
+    :data:`BOX_TOLERANCE` are refused. Returns the sample and the relative stretch.
+    """
+    box = np.asarray(sample.box)
+    ref = np.asarray(reference.box)
+    stretch = float(np.max(np.abs(ref / box - 1.0)))
+    if stretch == 0.0:
+        return sample, 0.0
+    if stretch > BOX_TOLERANCE:
+        raise ValueError(
+            f"sample box {tuple(box.tolist())} differs from the first sample's {tuple(ref.tolist())} by "
+            f"{stretch:.2%} (> {BOX_TOLERANCE:.0%}): analyse samples of different boxes separately"
+        )
+    origin = np.asarray(sample.origin)
+    positions = np.asarray(reference.origin) + (np.asarray(sample.positions) - origin) * (ref / box)
+    areas = np.asarray(sample.areas) * float(np.prod(ref / box))
+    conformed = Sample(positions, sample.stress, reference.box, areas=areas, radii=sample.radii,
+                       periodic=sample.periodic, origin=reference.origin, metadata=sample.metadata)
+    return conformed, stretch
 
 
 def analyze_samples(
@@ -171,6 +204,7 @@ def analyze_samples(
     from .correlation import StressCorrelation, pair_distribution
 
     est = None
+    max_stretch = 0.0
     gr_sum = None
     gr_length = None
     first = None
@@ -194,6 +228,8 @@ def analyze_samples(
                 rings=tuple(analysis["q_cuts"]),
                 ring_half_width=width,
             )
+        sample, stretch = _conform_box(sample, first)
+        max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
         r_max = analysis["gr_rmax"]
         if sample.periodic:
@@ -235,6 +271,7 @@ def analyze_samples(
         n_theta=est.n_theta,
         ring_half_width=est.ring_half_width,
         snapshot=snapshot,
+        box_stretch=max_stretch,
     )
 
 
@@ -680,6 +717,7 @@ def finish_run(
         "q_band": list(res.band),
         "spacing": res.spacing,
         "box": list(res.box),
+        "box_stretch_max": res.box_stretch,
         "stresscorr_version": versions()["stresscorr"],
         "versions": versions(),
         "config": config.to_dict(),
