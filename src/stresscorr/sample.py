@@ -51,18 +51,20 @@ def _float_array(name: str, value: Any, shape: tuple[int | None, ...], why: str 
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged nested lists
         raise TypeError(f"{name} must be a rectangular array of numbers, got a ragged {type(value).__name__}") from exc
-    kind = raw.dtype.kind
-    if kind == "b":
+    dtype = raw.dtype
+    if dtype.kind == "b":
         raise TypeError(f"{name} must hold numbers, got booleans")
-    if kind == "c":
-        raise TypeError(f"{name} must hold real numbers, got complex values (dtype {raw.dtype})")
-    if kind not in "iuf":
+    if dtype.kind == "c":
+        raise TypeError(f"{name} must hold real numbers, got complex values (dtype {dtype})")
+    if dtype.kind == "O":  # e.g. a list mixing Python and numpy numbers
         try:
-            raw = raw.astype(float) if kind == "O" else None
+            raw = raw.astype(float)
         except (TypeError, ValueError):
             raw = None
-        if raw is None:
-            raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__} of dtype {np.asarray(value).dtype}")
+    elif dtype.kind not in "iuf":  # strings, dates, bytes
+        raw = None
+    if raw is None:
+        raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__} of dtype {dtype}")
     arr = np.asarray(raw, dtype=float)
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
         raise ValueError(f"{name} must have shape {_shape_text(shape)}{why}, got {arr.shape}")
@@ -200,7 +202,8 @@ class Sample:
             k = int(np.argmax(outside))
             raise ValueError(
                 f"positions of {int(outside.sum())} particle(s) lie outside the box "
-                f"[{origin[0]:g}, {origin[0] + box[0]:g}) x [{origin[1]:g}, {origin[1] + box[1]:g}) (origin + box); "
+                f"[{origin[0]:g}, {float(origin[0]) + float(box[0]):g}) x "
+                f"[{origin[1]:g}, {float(origin[1]) + float(box[1]):g}) (origin + box); "
                 f"first: index {k} at {tuple(positions[k].tolist())}"
                 + ("; wrap periodic coordinates into the box first" if self.periodic else "")
             )
