@@ -146,7 +146,7 @@ def _split(line: str) -> tuple[list[str], str]:
 def mutate(lines: list[str], ops) -> str:
     """The file text after applying ``ops`` (indices taken modulo the current sizes)."""
     lines = list(lines)
-    cut_at = None
+    ends_mid_line = False
     for op, *args in ops:
         if not lines:
             lines = [""]
@@ -160,7 +160,7 @@ def mutate(lines: list[str], ops) -> str:
         elif op == "cut-mid-line":
             line = lines[k]
             lines = lines[:k] + [line[: args[1] % (len(line) + 1)]]
-            cut_at = True  # no trailing newline: the file ends mid-line
+            ends_mid_line = True  # no trailing newline: the file ends mid-line
         elif op == "replace-field":
             fields, sep = _split(lines[k])
             fields[args[1] % len(fields)] = args[2]
@@ -177,7 +177,7 @@ def mutate(lines: list[str], ops) -> str:
             f = args[2] % min(len(a), len(b))
             a[f], b[f] = b[f], a[f]
             lines[k], lines[m] = sep_a.join(a), sep_b.join(b)
-    return "\n".join(lines) + ("" if cut_at else "\n")
+    return "\n".join(lines) + ("" if ends_mid_line else "\n")
 
 
 @pytest.fixture(scope="module")

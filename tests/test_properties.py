@@ -133,7 +133,7 @@ def test_zero_mode_is_the_total_weight(s, m, window):
         assume(False)  # e.g. a window that is zero at every particle
     _, weights, _ = field._weights(s)
     scale = np.abs(weights).sum(axis=0)
-    np.testing.assert_allclose(f_field, weights.sum(axis=0), rtol=0, atol=1e-8 * scale.max())
+    np.testing.assert_allclose(f_field, weights.sum(axis=0), rtol=0, atol=1e-8 * scale.max() + 1e-300)
     np.testing.assert_allclose(f_particle, 0.0, atol=1e-8 * scale.max() + 1e-300)
 
 
