@@ -335,11 +335,6 @@ def test_simulation_config_accepts_numpy_numbers():
 
 
 # ---------------------------------------------------------------- parse_config / load_config / load_preset
-def lead(reason):
-    """A gap in stresscorr/config.py (the lead's file), reported; the row turns green once fixed."""
-    return pytest.mark.xfail(strict=True, raises=AssertionError, reason=f"config.py: {reason}")
-
-
 def config_error(raw, message):
     try:
         parse_config(raw, source="runs.toml")
@@ -366,12 +361,13 @@ CONFIG_CASES = [
     pytest.param({"simulation": {"temperature": -1}}, r"^runs.toml: \[simulation\] temperature must be > 0 \(got -1\)$", id="simulation: negative temperature"),
     pytest.param({"simulation": {"temp": 1}}, r"^runs.toml: \[simulation\] unknown simulation key\(s\) 'temp'", id="simulation: unknown key"),
     pytest.param({"simulation": {"n_steps": "x"}}, r"^runs.toml: \[simulation\] n_steps must be an integer \(got 'x'\)$", id="simulation: wrong type"),
-    # gaps found here, in config.py (not this module's to fix): accepted now, refused later or never
-    pytest.param({"analysis": {"eps": 1.0}}, r"eps", id="eps beyond the estimator's range", marks=lead("eps=1.0 passes, the estimator refuses > 0.1 after the simulations ran")),
-    pytest.param({"analysis": {"q_band": [0, float("inf")]}}, r"q_band", id="q_band infinite", marks=lead("inf passes, the estimator refuses it later")),
-    pytest.param({"analysis": {"q_cuts": [float("nan")]}}, r"q_cuts", id="q_cuts NaN", marks=lead("NaN passes (NaN <= 0 is False)")),
-    pytest.param({"run": {"seeds": []}}, r"seeds", id="seeds empty", marks=lead("an empty seed list means zero samples")),
-    pytest.param({"data": {"frames": []}}, r"frames", id="frames empty", marks=lead("[] passes; PegsReader refuses it later")),
+    # gaps found in config.py by this table, now fixed
+    pytest.param({"run": {"seed": 2**70}}, r"^runs.toml: \[run\] seed must be an integer in \[0, 9223372036854775807\]", id="seed beyond int64"),
+    pytest.param({"analysis": {"eps": 1.0}}, r"^runs.toml: \[analysis\] eps must be <= 0.1 \(got 1.0\)$", id="eps beyond the estimator's range"),
+    pytest.param({"analysis": {"q_band": [0, float("inf")]}}, r"^runs.toml: \[analysis\] q_band must be two finite numbers \(got \[0, inf\]\)$", id="q_band infinite"),
+    pytest.param({"analysis": {"q_cuts": [float("nan")]}}, r"^runs.toml: \[analysis\] q_cuts must contain only finite numbers \(got \[nan\]\)$", id="q_cuts NaN"),
+    pytest.param({"run": {"seeds": []}}, r"^runs.toml: \[run\] seeds must be a non-empty list of integers in \[0, 9223372036854775807\] \(got \[\]\)$", id="seeds empty"),
+    pytest.param({"data": {"frames": []}}, r"^runs.toml: \[data\] frames must be a non-empty list of integers \(got \[\]\)$", id="frames empty"),
 ]
 
 
@@ -390,9 +386,9 @@ def test_load_config_and_presets(tmp_path):
     unknown.write_text("[analysis]\nn_mode = 8\n")
     check(lambda: load_config(unknown), ConfigError, r"^unknown.toml: \[analysis\] unknown key 'n_mode'; allowed: ")
     check(lambda: load_preset("nope"), ConfigError, r"^unknown preset 'nope'; choose one of demo, ")
+    check(lambda: load_config(3), TypeError, r"^path must be a str or pathlib.Path, got int$")
 
 
-@lead("a file that is not UTF-8 raises UnicodeDecodeError, without the path")
 def test_load_config_binary_file(tmp_path):
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"\xff\xfe\x00")

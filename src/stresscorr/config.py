@@ -11,6 +11,7 @@ message names the file, the table, the key, the bad value and the allowed values
 from __future__ import annotations
 
 import copy
+import math
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
@@ -29,6 +30,9 @@ class ConfigError(ValueError):
     """An invalid configuration; the message names the file, table and key."""
 
 
+#: Seeds must fit in a signed 64-bit integer (JSON, numpy, LAMMPS).
+MAX_SEED = 2**63 - 1
+
 # A schema entry: key -> (default, checker). A checker returns the normalised value or
 # raises ValueError with the text after "<key> ".
 Checker = Callable[[Any], Any]
@@ -45,7 +49,8 @@ def _int(minimum: int | None = None, maximum: int | None = None) -> Checker:
     return check
 
 
-def _float(minimum: float | None = None, *, strict: bool = False, optional: bool = False) -> Checker:
+def _float(minimum: float | None = None, *, strict: bool = False, optional: bool = False,
+           maximum: float | None = None) -> Checker:
     op = ">" if strict else ">="
 
     def check(value):
@@ -58,6 +63,8 @@ def _float(minimum: float | None = None, *, strict: bool = False, optional: bool
             raise ValueError(f"must be finite (got {value!r})")
         if minimum is not None and (value <= minimum if strict else value < minimum):
             raise ValueError(f"must be {op} {minimum:g} (got {value!r})")
+        if maximum is not None and value > maximum:
+            raise ValueError(f"must be <= {maximum:g} (got {value!r})")
         return value
 
     return check
@@ -95,6 +102,8 @@ def _float_list(min_len: int = 0, positive: bool = True) -> Checker:
         ):
             raise ValueError(f"must be a list of at least {min_len} numbers (got {value!r})")
         values = [float(v) for v in value]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"must contain only finite numbers (got {value!r})")
         if positive and any(v <= 0 for v in values):
             raise ValueError(f"must contain only numbers > 0 (got {value!r})")
         return values
@@ -117,6 +126,8 @@ def _band(value):
     ):
         raise ValueError(f"must be a list [low, high] of two numbers (got {value!r})")
     low, high = float(value[0]), float(value[1])
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ValueError(f"must be two finite numbers (got {value!r})")
     if not (0 <= low < high):
         raise ValueError(f"must satisfy 0 <= low < high (got {value!r})")
     return [low, high]
@@ -133,8 +144,12 @@ def _paths(value):
 def _seeds(value):
     if value is None:
         return None
-    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
-        raise ValueError(f"must be a list of integers >= 0 (got {value!r})")
+    if (
+        not isinstance(value, list)
+        or not value
+        or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= MAX_SEED for v in value)
+    ):
+        raise ValueError(f"must be a non-empty list of integers in [0, {MAX_SEED}] (got {value!r})")
     return value
 
 
@@ -143,7 +158,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "name": ("run", _str),
         "source": ("simulation", _choice("simulation", "data")),
         "n_samples": (3, _int(1)),
-        "seed": (20261213, _int(0)),
+        "seed": (20261213, _int(0, MAX_SEED)),
         "seeds": (None, _seeds),
         "workers": (1, _int(1, 64)),
     },
@@ -158,7 +173,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
     },
     "analysis": {
         "n_modes": (64, _int(4, 4096)),
-        "eps": (1e-9, _float(0.0, strict=True)),
+        "eps": (1e-9, _float(0.0, strict=True, maximum=0.1)),
         "q_band": ([0.0, 1.0], _band),
         "n_theta": (36, _int(4, 3600)),
         "q_cuts": ([0.25, 0.5, 1.0, 2.0], _float_list(0)),
@@ -185,8 +200,8 @@ def _bool(value):
 
 
 def _int_list(value):
-    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-        raise ValueError(f"must be a list of integers (got {value!r})")
+    if not isinstance(value, list) or not value or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"must be a non-empty list of integers (got {value!r})")
     return value
 
 
@@ -275,11 +290,15 @@ def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
 
 def load_config(path: str | Path) -> RunConfig:
     """Read and validate a TOML configuration file."""
+    if not isinstance(path, (str, Path)):
+        raise TypeError(f"path must be a str or pathlib.Path, got {type(path).__name__}")
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such configuration file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start}): a TOML configuration is expected") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
     try:
