@@ -106,10 +106,11 @@ def test_killed_run_resumes_without_recomputing(tmp_path, sig):
         name = f"sample_{k:04d}.npz"
         with np.load(out / "samples" / name) as a, np.load(fresh / "samples" / name) as b:
             np.testing.assert_array_equal(a["stress"], b["stress"])
-    # Per-sample outputs are bit-identical; the maps go through multi-threaded finufft
-    # spreading, whose summation order varies, so they agree to round-off.
+    # Same seeds, same machine: bit-identical samples and maps (the pipeline runs finufft
+    # on one thread, whose summation order is fixed).
     ra, rb = read_tree(out / "results.h5"), read_tree(fresh / "results.h5")
-    np.testing.assert_allclose(ra["maps"]["mean"], rb["maps"]["mean"], rtol=1e-11, atol=1e-12 * np.abs(rb["maps"]["mean"]).max())
+    np.testing.assert_array_equal(ra["maps"]["mean"], rb["maps"]["mean"])
+    np.testing.assert_array_equal(ra["maps"]["stderr"], rb["maps"]["stderr"])
 
 
 def test_failed_simulation_is_reported_with_its_log(tmp_path):

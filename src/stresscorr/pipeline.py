@@ -227,6 +227,9 @@ def analyze_samples(
                 n_theta=analysis["n_theta"],
                 rings=tuple(analysis["q_cuts"]),
                 ring_half_width=width,
+                # One finufft thread: bit-identical maps run to run (threaded spreading sums
+                # in a varying order), and faster on small grids and shared cores.
+                finufft_opts={"nthreads": 1},
             )
         sample, stretch = _conform_box(sample, first)
         max_stretch = max(max_stretch, stretch)
