@@ -121,3 +121,19 @@ def test_an_unexpected_error_is_a_failed_sample_not_a_crash(tmp_path, monkeypatc
     r = run_ensemble(TINY, 2, tmp_path, progress=False, log=lambda m: None)
     assert [f.kind for f in r.failed] == ["error", "error"]
     assert r.failed[0].message == "RuntimeError: disk full"
+
+
+def test_manifest_without_a_newer_key_is_still_the_same_ensemble(tmp_path):
+    """A key added to SimulationConfig later (at its default) must not orphan old ensembles."""
+    import json
+
+    from stresscorr.samples.ensemble import _write_manifest
+
+    _write_manifest(tmp_path, TINY, [1, 2], None)
+    path = tmp_path / "ensemble.json"
+    manifest = json.loads(path.read_text())
+    del manifest["config"]["relax_gamma"]  # as if written before the key existed
+    path.write_text(json.dumps(manifest))
+    _write_manifest(tmp_path, TINY, [1, 2], None)  # no error
+    with pytest.raises(ValueError, match=r"another config \(differs in: n_steps\)"):
+        _write_manifest(tmp_path, TINY.replace(n_steps=101), [1, 2], None)

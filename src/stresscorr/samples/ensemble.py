@@ -191,8 +191,15 @@ def _write_manifest(out_dir: Path, config: SimulationConfig, seeds: list[int], b
     path = out_dir / "ensemble.json"
     if path.exists():
         old = json.loads(path.read_text())
-        if old.get("config") != manifest["config"]:
-            diff = sorted(k for k in manifest["config"] if old.get("config", {}).get(k) != manifest["config"][k])
+        old_config = old.get("config", {})
+        try:
+            # A manifest written before a key was added holds no value for it: the key's
+            # default is what that ensemble ran with.
+            old_config = SimulationConfig.from_dict(old_config).to_dict()
+        except (TypeError, ValueError):
+            pass  # a key that no longer exists: compare as written
+        if old_config != manifest["config"]:
+            diff = sorted(k for k in manifest["config"] if old_config.get(k) != manifest["config"][k])
             raise ValueError(
                 f"{out_dir} holds an ensemble with another config (differs in: {', '.join(diff)}); "
                 "use a new out_dir or delete the old one"
