@@ -174,3 +174,11 @@ def read_table(
             raise DataFormatError(p, first[0], f"bad header (empty or repeated column names): {first[1]!r}")
         names = header
     return parse_rows(str(p), content, tuple(names), delimiter=delimiter), metadata
+
+
+def group_rows(frames: np.ndarray) -> dict[int, np.ndarray]:
+    """Row indices of each frame label, in file order within a frame."""
+    order = np.argsort(frames, kind="stable")
+    labels, starts = np.unique(frames[order], return_index=True)
+    ends = np.r_[starts[1:], len(order)]
+    return {int(f): order[s:e] for f, s, e in zip(labels, starts, ends)}

@@ -36,7 +36,7 @@ from ..sample import Contacts, Sample
 from ..stress import normal_tangential, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
 from ._options import check_rtol
-from ._text import MAX_MAGNITUDE, Table, read_table
+from ._text import MAX_MAGNITUDE, Table, group_rows, read_table
 from .base import FrameReader
 from .errors import DataFormatError
 
@@ -61,13 +61,6 @@ def _floats(path: str, key: str, value: str, n: int) -> np.ndarray:
     if np.any(np.abs(out) > MAX_MAGNITUDE):
         raise DataFormatError(path, None, f"metadata '{key}' is out of range (|value| > {MAX_MAGNITUDE:g}): {value!r}")
     return out
-
-
-def _group(frames: np.ndarray) -> dict[int, np.ndarray]:
-    order = np.argsort(frames, kind="stable")
-    labels, starts = np.unique(frames[order], return_index=True)
-    ends = np.r_[starts[1:], len(order)]
-    return {int(f): order[s:e] for f, s, e in zip(labels, starts, ends)}
 
 
 class GenericReader(FrameReader):
@@ -142,7 +135,7 @@ class GenericReader(FrameReader):
                 )
         self._check_inside(part, meta)
         self.files = [part.path]
-        self._rows = _group(self._frame)
+        self._rows = group_rows(self._frame)
         for f, rows in self._rows.items():
             ids = self._ids[rows]
             order = np.argsort(ids, kind="stable")
@@ -185,7 +178,7 @@ class GenericReader(FrameReader):
             raise DataFormatError(con.path, None, "give either the contact point (cx, cy) or the branch (bx, by), not both")
         frame = con.int_column("frame") if con.has("frame") else np.zeros(len(con), dtype=np.int64)
         id1, id2 = con.int_column("id1"), con.int_column("id2")
-        groups = _group(frame)
+        groups = group_rows(frame)
         missing = sorted(set(groups) - set(self._rows))
         if missing:
             raise con.error(int(groups[missing[0]][0]), f"frame {missing[0]} has contacts but no particles")

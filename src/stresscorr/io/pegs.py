@@ -56,7 +56,7 @@ from ..sample import Sample
 from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
 from ._options import check_int_list, check_positive, check_rtol
-from ._text import read_table
+from ._text import group_rows, read_table
 from .base import FrameReader
 from .errors import DataFormatError
 
@@ -67,14 +67,6 @@ ADJACENCY_COLUMNS = ("frame", "id1", "id2", "ft", "fn")
 RIGIDLIBRARY_PX_TO_M = 2.7e-4
 _DOMAINS = ("auto", "annulus", "bounding-box")
 _AREAS = ("scaled-disc", "disc", "voronoi")
-
-
-def _group(frames: np.ndarray) -> dict[int, np.ndarray]:
-    """Row indices of each frame label."""
-    order = np.argsort(frames, kind="stable")
-    labels, starts = np.unique(frames[order], return_index=True)
-    ends = np.r_[starts[1:], len(order)]
-    return {int(f): order[s:e] for f, s, e in zip(labels, starts, ends)}
 
 
 class PegsReader(FrameReader):
@@ -156,8 +148,8 @@ class PegsReader(FrameReader):
         self._adj_frame = adj.int_column("frame")
         self._adj_ids = np.column_stack([adj.int_column("id1"), adj.int_column("id2")])
 
-        by_frame = _group(self._pos_frame)
-        contacts_by_frame = _group(self._adj_frame)
+        by_frame = group_rows(self._pos_frame)
+        contacts_by_frame = group_rows(self._adj_frame)
         missing = sorted(set(contacts_by_frame) - set(by_frame))
         if missing:
             row = int(contacts_by_frame[missing[0]][0])
