@@ -38,7 +38,7 @@ def test_explicit_seeds(tmp_path):
         ("[analysis]\nq_band = [1.0, 0.5]\n", r"\[analysis\] q_band must satisfy 0 <= low < high"),
         ("[run]\nn_samples = 0\n", r"\[run\] n_samples must be an integer >= 1 \(got 0\)"),
         ("[run]\nn_samples = 2.5\n", r"\[run\] n_samples must be an integer >= 1 \(got 2.5\)"),
-        ("[theory]\ng = -1\n", r"\[theory\] g must be > 0 \(got -1.0\)"),
+        ("[theory]\ng = -1\n", r"\[theory\] unknown key 'g'; allowed: "),
         ("[simulation]\ntemperature = -1\n", r"runs.toml: \[simulation\] temperature must be > 0 \(got -1\)"),
         ("[simulation]\nfriction = -0.1\n", r"runs.toml: \[simulation\] friction must be"),
         ("[simulation]\nn_steps = 0\n", r"runs.toml: \[simulation\] n_steps must be"),

@@ -188,7 +188,6 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "noise": (False, lambda v: _bool(v)),
         "measure_elastic": (False, lambda v: _bool(v)),
         "elastic_amplitudes": ([1e-4], _float_list(1)),
-        "g": (1.0, _float(0.0, strict=True)),
     },
 }
 

@@ -257,7 +257,7 @@ def fit_quartic(
         derived_err["g_over_C_A"] = errors["a"] / a**2
         derived["C_B_over_C_A"] = b / a - 2.0
         grad = np.array([-b / a**2, 1.0 / a])
-        derived_err["C_B_over_C_A"] = float(np.sqrt(grad @ cov @ grad))
+        derived_err["C_B_over_C_A"] = float(np.sqrt(grad @ cov[:2, :2] @ grad))
     return FitResult(
         model=model,
         params=params,

@@ -30,7 +30,7 @@ import numpy as np
 
 from .config import RunConfig
 from .results import json_default
-from .sample import Sample
+from .sample import Contacts, Sample
 from .theory.notation import COMPONENTS
 
 __all__ = ["AnalysisResult", "analyze_samples", "compare_with_theory", "run_pipeline"]
@@ -183,7 +183,10 @@ def _conform_box(sample: Sample, reference: Sample) -> tuple[Sample, float]:
     origin = np.asarray(sample.origin)
     positions = np.asarray(reference.origin) + (np.asarray(sample.positions) - origin) * (ref / box)
     areas = np.asarray(sample.areas) * float(np.prod(ref / box))
-    conformed = Sample(positions, sample.stress, reference.box, areas=areas, radii=sample.radii,
+    contacts = sample.contacts
+    if contacts is not None:
+        contacts = Contacts(contacts.i, contacts.j, contacts.force, contacts.branch_i * (ref / box), contacts.branch_j * (ref / box))
+    conformed = Sample(positions, sample.stress, reference.box, areas=areas, radii=sample.radii, contacts=contacts,
                        periodic=sample.periodic, origin=reference.origin, metadata=sample.metadata)
     return conformed, stretch
 
@@ -234,15 +237,18 @@ def analyze_samples(
         sample, stretch = _conform_box(sample, first)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
-        r_max = analysis["gr_rmax"]
-        if sample.periodic:
-            r_max = min(r_max, 0.49 * min(sample.box) / (gr_length or sample.spacing * 1.1))
-        pd = pair_distribution(sample, r_max=r_max, n_bins=250, unit="peak" if gr_length is None else gr_length)
         if gr_length is None:
-            gr_length = pd.length
+            # The unit (first g(r) peak) and the range are fixed by the first sample, so that
+            # every sample is histogrammed on the same r grid.
+            gr_length = pair_distribution(sample, r_max=1.0, n_bins=1).length
+            gr_rmax = analysis["gr_rmax"]
+            if sample.periodic:
+                gr_rmax = min(gr_rmax, 0.49 * min(sample.box) / gr_length)
+        pd = pair_distribution(sample, r_max=gr_rmax, n_bins=250, unit=gr_length)
+        if gr_sum is None:
             gr_r = pd.r
             gr_sum = np.zeros_like(pd.g)
-        gr_sum = gr_sum + pd.g[: gr_sum.size]
+        gr_sum = gr_sum + pd.g
         count += 1
     if est is None:
         raise ValueError("no samples to analyse")
@@ -327,7 +333,6 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
     theory_norm = {n: v / peak for n, v in theory_profile.items()}
     r2 = compare_profiles(measured_norm, theory_norm)
     r2_paper = compare_profiles(_normalised(res.profile), _normalised(theory_profile))
-    cuts_theory = {r: _binned(theory_map, res, (max(r - res.ring_half_width, 0.0), r + res.ring_half_width)) for r in res.qcuts}
     params: dict[str, float] = {}
     if model == "isotropic":
         params = {"gY (fitted amplitude)": fit.derived["gY"], "gY stderr": fit.derived_stderr["gY"]}
@@ -355,7 +360,6 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
         "theory_profile_normalised": theory_norm,
         "measured_profile_normalised": measured_norm,
         "measured_stderr_normalised": {n: res.profile_stderr[n] / peak for n in _NAMES},
-        "theory_qcuts": cuts_theory,
         "r2": r2,
         "r2_mean": float(np.nanmean(list(r2.values()))),
         "r2_paper_normalisation": r2_paper,
@@ -527,14 +531,14 @@ def _file_digest(paths: Sequence[Path]) -> list[str]:
     return out
 
 
-def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None], select=None):
+def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
     from .io.npz import load_sample
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
     seeds = config.seeds()
     result = run_ensemble(
-        sim, seeds, out_dir, workers=config.run["workers"], progress=_show_progress(progress), log=log, select=select
+        sim, seeds, out_dir, workers=config.run["workers"], progress=_show_progress(progress), log=log
     )
     failed = [
         {"index": f.index, "seed": f.seed, "kind": f.kind, "error": f.message, "log": f.log_path} for f in result.failed
