@@ -91,3 +91,23 @@ def test_boxes_that_differ_slightly_are_conformed(tmp_path):
     far = Sample(s.positions * 1.05, s.stress, (s.box[0] * 1.05, s.box[1] * 1.05))
     with pytest.raises(ValueError, match=r"differs from the first sample's .* by 4.76% \(> 1%\)"):
         run_pipeline(config(), tmp_path / "far", samples=[base[0], far], progress=False, log=lambda m: None)
+
+
+def test_changed_samples_are_recomputed_and_report_keeps_reuse(tmp_path):
+    from stresscorr.pipeline import report_from_directory
+
+    samples = airy_samples(ElasticTensor.isotropic(2.0, 1.0), n=2)
+    messages = []
+    first = run_pipeline(config(), tmp_path, samples=samples, progress=False, log=messages.append)
+    report_from_directory(tmp_path, log=messages.append)
+    messages.clear()
+    again = run_pipeline(config(), tmp_path, samples=samples, progress=False, log=messages.append)
+    assert any("reusing" in m for m in messages), "a report must not invalidate the correlations"
+    assert again["theory_r2"] == first["theory_r2"]
+    # The same particles with their stresses permuted: same count, same sum, new answer.
+    rng = np.random.default_rng(0)
+    shuffled = [Sample(s.positions, s.stress[rng.permutation(s.n_particles)], s.box) for s in samples]
+    messages.clear()
+    changed = run_pipeline(config(), tmp_path, samples=shuffled, progress=False, log=messages.append)
+    assert not any("reusing" in m for m in messages)
+    assert changed["force_balance_ratio"] > 0.3 > first["force_balance_ratio"]

@@ -519,6 +519,24 @@ class _Stages:
         self.done[stage] = digest
         _write_json(self.path, self.done)
 
+    def unmark(self, stage: str) -> None:
+        """Forget a stage before recomputing it, so that a run killed halfway never pairs
+        the old digest with new (or half-written) outputs."""
+        if self.done.pop(stage, None) is not None:
+            _write_json(self.path, self.done)
+
+    def key(self, stage: str) -> str:
+        return self.done.get(stage, "none")
+
+
+def _sample_digest(samples: Sequence[Sample]) -> str:
+    h = hashlib.sha256()
+    for s in samples:
+        for arr in (s.positions, s.stress, s.areas, np.asarray(s.box), np.asarray(s.origin)):
+            h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+        h.update(b"p" if s.periodic else b"b")
+    return h.hexdigest()[:16]
+
 
 def _file_digest(paths: Sequence[Path]) -> list[str]:
     out = []
@@ -605,14 +623,16 @@ def run_pipeline(
     seeds: list[int] = []
 
     t0 = time.perf_counter()
+    elastic_seed = None
     if samples is not None:
         sample_list = list(samples)
-        inputs_digest = _digest([[s.n_particles, float(np.sum(s.stress))] for s in sample_list])
+        inputs_digest = _sample_digest(sample_list)
         sample_iter, n_total = sample_list, len(sample_list)
     elif config.run["source"] == "simulation":
         paths, loader, failed, seeds = _simulated_samples(config, out_dir, progress, log)
         inputs_digest = _digest(_file_digest(paths))
         sample_iter, n_total = (loader(p) for p in paths), len(paths)
+        elastic_seed = seeds[int(paths[0].stem.split("_")[-1])]  # the first *finished* sample
         if failed:
             log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
     else:
@@ -620,26 +640,37 @@ def run_pipeline(
         inputs_digest = _digest([config.data, _file_digest([Path(p) for p in config.data["paths"]])])
         sample_iter, n_total = iter(frames), len(frames)
     timings["samples"] = time.perf_counter() - t0
+    if config.run["source"] == "simulation" and samples is None:
+        system = config.simulation_config().system
+    else:
+        system = config.run["name"]
 
     results_path = out_dir / "results.h5"
-    digest = _digest([config.analysis, inputs_digest])
+    digest = _digest([config.analysis, inputs_digest, versions()["stresscorr"]])
     t0 = time.perf_counter()
     if stages.fresh("correlations", digest, [results_path]):
         log(f"stresscorr: correlations up to date, reusing {results_path}")
         res = AnalysisResult.from_tree(read_tree(results_path))
-        reused = True
     else:
+        stages.unmark("correlations")
         res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress)
-        reused = False
+        # Saved before anything else can fail: the maps are the expensive part.
+        write_tree(results_path, res.to_tree(), attrs=_provenance(config, seeds, system))
+        stages.mark("correlations", digest)
     timings["correlations"] = time.perf_counter() - t0
 
     elastic = None
-    if config.theory["measure_elastic"] and config.run["source"] == "simulation" and samples is None:
+    if config.theory["measure_elastic"] and elastic_seed is not None:
         t0 = time.perf_counter()
-        elastic = measured_elastic_tensor(config, out_dir, seeds[0], log)
+        elastic = measured_elastic_tensor(config, out_dir, elastic_seed, log)
         timings["elastic"] = time.perf_counter() - t0
-    return finish_run(config, out_dir, res, reused=reused, digest=digest, seeds=seeds, failed=failed,
-                      timings=timings, log=log, from_samples=samples is not None, elastic=elastic)
+    return finish_run(config, out_dir, res, seeds=seeds, failed=failed, timings=timings, log=log,
+                      system=system, elastic=elastic)
+
+
+def _provenance(config: RunConfig, seeds: Sequence[int], system: str) -> dict[str, Any]:
+    return {"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": list(seeds),
+            "system": system}
 
 
 def finish_run(
@@ -647,17 +678,16 @@ def finish_run(
     out_dir: str | Path,
     res: AnalysisResult,
     *,
-    reused: bool = True,
-    digest: str | None = None,
     seeds: Sequence[int] = (),
     failed: Sequence[dict] = (),
     timings: dict[str, float] | None = None,
     log: Callable[[str], None] = _log_default,
-    from_samples: bool = False,
+    system: str | None = None,
     force_figures: bool = False,
     elastic: tuple | None = None,
 ) -> dict[str, Any]:
-    """Theory comparison, figures, ``summary.json`` and ``report.html`` for an analysis."""
+    """Theory comparison, figures, ``summary.json`` and ``report.html`` for an analysis
+    already saved in ``DIR/results.h5``."""
     from .results import write_tree
 
     out_dir = Path(out_dir)
@@ -666,12 +696,13 @@ def finish_run(
     results_path = out_dir / "results.h5"
     seeds = list(seeds)
     failed = list(failed)
-    digest = digest or _digest([config.analysis, "report"])
+    system = system or config.run["name"]
     t0 = time.perf_counter()
     cmp = compare_with_theory(res, config.theory, measured_tensor=None if elastic is None else elastic[0])
     timings["theory"] = time.perf_counter() - t0
-    theory_digest = _digest([digest, config.theory, None if elastic is None else elastic[1].get("key")])
-    if not reused or not stages.fresh("theory", theory_digest, [results_path]):
+    theory_digest = _digest([stages.key("correlations"), config.theory, None if elastic is None else elastic[1].get("key")])
+    if not stages.fresh("theory", theory_digest, [results_path]):
+        stages.unmark("theory")
         tree = res.to_tree()
         tree["theory"] = {
             "model": cmp["model"],
@@ -679,26 +710,22 @@ def finish_run(
             "maps": cmp["theory_map"],
             **{n: {"profile": cmp["theory_profile"][n]} for n in _NAMES},
         }
-        write_tree(results_path, tree, attrs={"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": seeds})
-        stages.mark("correlations", digest)
+        write_tree(results_path, tree, attrs=_provenance(config, seeds, system))
         stages.mark("theory", theory_digest)
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
-    fig_digest = _digest([digest, config.theory])
+    fig_digest = _digest([theory_digest, config.run["name"]])
     fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
     title = config.run["name"]
     if force_figures or not stages.fresh("figures", fig_digest, [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]):
+        stages.unmark("figures")
         make_figures(res, cmp, fig_dir, title=title)
         stages.mark("figures", fig_digest)
     else:
         log("stresscorr: figures up to date")
     timings["figures"] = time.perf_counter() - t0
 
-    if config.run["source"] == "simulation" and not from_samples:
-        system = config.simulation_config().system
-    else:
-        system = config.run["name"]
     summary = {
         "system": system,
         "name": config.run["name"],
@@ -741,6 +768,18 @@ def finish_run(
     return summary
 
 
+def _load_elastic(out_dir: Path):
+    """The elastic constants cached by an earlier run, or None."""
+    from .theory import ElasticTensor
+
+    try:
+        record = json.loads((out_dir / "elastic" / "elastic.json").read_text())
+        c = record["constants"]
+        return ElasticTensor.rectangular(c["C11"], c["C22"], c["C12"], c["C66"]), record
+    except (FileNotFoundError, json.JSONDecodeError, KeyError):
+        return None
+
+
 def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _log_default) -> dict[str, Any]:
     """Redo the theory comparison, figures and report of a finished run from ``DIR/results.h5``."""
     from .config import parse_config
@@ -751,13 +790,17 @@ def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _
     if not path.exists():
         raise FileNotFoundError(f"{path}: no results; run 'stresscorr run' or 'stresscorr analyze' first")
     tree = read_tree(path)
-    config = parse_config(tree["config"], source=str(path))
-    res = AnalysisResult.from_tree(tree)
+    try:
+        config = parse_config(tree["config"], source=str(path))
+        res = AnalysisResult.from_tree(tree)
+    except KeyError as exc:
+        raise ValueError(f"{path}: not a stresscorr result file (missing {exc})") from None
     previous = {}
     try:
         previous = json.loads((out_dir / "summary.json").read_text())
     except (FileNotFoundError, json.JSONDecodeError):
         pass
+    elastic = _load_elastic(out_dir) if config.theory["measure_elastic"] else None
     return finish_run(config, out_dir, res, seeds=tree.get("seeds", []), failed=previous.get("failed_samples", []),
                       timings=previous.get("timings"), log=log, force_figures=True,
-                      from_samples=previous.get("system") == config.run["name"])
+                      system=tree.get("system"), elastic=elastic)
