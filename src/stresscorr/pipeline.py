@@ -97,6 +97,9 @@ class AnalysisResult:
     ring_half_width: float
     snapshot: dict[str, np.ndarray] = field(default_factory=dict)
     box_stretch: float = 0.0
+    #: Per-sample maps on the band modes, (n_samples, n_band, 6) in COMPONENTS order, for
+    #: jackknife errors of fitted parameters.
+    band_samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
 
     def to_tree(self) -> dict[str, Any]:
         return {
@@ -117,6 +120,7 @@ class AnalysisResult:
             "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta},
             "ring_half_width": self.ring_half_width,
             "box_stretch": self.box_stretch,
+            "band_samples": self.band_samples,
         }
 
     @classmethod
@@ -149,6 +153,7 @@ class AnalysisResult:
             ring_half_width=float(tree["ring_half_width"]),
             snapshot=tree.get("snapshot", {}),
             box_stretch=float(tree.get("box_stretch", 0.0)),
+            band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, 6)))),
         )
 
 
@@ -207,6 +212,8 @@ def analyze_samples(
     from .correlation import StressCorrelation, pair_distribution
 
     est = None
+    band_mask = None
+    band_list: list[np.ndarray] = []
     max_stretch = 0.0
     gr_sum = None
     gr_length = None
@@ -237,6 +244,10 @@ def analyze_samples(
         sample, stretch = _conform_box(sample, first)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
+        if band_mask is None:
+            qa = np.hypot(est.qx, est.qy) * first.spacing
+            band_mask = (qa > est.band[0]) & (qa <= est.band[1])
+        band_list.append(_to_map6(est.sample_map(sample))[band_mask])
         if gr_length is None:
             # The unit (first g(r) peak) and the range are fixed by the first sample, so that
             # every sample is histogrammed on the same r grid.
@@ -281,6 +292,7 @@ def analyze_samples(
         ring_half_width=est.ring_half_width,
         snapshot=snapshot,
         box_stretch=max_stretch,
+        band_samples=np.stack(band_list),
     )
 
 
@@ -333,14 +345,20 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
     theory_norm = {n: v / peak for n, v in theory_profile.items()}
     r2 = compare_profiles(measured_norm, theory_norm)
     r2_paper = compare_profiles(_normalised(res.profile), _normalised(theory_profile))
+    def refit(mean_map):
+        f = fit_quartic(res.qx, res.qy, mean_map, stderr, mask, model=model, noise=theory.get("noise", False))
+        return {**f.derived, **f.params}
+
+    jack = _jackknife(res, mask, refit)
     params: dict[str, float] = {}
     if model == "isotropic":
-        params = {"gY (fitted amplitude)": fit.derived["gY"], "gY stderr": fit.derived_stderr["gY"]}
+        params = {"gY (fitted amplitude)": fit.derived["gY"], "gY stderr": jack.get("gY", fit.derived_stderr["gY"])}
     elif model == "square":
         params = {
             "C_B/C_A (fitted shape)": fit.derived["C_B_over_C_A"],
-            "C_B/C_A stderr": fit.derived_stderr["C_B_over_C_A"],
+            "C_B/C_A stderr": jack.get("C_B_over_C_A", fit.derived_stderr["C_B_over_C_A"]),
             "g/C_A (fitted amplitude)": fit.derived["g_over_C_A"],
+            "g/C_A stderr": jack.get("g_over_C_A", fit.derived_stderr["g_over_C_A"]),
         }
     else:
         params = {k: v for k, v in fit.params.items() if not k.startswith("noise_")}
@@ -363,10 +381,42 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
         "r2": r2,
         "r2_mean": float(np.nanmean(list(r2.values()))),
         "r2_paper_normalisation": r2_paper,
+        "stderr_method": "jackknife over samples" if jack else "least-squares covariance (too few samples for a jackknife; underestimates)",
         "elastic_parameters": params,
         "chi2_reduced": fit.redchi,
         "dof": fit.dof,
     }
+
+
+def _jackknife(res: AnalysisResult, mask: np.ndarray, fit: Callable[[np.ndarray], dict[str, float]]) -> dict[str, float]:
+    """Jackknife standard errors (leave one sample out) of the numbers ``fit(mean_map)`` returns.
+
+    The least-squares covariance treats every (q, component) point as independent, but
+    C(q) = C(-q) and, for force-balanced stresses, all six components at one q come from
+    the same |psi(q)|^2: it underestimates the errors 3.5-4x (measured on exact Airy
+    fields). Resampling whole samples avoids any such assumption: on exact isotropic Airy
+    fields (32 x 32 particles) the jackknife error of gY was 0.69x the observed scatter with
+    8 samples and 1.6x with 20 (25-40 repetitions; the scatter of a ratio fit to exponential
+    data is itself heavy-tailed). Needs >= 3 samples; returns {} otherwise.
+    """
+    band = res.band_samples
+    n = band.shape[0]
+    if n < 3 or band.shape[1] != int(mask.sum()):
+        return {}
+    total = band.sum(axis=0)
+    values: list[dict[str, float]] = []
+    for i in range(n):
+        loo = (total - band[i]) / (n - 1)
+        mean_map = res.mean.copy()
+        for k, (a, b) in enumerate(_PAIRS):
+            mean_map[..., a, b][mask] = loo[:, k]
+            mean_map[..., b, a][mask] = loo[:, k]
+        values.append(fit(mean_map))
+    out = {}
+    for key in values[0]:
+        x = np.array([v[key] for v in values], dtype=float)
+        out[key] = float(np.sqrt((n - 1) / n * np.sum((x - x.mean()) ** 2)))
+    return out
 
 
 def _square_shape_ratio(tensor) -> float:
@@ -384,12 +434,13 @@ def _compare_measured_tensor(res: AnalysisResult, tensor, stderr: np.ndarray, ma
 
     base = theory_coefficients(tensor)
     fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model="scaled", base=base)
+    jack = _jackknife(res, mask, lambda m: fit_quartic(res.qx, res.qy, m, stderr, mask, model="scaled", base=base).derived)
     theory_profile = _binned(model_maps(fit.coefficients, res.qx, res.qy), res, res.band)
     peak = float(np.nanmax(theory_profile["xxxx"]))
     r2 = compare_profiles({n: v / peak for n, v in res.profile.items()}, {n: v / peak for n, v in theory_profile.items()})
     return {
         "g": fit.derived["g"],
-        "g_stderr": fit.derived_stderr["g"],
+        "g_stderr": jack.get("g", fit.derived_stderr["g"]),
         "r2": r2,
         "r2_mean": float(np.nanmean(list(r2.values()))),
         "chi2_reduced": fit.redchi,
@@ -743,7 +794,7 @@ def finish_run(
         "theory_chi2_reduced": cmp["chi2_reduced"],
         "theory_dof": cmp["dof"],
         "elastic_parameters": cmp["elastic_parameters"],
-        "elastic_parameters_origin": "fitted to the measured maps in the band",
+        "elastic_parameters_origin": "fitted to the measured maps in the band; errors: " + cmp["stderr_method"],
         "elastic_constants_measured": None if elastic is None else {
             k: elastic[1][k] for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes")
         },
