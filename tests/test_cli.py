@@ -49,6 +49,12 @@ def test_presets_lists_paper_systems(capsys):
         (["run", "missing.toml", "--out", "x"], "stresscorr: error: missing.toml: no such configuration file"),
         (["report", "nowhere"], "stresscorr: error: nowhere/results.h5: no results"),
         (["analyze", "a.txt", "--format", "pegs", "--out", "x"], "stresscorr: error: format 'pegs' takes 2 file(s)"),
+        (["run"], "stresscorr: error: run: the following arguments are required: --out (see 'stresscorr run --help')"),
+        (["run", "--preset", "demo", "--out", "x", "--workers", "abc"], "stresscorr: error: run: argument --workers: invalid int value: 'abc'"),
+        (["run", "--preset", "demo", "--out", "x", "--workers", "0"], "stresscorr: error: --workers must be an integer in [1, 64] (got 0)"),
+        (["bogus"], "stresscorr: error: argument COMMAND: invalid choice: 'bogus'"),
+        (["theory", "--g", "nan"], "stresscorr: error: --g must be a finite number > 0 (got nan)"),
+        (["simulate", "--preset", "demo", "--out", "x", "--scheduler", "tcp://h:1"], "stresscorr: error: --scheduler needs --executor dask"),
     ],
 )
 def test_errors_are_one_line_exit_2(tmp_path, monkeypatch, capsys, argv, message):

@@ -21,6 +21,15 @@ class CLIError(Exception):
     """A user error, reported as one line with exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the package's one-line error format (``stresscorr: error: ...``, exit 2)."""
+
+    def error(self, message: str):
+        command = self.prog.removeprefix("stresscorr").strip()
+        where = f"{command}: " if command else ""
+        self.exit(2, f"stresscorr: error: {where}{message} (see '{self.prog} --help')\n")
+
+
 # ---------------------------------------------------------------------- theory
 _LATTICE_PARAMS = {
     "isotropic": ("K", "mu"),
@@ -59,9 +68,9 @@ def _cmd_theory(args: argparse.Namespace) -> int:
     from .plotting import plot_theory, save_figure
     from .theory import angular_profiles
 
+    if not (args.g > 0 and np.isfinite(args.g)):
+        raise CLIError(f"--g must be a finite number > 0 (got {args.g})")
     tensor = _tensor_from_args(args)
-    if args.g <= 0:
-        raise CLIError(f"--g must be > 0 (got {args.g})")
     print(f"elastic tensor (Voigt, shear entry mu):\n{np.array2string(tensor.voigt, precision=6)}")
     if args.lattice in ("isotropic", "triangular") and not args.rotate:
         K, mu = args.K, args.mu
@@ -124,8 +133,8 @@ def _load_run_config(args: argparse.Namespace):
 def _override_workers(config, workers):
     if workers is None:
         return config
-    if workers < 1:
-        raise CLIError(f"--workers must be >= 1 (got {workers})")
+    if not 1 <= workers <= 64:
+        raise CLIError(f"--workers must be an integer in [1, 64] (got {workers})")
     config.run["workers"] = workers
     return config
 
@@ -163,6 +172,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .samples.ensemble import run_ensemble
 
     config = _override_workers(_load_run_config(args), args.workers)
+    if config.run["source"] != "simulation":
+        raise CLIError(f"{config.source}: [run] source is {config.run['source']!r}: there is nothing to simulate")
+    if args.scheduler and args.executor != "dask":
+        raise CLIError("--scheduler needs --executor dask")
     sim = config.simulation_config()
     result = run_ensemble(
         sim, config.seeds(), Path(args.out), select=args.samples, workers=config.run["workers"],
@@ -258,10 +271,10 @@ _REGISTRARS: list[Callable] = [_add_theory_parser, _add_run_parsers]
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="stresscorr", description="Stress-stress correlations in 2D solids.")
+    parser = _Parser(prog="stresscorr", description="Stress-stress correlations in 2D solids.")
     parser.add_argument("--version", action="version", version=f"stresscorr {__version__}")
     parser.add_argument("--traceback", action="store_true", help="show the full traceback on errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for register in _REGISTRARS:
         register(sub)
@@ -277,10 +290,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stresscorr: interrupted", file=sys.stderr)
         return 130
-    except (CLIError, ValueError, TypeError, OSError, RuntimeError) as exc:
+    except (CLIError, ValueError, TypeError, OSError, RuntimeError, ImportError) as exc:
         if args.traceback:
             raise
-        print(f"stresscorr: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())  # one line, whatever the exception held
+        print(f"stresscorr: error: {message}", file=sys.stderr)
         return 2
 
 
