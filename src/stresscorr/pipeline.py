@@ -53,8 +53,19 @@ def _digest(obj: Any) -> str:
 
 def _write_json(path: Path, obj: Any) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=json_default) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(_finite_or_null(obj), indent=2, default=json_default, allow_nan=False) + "\n", encoding="utf-8")
     os.replace(tmp, path)
+
+
+def _finite_or_null(obj: Any) -> Any:
+    """NaN and infinities as JSON null (bare NaN is not valid JSON for strict parsers)."""
+    if isinstance(obj, dict):
+        return {k: _finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_null(v) for v in obj]
+    if isinstance(obj, (float, np.floating)) and not np.isfinite(obj):
+        return None
+    return obj
 
 
 def versions() -> dict[str, str]:

@@ -38,11 +38,22 @@ _RC = {"font.size": 8, "axes.labelsize": 8, "axes.titlesize": 9, "legend.fontsiz
 
 
 def _figure(width: float, height: float) -> Figure:
-    import matplotlib as mpl
+    return Figure(figsize=(width, height), layout="constrained")
 
-    with mpl.rc_context(_RC):
-        fig = Figure(figsize=(width, height), layout="constrained")
-    return fig
+
+def _styled(function):
+    """Run a plotting function under the package's font sizes (rcParams are read when the
+    artists are created, so the context must cover the whole function)."""
+    import functools
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        import matplotlib as mpl
+
+        with mpl.rc_context(_RC):
+            return function(*args, **kwargs)
+
+    return wrapper
 
 
 def save_figure(fig: Figure, path_stem: str | Path, *, formats: Sequence[str] = ("png", "pdf"), dpi: int = 200) -> list[Path]:
@@ -59,6 +70,7 @@ def save_figure(fig: Figure, path_stem: str | Path, *, formats: Sequence[str] = 
     return out
 
 
+@_styled
 def plot_correlation_maps(
     qx_a: np.ndarray,
     qy_a: np.ndarray,
@@ -149,6 +161,7 @@ def _as_image(qx: np.ndarray, qy: np.ndarray, data: np.ndarray) -> np.ndarray:
     return image
 
 
+@_styled
 def plot_angular_profiles(
     theta: np.ndarray | None = None,
     measured: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
@@ -192,6 +205,7 @@ def plot_angular_profiles(
     return fig
 
 
+@_styled
 def plot_qcuts(
     theta: np.ndarray,
     cuts: Mapping[float, tuple[np.ndarray, np.ndarray]],
@@ -242,13 +256,13 @@ def plot_qcuts(
     return fig
 
 
+@_styled
 def plot_pair_distribution(
     r: np.ndarray,
     g: np.ndarray,
     *,
     positions: np.ndarray | None = None,
     radii: np.ndarray | None = None,
-    box: tuple[float, float] | None = None,
     title: str | None = None,
     snapshot_size: float | None = None,
 ) -> Figure:
@@ -281,8 +295,9 @@ def plot_pair_distribution(
             ax_snap.add_collection(coll)
         else:
             ax_snap.plot(p[:, 0], p[:, 1], ".", ms=1)
-        ax_snap.set_xlim(p[:, 0].min() - 1, p[:, 0].max() + 1)
-        ax_snap.set_ylim(p[:, 1].min() - 1, p[:, 1].max() + 1)
+        pad = float(np.max(radii)) if radii is not None else 0.02 * float(np.ptp(p[:, 0]) or 1.0)
+        ax_snap.set_xlim(p[:, 0].min() - pad, p[:, 0].max() + pad)
+        ax_snap.set_ylim(p[:, 1].min() - pad, p[:, 1].max() + pad)
         ax_snap.set_aspect("equal")
         ax_snap.set_xticks([])
         ax_snap.set_yticks([])
@@ -292,6 +307,7 @@ def plot_pair_distribution(
     return fig
 
 
+@_styled
 def plot_theory(tensor, *, g: float = 1.0, qmax: float = 1.0, n_grid: int = 101, title: str | None = None) -> Figure:
     """The six predicted angular profiles (top) and the six 2D maps (bottom)."""
     from .theory import angular_profiles, stress_correlations
