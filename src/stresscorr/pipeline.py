@@ -392,7 +392,7 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
         "r2": r2,
         "r2_mean": float(np.nanmean(list(r2.values()))),
         "r2_paper_normalisation": r2_paper,
-        "stderr_method": "jackknife over samples" if jack else "least-squares covariance (too few samples for a jackknife; underestimates)",
+        "stderr_method": "jackknife over samples" if jack else "least-squares covariance (no jackknife: fewer than 3 samples or no per-sample maps stored; underestimates)",
         "elastic_parameters": params,
         "chi2_reduced": fit.redchi,
         "dof": fit.dof,
@@ -842,6 +842,25 @@ def _load_elastic(out_dir: Path):
         return None
 
 
+def _known_keys(raw: dict[str, Any], log: Callable[[str], None]) -> dict[str, Any]:
+    """A stored configuration without the keys this version no longer knows (said in the log)."""
+    from .config import SCHEMA
+    from .samples.config import SimulationConfig
+
+    allowed = {table: set(keys) for table, keys in SCHEMA.items()}
+    allowed["simulation"] = set(SimulationConfig.allowed_keys())
+    out = {}
+    for table, values in raw.items():
+        if table not in allowed or not isinstance(values, dict):
+            log(f"stresscorr: ignoring [{table}] of the stored configuration (unknown to this version)")
+            continue
+        dropped = sorted(set(values) - allowed[table])
+        if dropped:
+            log(f"stresscorr: ignoring [{table}] {', '.join(dropped)} of the stored configuration (unknown to this version)")
+        out[table] = {k: v for k, v in values.items() if k in allowed[table]}
+    return out
+
+
 def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _log_default) -> dict[str, Any]:
     """Redo the theory comparison, figures and report of a finished run from ``DIR/results.h5``."""
     from .config import parse_config
@@ -853,7 +872,7 @@ def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _
         raise FileNotFoundError(f"{path}: no results; run 'stresscorr run' or 'stresscorr analyze' first")
     tree = read_tree(path)
     try:
-        config = parse_config(tree["config"], source=str(path))
+        config = parse_config(_known_keys(tree["config"], log), source=str(path))
         res = AnalysisResult.from_tree(tree)
     except KeyError as exc:
         raise ValueError(f"{path}: not a stresscorr result file (missing {exc})") from None

@@ -115,7 +115,7 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
         parts.append(
             "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ") from small affine strains "
             f"(amplitudes {html.escape(', '.join(f'{a:g}' for a in em.get('amplitudes', [])))}, both signs; "
-            f"linearity {_fmt(em.get('linearity'))}). With this tensor the prediction has a single free number, "
+            f"linearity {_fmt(em.get('linearity')) if len(em.get('amplitudes', [])) > 1 else 'not tested: one amplitude'}). With this tensor the prediction has a single free number, "
             "the ensemble prefactor g (k<sub>B</sub>T or the angoricity).</p>"
         )
         rows = "".join(f"<tr><td>{k}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in c.items())
