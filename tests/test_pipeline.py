@@ -111,3 +111,20 @@ def test_changed_samples_are_recomputed_and_report_keeps_reuse(tmp_path):
     changed = run_pipeline(config(), tmp_path, samples=shuffled, progress=False, log=messages.append)
     assert not any("reusing" in m for m in messages)
     assert changed["force_balance_ratio"] > 0.3 > first["force_balance_ratio"]
+
+
+def test_report_reads_results_of_an_older_version(tmp_path):
+    """A stored configuration with a key this version dropped is reported, not refused."""
+    from stresscorr.pipeline import report_from_directory
+    from stresscorr.results import read_tree, write_tree
+
+    run_pipeline(config(), tmp_path, samples=airy_samples(ElasticTensor.isotropic(2.0, 1.0), n=2),
+                 progress=False, log=lambda m: None)
+    tree = read_tree(tmp_path / "results.h5")
+    attrs = {k: tree.pop(k) for k in ("config", "seeds", "system", "stresscorr_version")}
+    attrs["config"]["theory"]["g"] = 1.0  # a key of an earlier version
+    write_tree(tmp_path / "results.h5", tree, attrs=attrs)
+    messages = []
+    summary = report_from_directory(tmp_path, log=messages.append)
+    assert summary["n_samples"] == 2
+    assert any("ignoring [theory] g" in m for m in messages)
