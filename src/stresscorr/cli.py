@@ -149,17 +149,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from .config import load_preset
-    from .pipeline import run_pipeline
-
-    config = _override_workers(load_preset("demo"), args.workers)
-    out = Path(args.out)
-    summary = run_pipeline(config, out, progress=None)
-    _print_summary(summary, out)
-    return 0
-
-
 def _cmd_presets(args: argparse.Namespace) -> int:
     from .config import list_presets
 
@@ -234,7 +223,7 @@ def _add_run_parsers(sub) -> None:
     p = sub.add_parser("demo", help="the main job on a small built-in default (a few minutes on 2 cores)")
     p.add_argument("--out", default="demo-out", help="output directory")
     p.add_argument("--workers", type=int, default=None)
-    p.set_defaults(func=_cmd_demo)
+    p.set_defaults(func=_cmd_run, preset="demo", config=None)
 
     p = sub.add_parser("presets", help="list the built-in configurations")
     p.set_defaults(func=_cmd_presets)

@@ -15,6 +15,7 @@ files it consumed.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -68,6 +69,7 @@ def _finite_or_null(obj: Any) -> Any:
     return obj
 
 
+@functools.lru_cache(maxsize=1)
 def versions() -> dict[str, str]:
     """Versions of the package and of the libraries that produce the numbers."""
     from importlib.metadata import PackageNotFoundError, version
@@ -815,7 +817,7 @@ def finish_run(
         "box": list(res.box),
         "box_stretch_max": res.box_stretch,
         "stresscorr_version": versions()["stresscorr"],
-        "versions": versions(),
+        "versions": dict(versions()),
         "config": config.to_dict(),
         "seeds": seeds,
         "timings": timings,
