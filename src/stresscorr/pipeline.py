@@ -700,9 +700,17 @@ def run_pipeline(
         if failed:
             log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
     else:
-        frames = load_data_frames(config)
-        inputs_digest = _digest([config.data, _file_digest([Path(p) for p in config.data["paths"]])])
-        sample_iter, n_total = iter(frames), len(frames)
+        # Frames are read only if the correlations must be computed (reading and the psi_6
+        # selection can take longer than the check).
+        paths = [Path(p) for p in config.data["paths"]]
+        if not all(path.is_file() for path in paths):
+            load_data_frames(config)  # the reader's own error: wrong number of files, missing file
+        inputs_digest = _digest([config.data, _file_digest(paths)])
+
+        def frames():
+            yield from load_data_frames(config)
+
+        sample_iter, n_total = frames(), None
     timings["samples"] = time.perf_counter() - t0
     if config.run["source"] == "simulation" and samples is None:
         system = config.simulation_config().system
