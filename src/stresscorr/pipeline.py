@@ -514,7 +514,6 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
     qx_a, qy_a = res.qx * res.spacing, res.qy * res.spacing
     qmax = min(3.0, float(np.max(np.abs(qx_a))))
     maps = {n: res.mean[..., a, b] for n, (a, b) in COMPONENTS.items()}
-    circles = sorted(res.qcuts)
     fig = plot_pair_distribution(
         res.gr_r, res.gr_g, positions=res.snapshot.get("positions"), radii=res.snapshot.get("radii"),
         title=f"{title}: structure", snapshot_size=20 * res.spacing,

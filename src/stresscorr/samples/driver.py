@@ -33,7 +33,6 @@ from ..sample import Contacts, Sample
 from .config import SimulationConfig
 from .errors import SimulationError
 from .lammps_input import (
-    ATOM_COLUMNS,
     CONTACTS_FILE,
     DATA_FILE,
     FINAL_FILE,
