@@ -260,7 +260,7 @@ def analyze_samples(
         if band_mask is None:
             qa = np.hypot(est.qx, est.qy) * first.spacing
             band_mask = (qa > est.band[0]) & (qa <= est.band[1])
-        band_list.append(_to_map6(est.sample_map(sample))[band_mask])
+        band_list.append(_to_map6(est.last_sample_map)[band_mask])
         if gr_length is None:
             # The unit (first g(r) peak) and the range are fixed by the first sample, so that
             # every sample is histogrammed on the same r grid.

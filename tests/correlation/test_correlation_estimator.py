@@ -235,3 +235,15 @@ def test_translation_invariance_and_rotation_covariance():
         for j in range(m):
             expected[m - 1 - j, i] = base[i, j][np.ix_(perm, perm)] * np.outer(sign, sign)
     np.testing.assert_allclose(c_rot, expected, atol=1e-9 * np.abs(base).max())
+
+
+def test_last_sample_map_is_the_sample_map():
+    rng = np.random.default_rng(3)
+    from stresscorr import Sample
+    from stresscorr.correlation import StressCorrelation
+
+    est = StressCorrelation(16, band=None, finufft_opts={"nthreads": 1})
+    samples = [Sample(rng.uniform(0, 10, (50, 2)), rng.normal(size=(50, 3)), (10.0, 10.0)) for _ in range(2)]
+    for s in samples:
+        est.compute(s, reset=False)
+    np.testing.assert_array_equal(est.last_sample_map, est.sample_map(samples[-1]))

@@ -323,6 +323,7 @@ class StressCorrelation:
             target = self._band if key == "band" else self._fb if key == "fb" else self._ring[key]
             target.push(value)
         self._map.push(map6)
+        self._last_map6 = map6
         self._counts.update(counts)
         self._box = sample.box
         self._spacing = a
@@ -370,6 +371,16 @@ class StressCorrelation:
         """``(M, M)`` y components of the wavevectors (``indexing='ij'``)."""
         self._require()
         return wavevectors(self._box, self.n_modes)[1]
+
+    @property
+    def last_sample_map(self) -> np.ndarray:
+        """``C_ab(q)`` of the most recently computed sample alone, ``(M, M, 3, 3)``.
+
+        The map :meth:`compute` has just accumulated, kept so that per-sample analyses
+        (e.g. jackknife resampling) need no second transform; same as :meth:`sample_map`.
+        """
+        self._require()
+        return _expand(self._last_map6)
 
     @property
     def mean(self) -> np.ndarray:
