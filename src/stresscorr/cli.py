@@ -14,10 +14,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .errors import InputError, StresscorrError
+
 __all__ = ["main"]
 
 
-class CLIError(Exception):
+class CLIError(InputError):
     """A user error, reported as one line with exit status 2."""
 
 
@@ -282,12 +284,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stresscorr: interrupted", file=sys.stderr)
         return 130
-    except (CLIError, ValueError, TypeError, OSError, RuntimeError, ImportError) as exc:
+    except (StresscorrError, ValueError, TypeError, OSError, RuntimeError, ImportError) as exc:
         if args.traceback:
             raise
         message = " ".join(str(exc).split())  # one line, whatever the exception held
         print(f"stresscorr: error: {message}", file=sys.stderr)
+        return exit_status(exc)
+
+
+def exit_status(exc: BaseException) -> int:
+    """2 for bad input or usage, 1 for a failure at run time (see :mod:`stresscorr.errors`).
+
+    The package's own exceptions say which they are. Of the built-in ones, a bad value or
+    type and a missing input file are the user's input; any other ``OSError`` (the disk
+    full, an unwritable directory), ``RuntimeError`` or ``ImportError`` happened at run time.
+    """
+    if isinstance(exc, StresscorrError):
+        return exc.exit_status
+    if isinstance(exc, (ValueError, TypeError, FileNotFoundError, IsADirectoryError, NotADirectoryError)):
         return 2
+    return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,6 +18,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
+from .errors import InputError
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -26,7 +28,7 @@ else:  # pragma: no cover
 __all__ = ["ConfigError", "RunConfig", "list_presets", "load_config", "load_preset", "parse_config"]
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """An invalid configuration; the message names the file, table and key."""
 
 

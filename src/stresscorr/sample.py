@@ -14,6 +14,7 @@ Conventions owned here
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -267,6 +268,14 @@ class Sample:
     def mean_stress(self) -> np.ndarray:
         """Area-weighted mean stress ``sum a_p sigma_p / sum a_p``."""
         return np.average(self.stress, axis=0, weights=self.areas)
+
+    def replace(self, **changes: Any) -> "Sample":
+        """A copy with some fields changed (validated again); every other field is kept.
+
+        The one way to derive a sample from another: rebuilding one field by field
+        silently drops the fields one forgets (``periodic``, ``origin``...).
+        """
+        return dataclasses.replace(self, **changes)
 
     def select(self, keep: np.ndarray, *, reason: str = "") -> "Sample":
         """A new sample with only the particles where ``keep`` is true.

@@ -6,6 +6,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..errors import StresscorrError
 from ..sample import Sample
 from ..theory.notation import COMPONENTS
 from .bonds import bond_points
@@ -30,7 +31,7 @@ _PAIRS: tuple[tuple[int, int], ...] = tuple(COMPONENTS.values())
 _BOX_RTOL = 1e-9
 
 
-class NotComputedError(RuntimeError):
+class NotComputedError(StresscorrError, RuntimeError):
     """A result was read before any sample was computed."""
 
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import os
 
+from ..errors import InputError
+
 __all__ = ["DataFileNotFoundError", "DataFormatError"]
 
 
-class DataFormatError(ValueError):
+class DataFormatError(InputError):
     """A data file that cannot be read as the format it claims.
 
     Parameters

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from ..sample import Contacts, Sample
 
 __all__ = ["SampleFileError", "load_sample", "save_sample", "verify_sample"]
@@ -32,7 +33,7 @@ _VERSION = 1
 _CONTACT_FIELDS = ("i", "j", "force", "branch_i", "branch_j")
 
 
-class SampleFileError(ValueError):
+class SampleFileError(InputError):
     """A sample file that cannot be read: missing, truncated, corrupt or of another format.
 
     Attributes

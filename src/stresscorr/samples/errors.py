@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import RunError
+
 __all__ = ["SimulationError"]
 
 
-class SimulationError(RuntimeError):
+class SimulationError(RunError):
     """A sample's simulation failed.
 
     Attributes
