@@ -20,15 +20,18 @@ groups and datasets and back; strings and JSON-able values go into attributes.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import os
+import platform
 from pathlib import Path
 from typing import Any, Mapping
 
 import h5py
 import numpy as np
 
-__all__ = ["json_default", "read_tree", "write_tree"]
+__all__ = ["digest", "finite_or_null", "json_default", "read_tree", "versions", "write_json", "write_tree"]
 
 
 def _write_group(group: h5py.Group, tree: Mapping[str, Any]) -> None:
@@ -94,3 +97,40 @@ def read_tree(path: str | Path) -> dict[str, Any]:
         raise FileNotFoundError(f"{path}: no such result file") from None
     except OSError as exc:
         raise ValueError(f"{path}: not a readable HDF5 result file ({exc})") from None
+
+
+def digest(obj: Any) -> str:
+    """A short, stable digest of a JSON-able value (stage keys, caches)."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """``obj`` as JSON in ``path``, atomically (a temporary file, then a rename); NaN as null."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(finite_or_null(obj), indent=2, default=json_default, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def finite_or_null(obj: Any) -> Any:
+    """NaN and infinities as JSON null (bare NaN is not valid JSON for strict parsers)."""
+    if isinstance(obj, dict):
+        return {k: finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_null(v) for v in obj]
+    if isinstance(obj, (float, np.floating)) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+@functools.lru_cache(maxsize=1)
+def versions() -> dict[str, str]:
+    """Versions of the package and of the libraries that produce the numbers."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("stresscorr", "numpy", "scipy", "finufft", "lammps", "h5py", "matplotlib"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
