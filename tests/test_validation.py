@@ -261,7 +261,7 @@ def test_readers(tmp_path, fmt, files, options, exc, message):
 
 
 READER_ARGUMENT_CASES = [
-    ("unknown format", lambda: open_frames("x", format="xyz"), ValueError, r"^unknown format 'xyz'; valid formats: 'pegs', 'generic', 'lammps-dump'$"),
+    ("unknown format", lambda: open_frames("x", format="xyz"), ValueError, r"^unknown format 'xyz'; valid formats: 'pegs', 'generic', 'lammps-dump', 'npz'$"),
     ("paths None", lambda: open_frames(None, format="pegs"), TypeError, r"^paths must be a file path or a sequence of file paths \(str or os.PathLike\), got None$"),
     ("wrong number of paths", lambda: open_frames("a", format="pegs"), ValueError, r"^format 'pegs' takes 2 file\(s\) \(particle_positions, Adjacency_list\), got 1"),
 ]

@@ -215,6 +215,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _add_run_parsers(sub) -> None:
+    from .io.readers import FORMATS
+
     p = sub.add_parser("run", help="the main job: simulate (or read) -> correlations -> theory -> figures -> report")
     p.add_argument("config", nargs="?", help="TOML configuration file")
     p.add_argument("--preset", help="a built-in configuration instead (see 'stresscorr presets')")
@@ -242,7 +244,7 @@ def _add_run_parsers(sub) -> None:
 
     p = sub.add_parser("analyze", help="correlations, theory comparison and report for data files")
     p.add_argument("inputs", nargs="+", help="input files (pegs: particle_positions Adjacency_list; npz: sample files)")
-    p.add_argument("--format", required=True, choices=["pegs", "generic", "lammps-dump", "npz"])
+    p.add_argument("--format", required=True, choices=list(FORMATS))
     p.add_argument("--out", required=True)
     p.add_argument("--config", default=None, help="TOML file for [analysis] and [theory] options")
     p.add_argument("--model", choices=["isotropic", "square", "general"], default=None)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import InputError
+from .io.readers import FORMATS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -165,7 +166,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "workers": (1, _int(1, 64)),
     },
     "data": {
-        "format": ("pegs", _choice("pegs", "generic", "lammps-dump", "npz")),
+        "format": ("pegs", _choice(*FORMATS)),
         "paths": ([], _paths),
         "px_to_m": (None, _float(0.0, strict=True, optional=True)),
         "frames": (None, lambda v: v if v is None else _int_list(v)),

@@ -113,11 +113,6 @@ def load_data_frames(config: RunConfig) -> list[Sample]:
     from .io.readers import load_frames
 
     d = config.data
-    if d["format"] == "npz":
-        from .io.npz import load_sample
-
-        frames = [load_sample(p) for p in d["paths"]]
-        return _select_frames(frames, d)
     options = {}
     if d["px_to_m"] is not None:
         options["px_to_m"] = d["px_to_m"]

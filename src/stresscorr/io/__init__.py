@@ -5,11 +5,11 @@
 """
 
 from .errors import DataFileNotFoundError, DataFormatError
+from .readers import FORMATS, load_frames, open_frames  # first: fixes the registration order
 from .generic import GenericReader, read_generic, write_generic
 from .lammps_dump import LammpsDumpReader, read_lammps_dump
-from .npz import SampleFileError, load_sample, save_sample, verify_sample
+from .npz import NpzReader, SampleFileError, load_sample, save_sample, verify_sample
 from .pegs import RIGIDLIBRARY_PX_TO_M, PegsReader, read_pegs
-from .readers import FORMATS, load_frames, open_frames
 
 __all__ = [
     "FORMATS",
@@ -18,6 +18,7 @@ __all__ = [
     "DataFormatError",
     "GenericReader",
     "LammpsDumpReader",
+    "NpzReader",
     "PegsReader",
     "SampleFileError",
     "load_frames",

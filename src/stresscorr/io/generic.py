@@ -77,6 +77,8 @@ class GenericReader(FrameReader):
     """
 
     format_name = "generic"
+    n_paths = (1, 2)
+    path_usage = "particles.csv[, contacts.csv]"
 
     def __init__(
         self,

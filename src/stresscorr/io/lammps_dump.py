@@ -185,6 +185,8 @@ class LammpsDumpReader(FrameReader):
     """
 
     format_name = "lammps-dump"
+    n_paths = (1, 2)
+    path_usage = "atom dump[, local contact dump]"
 
     def __init__(
         self,

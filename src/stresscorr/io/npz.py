@@ -25,8 +25,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..sample import Contacts, Sample
+from .base import FrameReader
 
-__all__ = ["SampleFileError", "load_sample", "save_sample", "verify_sample"]
+__all__ = ["NpzReader", "SampleFileError", "load_sample", "save_sample", "verify_sample"]
 
 _FORMAT = "stresscorr-sample"
 _VERSION = 1
@@ -179,3 +180,28 @@ def load_sample(path: str | Path) -> Sample:
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise SampleFileError(path, f"inconsistent content ({exc})") from exc
+
+
+class NpzReader(FrameReader):
+    """Sample files written by :func:`save_sample` as frames, one file per frame.
+
+    Each file is checked to exist when the reader is made; it is read (and its checksum
+    verified) when its frame is asked for, so an ensemble is never held in memory twice.
+    """
+
+    format_name = "npz"
+    n_paths = (1, None)
+    path_usage = "sample_0000.npz ..."
+
+    def __init__(self, *paths: str | os.PathLike) -> None:
+        self.files = [os.fspath(p) for p in paths]
+        for path in self.files:
+            if not Path(path).exists():
+                raise SampleFileError(path, "no such file")
+
+    @property
+    def frames(self) -> tuple[int, ...]:
+        return tuple(range(len(self.files)))
+
+    def _build(self, index: int) -> Sample:
+        return load_sample(self.files[index])

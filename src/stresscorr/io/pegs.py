@@ -102,6 +102,8 @@ class PegsReader(FrameReader):
     """
 
     format_name = "pegs"
+    n_paths = (2, 2)
+    path_usage = "particle_positions, Adjacency_list"
 
     def __init__(
         self,
