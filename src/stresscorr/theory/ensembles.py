@@ -1,0 +1,133 @@
+r"""Thermal (Boltzmann) and frozen (stress-only, Edwards) stress correlations, and how they add up.
+
+One Gaussian, two ensembles
+---------------------------
+Write stresses as plain Voigt vectors ``s`` (2D: ``(xx, yy, xy)``; 3D: ``(xx, yy, zz, yz,
+xz, xy)``), strains as engineering vectors ``e`` (shear entries ``2 u_ij``), so that
+``s = V e`` with ``V`` the Voigt stiffness and the energy density is ``e.V.e / 2 =
+s.S.s / 2`` with ``S = V^-1``. In Fourier space the symmetric gradient of a displacement
+``u(q)`` is ``e(q) = i B(q) u(q)`` and the divergence of a stress is ``i B(q)^T s(q)``, with
+the same ``d(d+1)/2 x d`` matrix ``B`` (2D rows: ``xx: (q_x, 0)``, ``yy: (0, q_y)``,
+``xy: (q_y, q_x)``; built by :func:`gradient_operator`).
+
+Take the local Gaussian ensemble of stresses with weight ``exp(-F/g)``,
+``F = 1/(2 A) sum_q s(q)^*.S.s(q)``: at every ``q`` its covariance is the white
+``<s s^dagger> / A = g V``. The stress space at ``q`` splits into two parts that are
+orthogonal in the energy metric ``S``: the stresses of compatible strains, ``V B u``
+(the range of ``V B``, ``d``-dimensional), and the divergence-free stresses, ``B^T s = 0``
+(the rest: 1-dimensional in 2D, where they are ``A(q) psi`` with the Airy vector ``A``;
+3-dimensional in 3D). Indeed ``(V B u).S.t = u.B^T t = 0`` for every divergence-free ``t``.
+The covariance splits accordingly, exactly, at every ``q``:
+
+.. math::
+
+   g\,V \;=\; \underbrace{g\,V B\,(B^T V B)^{-1} B^T V}_{C^{\rm thermal}(q)}
+        \;+\; \underbrace{g\,\bigl[V - V B\,(B^T V B)^{-1} B^T V\bigr]}_{C^{\rm frozen}(q)} .
+
+*Frozen / stress-only (Edwards)*: the Gaussian conditioned on force balance ``B^T s = 0``
+is the second term (the conditional covariance of a Gaussian). In 2D it is the Airy form
+``g A A^T / (A.S.A)`` of :func:`~stresscorr.theory.predictions.stress_correlations`; the
+expression above is its dimension-free statement, and :func:`frozen_stress_correlations`
+evaluates it (tests check the two agree). It is transverse, ``B^T C^frozen = 0``.
+
+*Thermal (Boltzmann, harmonic)*: a solid at temperature ``T`` whose displacement modes
+carry ``exp(-F/k_B T)`` with ``F = 1/(2A) sum_q u^*.D(q).u``, ``D = B^T V B`` the acoustic
+(Christoffel) matrix, has ``<u u^dagger>/A = k_B T D^-1`` by equipartition, and its stress
+``s = i V B u`` has ``<s s^dagger>/A = k_B T V B D^-1 B^T V``: the first term with
+``g = k_B T``. It is the stress of compatible (displacement-gradient) strains, it is
+longitudinal rather than transverse (``B^T C^thermal = k_B T B^T V != 0``), and it does
+not scale with ``|q|`` either: both ensembles are homogeneous of degree 0 in ``q``.
+
+So *thermal + frozen = g V*: the stresses a thermal solid fluctuates through and those a
+frozen, force-balanced one can hold are complementary halves of one local Gaussian
+(for an isotropic solid at ``theta = 0``: ``C^thermal_xxxx = k_B T (K + mu)``, the
+longitudinal modulus, and ``C^frozen_xxxx = 0``). The ensemble changes not only the
+prefactor but the whole angular shape.
+
+What the formulas assume (see ``docs/theory.md``): continuum elasticity (``q a << 1``),
+harmonic phonons (``k_B T`` small against the contact energies), and a stiffness ``V``
+that is the *phonon* stiffness: under a pre-stress ``sigma0`` (pressure ``P``) the
+acoustic matrix is ``D_ik = q_j q_l (C_ijkl + sigma0_jl delta_ik)``, which differs from
+the stress-strain coefficients one measures by straining the box by terms of order
+``P``; the relative size is ``P / K`` (about 1% for the triangular presets).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .predictions import _check_g, _wavevectors
+from .tensors import ElasticTensor
+
+__all__ = [
+    "frozen_stress_correlations",
+    "gradient_operator",
+    "local_stress_covariance",
+    "thermal_stress_correlations",
+]
+
+
+def gradient_operator(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    """``B(q)``, shape ``qx.shape + (3, 2)``: engineering strain ``e = i B u``, divergence ``i B^T s``.
+
+    Rows in the order ``(xx, yy, xy)``; columns ``(u_x, u_y)``.
+    """
+    qx, qy = _wavevectors(qx, qy)
+    zero = np.zeros_like(qx)
+    return np.stack(
+        [np.stack([qx, zero], axis=-1), np.stack([zero, qy], axis=-1), np.stack([qy, qx], axis=-1)],
+        axis=-2,
+    )
+
+
+def _thermal_projection(V: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``V B (B^T V B)^-1 B^T V`` at every q (zero where B vanishes, i.e. q = 0)."""
+    VB = np.einsum("ij,...jk->...ik", V, B)
+    D = np.einsum("...ji,...jk->...ik", B, VB)  # B^T V B, the acoustic (Christoffel) matrix
+    out = np.zeros(B.shape[:-2] + V.shape)
+    scale = np.max(np.abs(D), axis=(-2, -1)) if D.size else np.zeros(B.shape[:-2])
+    ok = scale > 0
+    if np.any(ok):
+        X = np.linalg.solve(D[ok], np.swapaxes(VB[ok], -1, -2))  # D^-1 B^T V
+        P = np.einsum("...ij,...jk->...ik", VB[ok], X)
+        out[ok] = 0.5 * (P + np.swapaxes(P, -1, -2))  # symmetric to the last bit
+    return out
+
+
+def _voigt(tensor: ElasticTensor) -> np.ndarray:
+    if not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    return tensor.voigt
+
+
+def thermal_stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, kT: float) -> np.ndarray:
+    """Harmonic thermal ``C_ab(q) = k_B T [V B (B^T V B)^-1 B^T V]_ab``, shape ``qx.shape + (3, 3)``.
+
+    The stress correlations of an elastic solid at temperature ``T`` (equipartition of
+    its displacement modes), in the plain components ``(xx, yy, xy)`` and the estimator's
+    normalisation ``<s_a(q) s_b(q)^*> / A``; zero at ``q = 0``. ``tensor`` is the phonon
+    stiffness (module docstring).
+    """
+    kT = _check_g(kT)
+    return kT * _thermal_projection(_voigt(tensor), gradient_operator(qx, qy))
+
+
+def frozen_stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
+    """Stress-only (force-balanced) ``C = g [V - V B (B^T V B)^-1 B^T V]``, by conditioning.
+
+    Equal to :func:`~stresscorr.theory.predictions.stress_correlations` (the Airy form) up
+    to rounding; this form needs no Airy function and holds in any dimension. Zero at
+    ``q = 0`` (the mean stress is not a fluctuation).
+    """
+    g = _check_g(g)
+    V = _voigt(tensor)
+    B = gradient_operator(qx, qy)
+    out = g * (V - _thermal_projection(V, B))
+    at_zero = ~np.any(B != 0, axis=(-2, -1))
+    out[at_zero] = 0.0
+    return out
+
+
+def local_stress_covariance(tensor: ElasticTensor, *, g: float = 1.0) -> np.ndarray:
+    """``g V``: the white covariance that the thermal and frozen parts add up to at every q."""
+    return _check_g(g) * _voigt(tensor)
