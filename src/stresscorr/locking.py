@@ -1,0 +1,139 @@
+"""Locks on output directories and sample files: one writer at a time, stale locks taken over.
+
+A run holds :class:`DirectoryLock` on its output directory (``DIR/.stresscorr.lock``) from
+before any other work until it ends. The lock is an ``fcntl`` lock on that file, so the
+kernel drops it when its holder dies, however it dies (``kill -9`` included); the file
+also records the holder's pid, host and start time, which is what a refused second run
+reports. A lock file whose holder is gone is taken over with a note.
+
+Slices of one ensemble (``stresscorr simulate --samples 5-9`` on several hosts sharing
+``DIR``) do not take the directory lock: each sample takes its own lock
+(``DIR/samples/sample_XXXX.lock``) while it is simulated, so two slices never run the
+same sample, and different samples run side by side. ``fcntl`` locks work across hosts
+on local file systems and on NFS v4; on file systems without them (some cluster scratch
+systems) give each host its own slice and do not overlap slices.
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import json
+import os
+import socket
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable
+
+from .errors import InputError
+
+__all__ = ["DirectoryLock", "LockedError", "LOCK_NAME"]
+
+LOCK_NAME = ".stresscorr.lock"
+
+
+class LockedError(InputError):
+    """The directory (or sample) is locked by another live process (exit status 2)."""
+
+
+def _holder_text(record: dict) -> str:
+    parts = [f"pid {record.get('pid', '?')}"]
+    if record.get("host"):
+        parts.append(f"on {record['host']}")
+    if record.get("started"):
+        parts.append(f"since {record['started']}")
+    if record.get("command"):
+        parts.append(f"({record['command']})")
+    return " ".join(parts)
+
+
+class DirectoryLock:
+    """An exclusive, non-blocking lock on ``path`` (a lock file), released on exit.
+
+    Parameters
+    ----------
+    path : path-like
+        The lock file (created if missing; its parent must exist).
+    what : str
+        What is locked, for messages (``"output directory runs/tri"``).
+    command : str
+        What the holder is doing, recorded in the file (``"stresscorr run"``).
+    log : callable, optional
+        Receives the note when a stale lock is taken over.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, what: str, command: str = "",
+                 log: Callable[[str], None] | None = None) -> None:
+        self.path = Path(path)
+        self.what = what
+        self.command = command
+        self.log = log
+        self._fd: int | None = None
+        self.taken_over: dict | None = None
+
+    def _read(self, fd: int) -> dict:
+        os.lseek(fd, 0, os.SEEK_SET)
+        raw = os.read(fd, 1 << 16)
+        try:
+            record = json.loads(raw.decode("utf-8")) if raw.strip() else {}
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            record = {"pid": "?", "note": "unreadable lock file"}
+        return record if isinstance(record, dict) else {}
+
+    def acquire(self) -> "DirectoryLock":
+        if self._fd is not None:
+            return self
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                os.close(fd)
+                raise
+            record = self._read(fd)
+            os.close(fd)
+            raise LockedError(
+                f"{self.what} is in use by another stresscorr process ({_holder_text(record)}); "
+                f"wait for it to finish or use another directory (lock file {self.path})"
+            ) from None
+        previous = self._read(fd)
+        if previous.get("pid") not in (None, os.getpid()):
+            # We hold the lock, so its previous holder is gone without releasing it.
+            self.taken_over = previous
+            if self.log is not None:
+                self.log(f"stresscorr: taking over the lock of {self.what} left by {_holder_text(previous)}, "
+                         "which is no longer running")
+        record = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "command": self.command,
+            "time": time.time(),
+        }
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, (json.dumps(record) + "\n").encode())
+        os.fsync(fd)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            os.ftruncate(self._fd, 0)  # an empty file: released cleanly
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+        finally:
+            os.close(self._fd)
+            self._fd = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def __enter__(self) -> "DirectoryLock":
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
