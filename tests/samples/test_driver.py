@@ -7,8 +7,9 @@ import pytest
 
 from stresscorr import Sample
 from stresscorr.samples.config import SimulationConfig
-from stresscorr.samples.driver import run_child, run_sample
+from stresscorr.samples.driver import run_sample
 from stresscorr.samples.errors import SimulationError
+from stresscorr.samples.process import run_child
 from stresscorr.samples.runner import INPUT_FILE
 
 pytestmark = pytest.mark.lammps

@@ -13,19 +13,42 @@ Stress
     but the estimator uses ``a_p sigma_p``, the raw column, so the correlations do not
     depend on the choice). ``stress_columns`` default: ``c_<name>[1], c_<name>[2],
     c_<name>[4]`` for the first ``<name>`` that has all three.
-Contacts (``dump local``; optional)
-    ``compute pa all property/local patom1 patom2`` and ``compute pf all pair/local fx
-    fy`` dumped together: by default the first four ``ITEM: ENTRIES`` columns are
-    ``id1, id2, fx, fy``, the force on ``id1`` by ``id2``; when the header has exactly
-    six columns the last two are added to it as a tangential force ``tx, ty``
-    (``contact_columns`` names 4 or 6 columns explicitly). Measured with LAMMPS
-    2025.7.22: for ``pair_style granular`` the ``fx fy`` of ``pair/local`` are the
-    *normal* force only, and ``p1 p2`` are the tangential force on ``id1``, so dump
-    ``c_pa[1] c_pa[2] c_pf[1] c_pf[2] c_pf[3] c_pf[4]`` of ``pair/local fx fy p1 p2``. The contact point is on the line of centres (minimum image),
-    splitting the distance in the ratio of the radii (needs the ``radius`` column). A
-    pair listed twice (``newton off`` across processors) must repeat the force with
-    the opposite sign when its ids are swapped; one copy is kept. When the atom dump has
-    no stress columns the stress is computed from these contacts.
+Contacts (``dump local``): the one convention
+    Every contact row becomes the force **on id1 by id2** (a vector, ``Contacts.force``), and
+    branch vectors from each centre to a common contact point (``b_i - b_j = x_j - x_i``,
+    minimum image). A pair listed twice (``newton off`` across processors) must repeat the
+    force with the opposite sign when its ids are swapped (within ``duplicate_rtol``); the
+    first copy is kept. Two column layouts of ``ITEM: ENTRIES`` exist:
+
+    *pair layout* (:class:`LammpsDumpReader`; any LAMMPS run)
+        ``compute pa all property/local patom1 patom2`` and ``compute pf all pair/local fx
+        fy`` dumped together: by default the first four columns are ``id1, id2, fx, fy``,
+        the force on ``id1`` by ``id2``; when the header has exactly six columns the last
+        two are added to it as a tangential force ``tx, ty`` (``contact_columns`` names 4
+        or 6 columns explicitly). Measured with LAMMPS 2025.7.22: for ``pair_style
+        granular`` the ``fx fy`` of ``pair/local`` are the *normal* force only, and ``p1
+        p2`` are the tangential force on ``id1``, so dump ``c_pa[1] c_pa[2] c_pf[1] c_pf[2]
+        c_pf[3] c_pf[4]`` of ``pair/local fx fy p1 p2``. The layout has no separation, so
+        the contact point is placed on the line of centres, splitting the distance in the
+        ratio of the radii (needs the ``radius`` column). When the atom dump has no stress
+        columns the stress is computed from these contacts.
+    *granular layout* (:func:`granular_contacts`; the ``contacts.dump`` of
+    :mod:`stresscorr.samples`)
+        Seven columns :data:`GRANULAR_CONTACT_COLUMNS` ``id1 id2 fn ftx fty dx dy`` of
+        ``property/local patom1 patom2`` and ``pair/local force p1 p2 p10 p11``: ``fn``
+        the signed normal force (``> 0`` repulsive), ``ft`` the tangential force on
+        ``id1``, ``d = x1 - x2`` as LAMMPS computed it. The force on ``id1`` is
+        ``fn n + ft`` with ``n = d / |d|``; rows whose ``fn, ftx, fty`` are all zero
+        (neighbours not touching) are not contacts. The contact point is LAMMPS' granular
+        one, ``x1 - n (R1 - delta/2)`` with the overlap ``delta = R1 + R2 - |d|``.
+
+    The two contact points agree for equal radii; for unequal radii they split a
+    contact's moment differently between the two discs, never the total stress.
+Parser
+    :func:`read_dump_frames` (and :func:`read_dump_frame` for a single ``write_dump``
+    frame) is the one parser of LAMMPS text dumps in the package: frames of
+    ``ITEM: ATOMS`` or ``ITEM: ENTRIES`` with their box, periodicity flags and a
+    line-numbered :class:`~stresscorr.io._text.Table` of float64 columns.
 LAMMPS' own xy
     ``stress/atom`` tallies ``xy = sum r_x f_y``, *not* symmetrised: with tangential
     forces it differs from the symmetric stress of :mod:`stresscorr.stress` by half the
@@ -52,11 +75,24 @@ from ._text import MAX_MAGNITUDE, Table, existing_file, parse_rows
 from .base import FrameReader
 from .errors import DataFormatError
 
-__all__ = ["LammpsDumpReader", "read_lammps_dump"]
+__all__ = [
+    "GRANULAR_CONTACT_COLUMNS",
+    "DumpFrame",
+    "LammpsDumpReader",
+    "granular_contacts",
+    "read_dump_frame",
+    "read_dump_frames",
+    "read_lammps_dump",
+]
+
+#: Columns of the granular contact layout (module docstring), in order.
+GRANULAR_CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
 
 
 @dataclass(frozen=True)
-class _DumpFrame:
+class DumpFrame:
+    """One frame of a LAMMPS text dump, as :func:`read_dump_frames` parsed it."""
+
     timestep: int
     bounds: np.ndarray  # (2, 2): x lo hi, y lo hi
     flags: tuple[str, str]
@@ -64,8 +100,20 @@ class _DumpFrame:
     line: int  # line of "ITEM: TIMESTEP"
 
 
-def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
-    """Frames of a LAMMPS text dump; ``item`` is "ATOMS" or "ENTRIES"."""
+def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[DumpFrame]:
+    """Frames of a LAMMPS text dump; ``item`` is ``"ATOMS"`` (``dump custom``) or ``"ENTRIES"``
+    (``dump local``).
+
+    Raises
+    ------
+    DataFileNotFoundError
+        If there is no such file.
+    DataFormatError
+        At the line of the first problem (header, box, row count, a field that is not a
+        finite number).
+    """
+    if item not in ("ATOMS", "ENTRIES"):
+        raise ValueError(f"item must be 'ATOMS' or 'ENTRIES' (got {item!r})")
     p = existing_file(path)
     count_item = "NUMBER OF ATOMS" if item == "ATOMS" else "NUMBER OF ENTRIES"
     name = str(p)
@@ -139,10 +187,10 @@ def _read_dump(path: str | os.PathLike, item: str) -> Iterator[_DumpFrame]:
                     )
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
-            yield _DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0])
+            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0])
 
 
-def _unique_timesteps(frames: list[_DumpFrame], name: str) -> list[_DumpFrame]:
+def _unique_timesteps(frames: list[DumpFrame], name: str) -> list[DumpFrame]:
     """The frames, or an error at the second frame of a repeated timestep (which one is meant?)."""
     seen: dict[int, int] = {}
     for fr in frames:
@@ -153,6 +201,95 @@ def _unique_timesteps(frames: list[_DumpFrame], name: str) -> list[_DumpFrame]:
             )
         seen[fr.timestep] = fr.line
     return frames
+
+
+def read_dump_frame(path: str | os.PathLike, item: str = "ATOMS") -> DumpFrame:
+    """The single frame of a dump written by ``write_dump`` (:func:`read_dump_frames`).
+
+    Raises
+    ------
+    DataFormatError
+        As :func:`read_dump_frames`, or at the second frame if there is more than one.
+    """
+    frames = read_dump_frames(path, item)
+    try:
+        first = next(frames)
+        second = next(frames, None)
+    finally:
+        frames.close()
+    if second is not None:
+        raise DataFormatError(str(path), second.line, f"expected one frame, found a second (timestep {second.timestep})")
+    return first
+
+
+def granular_contacts(
+    entries: DumpFrame,
+    ids: np.ndarray,
+    radii: np.ndarray,
+    *,
+    duplicate_rtol: float = 1e-6,
+) -> Contacts:
+    """The contacts of a ``dump local`` frame in the granular layout (module docstring).
+
+    Parameters
+    ----------
+    entries : DumpFrame
+        The ``ITEM: ENTRIES`` frame, columns :data:`GRANULAR_CONTACT_COLUMNS` by position.
+    ids : ndarray of int, shape (N,)
+        The atom id of each particle index of the sample.
+    radii : ndarray, shape (N,)
+        Radius of each particle index.
+    duplicate_rtol : float
+        Tolerance for the two copies of a contact to agree.
+
+    Returns
+    -------
+    Contacts
+        Each touching pair once, in the order of its first row; indices into ``ids``.
+
+    Raises
+    ------
+    DataFormatError
+        At the row of an unknown atom id, a self-contact, coincident centres, or copies of a
+        contact that disagree.
+    """
+    rtol = check_rtol("duplicate_rtol", duplicate_rtol)
+    t = entries.table
+    if len(t.names) != len(GRANULAR_CONTACT_COLUMNS):
+        raise DataFormatError(
+            t.path, entries.line,
+            f"expected the {len(GRANULAR_CONTACT_COLUMNS)} columns {' '.join(GRANULAR_CONTACT_COLUMNS)} of the "
+            f"granular contact layout, got {len(t.names)}: {list(t.names)}",
+        )
+    ids = np.asarray(ids, dtype=np.int64)
+    t = t.select(np.any(t.values[:, 2:5] != 0.0, axis=1))  # zero force: neighbours, not a contact
+    pair_ids = np.column_stack([t.int_column(t.names[0]), t.int_column(t.names[1])])
+    order = np.argsort(ids, kind="stable")
+    look = np.searchsorted(ids[order], pair_ids)
+    found = look < len(ids)
+    found[found] = ids[order[look[found]]] == pair_ids[found]
+    if not np.all(found):
+        row, col = np.argwhere(~found)[0]
+        raise t.error(int(row), f"contact refers to atom id {int(pair_ids[row, col])}, which is not in the atom dump")
+    index = order[look]
+    i, j = index[:, 0], index[:, 1]
+    if np.any(i == j):
+        raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
+    values = t.values
+    delta = values[:, 5:7]
+    r = np.sqrt(np.sum(delta**2, axis=1))
+    if np.any(r == 0):
+        raise t.error(int(np.argmax(r == 0)), "the two centres of this contact coincide (dx = dy = 0)")
+    n = delta / r[:, None]
+    force = values[:, 2:3] * n + values[:, 3:5]
+    keep, _ = dedupe_contacts(i, j, force, t.lines, t.path, ids=ids, value_names=("fx", "fy"),
+                              reversed_sign=-1.0, rtol=rtol)
+    i, j, force, n, r = i[keep], j[keep], force[keep], n[keep], r[keep]
+    ri, rj = radii[i], radii[j]
+    half_overlap = 0.5 * (ri + rj - r)
+    branch_i = -n * (ri - half_overlap)[:, None]
+    branch_j = n * (rj - half_overlap)[:, None]
+    return Contacts(i, j, force, branch_i, branch_j)
 
 
 def _stress_columns(columns: Sequence[str]) -> tuple[str, str, str] | None:
@@ -205,7 +342,7 @@ class LammpsDumpReader(FrameReader):
             contact_columns = check_column_names("contact_columns", contact_columns, (4, 6))
         if area is not None and not isinstance(area, str):
             raise TypeError(f"area must be the name of a per-atom area column, got {area!r}")
-        self._frames_data = _unique_timesteps(list(_read_dump(dump_path, "ATOMS")), str(dump_path))
+        self._frames_data = _unique_timesteps(list(read_dump_frames(dump_path, "ATOMS")), str(dump_path))
         self.files = [str(dump_path)]
         name = str(dump_path)
         for fr in self._frames_data:
@@ -251,7 +388,7 @@ class LammpsDumpReader(FrameReader):
     def frames(self) -> tuple[int, ...]:
         return tuple(fr.timestep for fr in self._frames_data)
 
-    def _atoms_of(self, fr: _DumpFrame) -> dict:
+    def _atoms_of(self, fr: DumpFrame) -> dict:
         t = fr.table
         ids = t.int_column("id")
         order = np.argsort(ids, kind="stable")
@@ -293,7 +430,7 @@ class LammpsDumpReader(FrameReader):
     def _read_local(self, path: str | os.PathLike, columns: Sequence[str] | None, rtol: float) -> None:
         name = str(path)
         self.files.append(name)
-        local = {fr.timestep: fr for fr in _unique_timesteps(list(_read_dump(path, "ENTRIES")), name)}
+        local = {fr.timestep: fr for fr in _unique_timesteps(list(read_dump_frames(path, "ENTRIES")), name)}
         for k, fr in enumerate(self._frames_data):
             if fr.timestep not in local:
                 raise DataFormatError(name, None, f"no contact entries for timestep {fr.timestep} of {self.files[0]}")

@@ -1,10 +1,14 @@
 """Sample preparation (lattices, packings) and LAMMPS simulation.
 
 * :class:`SimulationConfig` (:mod:`.config`): every parameter of a sample, validated.
+* :mod:`.systems`: each simulated system (triangular, square, amorphous) as a :class:`System`
+  strategy, registered by name (:func:`get_system`, :func:`register_system`), and the
+  per-particle area rules (:data:`AREA_RULES`).
 * :mod:`.lattices`, :mod:`.packings`: triangular and square crystals with quenched disorder,
   jammed bidisperse amorphous packings (:class:`Packing`).
 * :mod:`.jamming`: the amorphous preparation run by LAMMPS' FIRE.
 * :mod:`.lammps_input`: the LAMMPS script as a list of strings, and the data file.
+* :mod:`.process`: the child process that runs one LAMMPS input (:mod:`.runner` is its script).
 * :func:`run_sample` (:mod:`.driver`): one sample in a child LAMMPS process -> :class:`~stresscorr.Sample`.
 * :func:`run_ensemble` (:mod:`.ensemble`): independent samples, resumable, local or Dask.
 * :func:`measure_elastic_constants` (:mod:`.elastic`): C11, C22, C12, C66 from affine strains.
@@ -19,24 +23,30 @@ from .jamming import jam_with_lammps
 from .lammps_input import build_lammps_input, write_data_file
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 from .packings import amorphous_packing, build_packing
+from .systems import AREA_RULES, AreaRule, System, get_system, register_system
 
 __all__ = [
+    "AREA_RULES",
     "SYSTEMS",
+    "AreaRule",
     "ElasticResult",
     "EnsembleResult",
     "FailedSample",
     "Packing",
     "SimulationConfig",
     "SimulationError",
+    "System",
     "amorphous_packing",
     "apply_disorder",
     "build_lammps_input",
     "build_packing",
     "derive_seeds",
+    "get_system",
     "jam_with_lammps",
     "load_ensemble",
     "measure_elastic_constants",
     "parse_selection",
+    "register_system",
     "run_ensemble",
     "run_sample",
     "square_lattice",

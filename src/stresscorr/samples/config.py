@@ -27,30 +27,37 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
+from . import systems as _systems
+from .systems import AREA_RULES, AreaRule, System
+
 __all__ = ["SYSTEMS", "SimulationConfig"]
 
-#: The three kinds of sample and their system-dependent defaults.
-SYSTEMS: dict[str, dict[str, Any]] = {
-    "triangular": {
-        "n_x": 160, "n_y": 140, "spacing": 0.97, "young_modulus": 1e5,
-        "polydispersity": 0.01, "area_method": "lattice",
-    },
-    "square": {
-        "n_x": 100, "n_y": 100, "spacing": 0.98, "young_modulus": 1e6,
-        "polydispersity": 0.01, "area_method": "lattice",
-    },
-    "amorphous": {
-        "n_x": 0, "n_y": 0, "spacing": 0.0, "young_modulus": 1e5,
-        "polydispersity": 0.0, "area_method": "voronoi",
-    },
-}
+class _SystemDefaults(Mapping):
+    """Read-only view ``name -> {field: default}`` of the registered systems (live: a system
+    registered later shows up)."""
 
-_AREA_METHODS = ("lattice", "voronoi")
+    def __getitem__(self, name: str) -> dict[str, Any]:
+        return dict(_systems.SYSTEMS[name].defaults)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_systems.SYSTEMS)
+
+    def __len__(self) -> int:
+        return len(_systems.SYSTEMS)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+#: The kinds of sample and their system-dependent defaults, derived from the registry
+#: :data:`stresscorr.samples.systems.SYSTEMS` (name -> :class:`~stresscorr.samples.systems.System`).
+SYSTEMS: Mapping[str, dict[str, Any]] = _SystemDefaults()
 
 
 def _fmt(value: Any) -> str:
@@ -64,12 +71,15 @@ def _fmt(value: Any) -> str:
 class SimulationConfig:
     """All parameters of one simulated sample (frozen, validated on construction).
 
-    Parameters set to ``None`` take the system's default from :data:`SYSTEMS`; the resolved
-    value is stored, so ``to_dict()`` always shows what was run.
+    Parameters set to ``None`` take the system's default (``defaults`` of its
+    :class:`~stresscorr.samples.systems.System`); the resolved value is stored, so ``to_dict()``
+    always shows what was run. The system's rules (:meth:`System.check`) validate the rest.
 
     Parameters
     ----------
-    system : {"triangular", "square", "amorphous"}
+    system : str
+        A registered system (:data:`stresscorr.samples.systems.SYSTEMS`): ``"triangular"``,
+        ``"square"``, ``"amorphous"``.
     n_x, n_y : int
         Lattice sites per row and number of rows (crystals). A periodic triangular lattice needs
         an even ``n_y``. Paper: 160 x 140 = 22,400 (triangular), 100 x 100 (square).
@@ -124,7 +134,8 @@ class SimulationConfig:
     average_every : int
         Sampling interval of the time average (must divide ``average_steps``).
     area_method : {"lattice", "voronoi"}
-        Per-particle area: lattice cell area, or Voronoi cell area (LAMMPS VORONOI package).
+        Per-particle area rule (:data:`~stresscorr.samples.systems.AREA_RULES`): lattice cell
+        area, or Voronoi cell area (LAMMPS VORONOI package); the system says which it allows.
     contacts : bool
         Also record the contact list (pairs, branch vectors, forces).
     neighbor_skin : float
@@ -175,9 +186,9 @@ class SimulationConfig:
     n_mpi: int = 1
 
     def __post_init__(self) -> None:
-        if not isinstance(self.system, str) or self.system not in SYSTEMS:
-            raise ValueError(f"system must be one of {sorted(SYSTEMS)} (got {_fmt(self.system)})")
-        for key, default in SYSTEMS[self.system].items():
+        if not isinstance(self.system, str) or self.system not in _systems.SYSTEMS:
+            raise ValueError(f"system must be one of {sorted(_systems.SYSTEMS)} (got {_fmt(self.system)})")
+        for key, default in self.system_strategy.defaults.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, default)
         fields = {f.name: f for f in dataclasses.fields(self)}
@@ -211,7 +222,6 @@ class SimulationConfig:
             if not ok:
                 raise ValueError(f"{key} must be {rule} (got {_fmt(getattr(self, key))})")
 
-        lattice = self.system in ("triangular", "square")
         for key in ("diameter", "density", "young_modulus", "temperature", "timestep",
                     "size_ratio", "max_kinetic_energy", "thermo_every", "average_every",
                     "n_mpi", "n_steps"):
@@ -230,22 +240,12 @@ class SimulationConfig:
         need(self.average_steps <= self.n_steps, "average_steps", f"<= n_steps = {self.n_steps}")
         need(self.average_steps % self.average_every == 0, "average_steps",
              f"a multiple of average_every = {self.average_every}")
-        need(self.area_method in _AREA_METHODS, "area_method", f"one of {list(_AREA_METHODS)}")
+        need(self.area_method in AREA_RULES, "area_method", f"one of {list(AREA_RULES)}")
         need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
-        if lattice:
-            need(self.n_x >= 2, "n_x", ">= 2")
-            need(self.n_y >= 2, "n_y", ">= 2")
-            if self.system == "triangular":
-                need(self.n_y % 2 == 0, "n_y", "even for a periodic triangular lattice")
-            need(0.5 < self.spacing <= 1.5, "spacing", "in (0.5, 1.5] (units of the diameter)")
-            if self.area_method == "lattice" and self.vacancy_fraction > 0:
-                raise ValueError(
-                    "area_method 'lattice' cannot be used with vacancies "
-                    f"(vacancy_fraction = {self.vacancy_fraction!r}); use 'voronoi'"
-                )
-        else:
-            need(self.n_particles >= 4, "n_particles", ">= 4")
-            need(self.area_method == "voronoi", "area_method", "'voronoi' for an amorphous packing")
+        system = self.system_strategy
+        system.check(self, need)
+        need(self.area_method in system.area_methods, "area_method",
+             f"one of {list(system.area_methods)} for the {system.name} system")
 
     # ------------------------------------------------------------------ dict round trip
     @classmethod
@@ -283,7 +283,8 @@ class SimulationConfig:
         """A copy with some parameters changed (system defaults re-resolved if system changes)."""
         d = self.to_dict()
         if "system" in changes and changes["system"] != self.system:
-            for key in SYSTEMS[self.system]:
+            new = _systems.SYSTEMS.get(changes["system"]) if isinstance(changes["system"], str) else None
+            for key in {**self.system_strategy.defaults, **(new.defaults if new else {})}:
                 d[key] = None
         unknown = [k for k in changes if k not in d]
         if unknown:
@@ -292,6 +293,16 @@ class SimulationConfig:
         return type(self)(**d)
 
     @property
+    def system_strategy(self) -> System:
+        """The registered :class:`~stresscorr.samples.systems.System` of ``system``."""
+        return _systems.SYSTEMS[self.system]
+
+    @property
+    def area_rule(self) -> AreaRule:
+        """The :class:`~stresscorr.samples.systems.AreaRule` of ``area_method``."""
+        return AREA_RULES[self.area_method]
+
+    @property
     def is_lattice(self) -> bool:
-        """True for the triangular and square crystals."""
-        return self.system in ("triangular", "square")
+        """True for the crystals on fixed lattice sites (triangular, square)."""
+        return self.system_strategy.is_lattice

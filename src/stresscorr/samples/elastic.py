@@ -34,8 +34,9 @@ from typing import Sequence
 import numpy as np
 
 from .config import SimulationConfig
-from .driver import run_child, prepare_sample
+from .driver import prepare_sample
 from .lammps_input import lammps_number, relax_commands, setup_commands
+from .process import run_child
 from .runner import INPUT_FILE
 
 __all__ = ["ElasticResult", "elastic_input", "measure_elastic_constants", "preparation_input"]

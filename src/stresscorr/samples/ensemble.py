@@ -37,6 +37,7 @@ import numpy as np
 from ..io.npz import load_sample, save_sample, verify_sample
 from ..sample import Sample
 from .config import SimulationConfig
+from .driver import run_sample
 from .errors import SimulationError
 from .lammps_input import CONTACTS_FILE, FINAL_FILE
 
@@ -145,25 +146,28 @@ class EnsembleResult:
         return text
 
 
-def run_one(config_dict: dict, seed: int, index: int, out_dir: str, timeout: float | None = None,
+def run_one(config: SimulationConfig, seed: int, index: int, out_dir: str, timeout: float | None = None,
             keep_dumps: bool = False) -> dict:
     """Simulate and save sample ``index`` (the unit of work sent to an executor).
 
-    Takes and returns plain data so it pickles for Dask. Never raises for a failed sample
-    (a :class:`SimulationError`, or any other error, kind ``"error"``): returns
+    Its arguments pickle (the frozen config included) and it returns plain data, so it runs on
+    Dask workers as well as in threads. Never raises for a failed sample (a
+    :class:`SimulationError`, or any other error, kind ``"error"``): returns
     ``{"index", "seed", "ok": False, "kind", "message", "log_path"}`` instead.
-    """
-    from .driver import run_sample
 
-    config = SimulationConfig.from_dict(config_dict)
+    Raises
+    ------
+    TypeError
+        If ``config`` is not a :class:`SimulationConfig` (a programming error, not a failed sample).
+    """
+    if not isinstance(config, SimulationConfig):
+        raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
     path = sample_path(out_dir, index)
     workdir = path.with_suffix("")
     failed = path.with_name(path.stem + ".failed.json")
     try:
         sample = run_sample(config, seed, workdir, timeout=timeout)
-        meta = dict(sample.metadata, index=index)
-        sample = Sample(sample.positions, sample.stress, sample.box, areas=sample.areas,
-                        radii=sample.radii, contacts=sample.contacts, metadata=meta)
+        sample = sample.replace(metadata=dict(sample.metadata, index=index))
         save_sample(sample, path)
     except Exception as exc:  # a failed sample must not stop the ensemble
         if isinstance(exc, SimulationError):
@@ -296,7 +300,7 @@ def run_ensemble(
     if result.skipped:
         say(f"skipping {len(result.skipped)} finished sample(s): {_ranges(result.skipped)}")
 
-    args = [(config.to_dict(), seed_list[k], k, str(out_dir), timeout, keep_dumps) for k in todo]
+    args = [(config, seed_list[k], k, str(out_dir), timeout, keep_dumps) for k in todo]
     bar = _progress_bar(len(todo), progress)
     try:
         for record in _execute(args, executor, workers, scheduler_address, client):

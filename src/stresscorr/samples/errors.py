@@ -21,6 +21,8 @@ class SimulationError(RunError):
     kind : str
         One of ``"lost atoms"``, ``"unstable"``, ``"impossible box"``, ``"missing feature"``,
         ``"crashed"``, ``"bad output"``, ``"lammps error"``.
+    message : str
+        What went wrong, without the kind and the seed and log (``str(error)`` has them).
     """
 
     def __init__(
@@ -34,6 +36,7 @@ class SimulationError(RunError):
         self.seed = seed
         self.log_path = None if log_path is None else Path(log_path)
         self.kind = kind
+        self.message = message
         where = []
         if seed is not None:
             where.append(f"sample seed {seed}")
@@ -42,11 +45,12 @@ class SimulationError(RunError):
         super().__init__(f"{kind}: {message}" + (f" ({'; '.join(where)})" if where else ""))
 
     def __reduce__(self):  # keep the attributes through pickling (dask, multiprocessing)
-        return (_rebuild, (self.args[0], self.seed, self.log_path, self.kind))
+        return (_rebuild, (self.args[0], self.seed, self.log_path, self.kind, self.message))
 
 
-def _rebuild(full_message: str, seed, log_path, kind) -> SimulationError:
+def _rebuild(full_message: str, seed, log_path, kind, message=None) -> SimulationError:
     err = SimulationError.__new__(SimulationError)
     RuntimeError.__init__(err, full_message)
     err.seed, err.log_path, err.kind = seed, log_path, kind
+    err.message = full_message if message is None else message
     return err

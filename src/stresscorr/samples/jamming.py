@@ -17,16 +17,21 @@ process, like a sample.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import SimulationConfig
-from .driver import run_child
+from ..io.errors import DataFormatError
+from ..io.lammps_dump import read_dump_frame
 from .errors import SimulationError
-from .lammps_input import lammps_number as num
+from .lammps_text import lammps_number as num
 from .lattices import Packing
 from .packings import random_bidisperse
+from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
+
+if TYPE_CHECKING:
+    from .config import SimulationConfig
 
 __all__ = ["jam_with_lammps", "jamming_input"]
 
@@ -130,14 +135,16 @@ def jam_with_lammps(
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
     run_child(config.replace(n_mpi=1), seed, workdir, timeout)
     try:
-        with open(workdir / JAMMED_DUMP) as fh:
-            head = [next(fh) for _ in range(9)]
-            data = np.loadtxt(fh, ndmin=2)
-    except (OSError, StopIteration, ValueError) as exc:
+        frame = read_dump_frame(workdir / JAMMED_DUMP, "ATOMS")
+        t = frame.table
+        missing = [c for c in ("type", "x", "y") if not t.has(c)]
+        if missing:
+            raise DataFormatError(t.path, frame.line, f"no column(s) {missing} in {list(t.names)}")
+    except DataFormatError as exc:  # a missing file is a DataFileNotFoundError, also caught
         raise SimulationError(f"cannot read {workdir / JAMMED_DUMP}: {exc}", seed=seed,
                               log_path=workdir / LOG_FILE, kind="bad output") from exc
-    lo_hi = np.array([[float(v) for v in head[k].split()[:2]] for k in (5, 6)])
-    box = lo_hi[:, 1] - lo_hi[:, 0]
-    positions = np.mod(data[:, 2:4] - lo_hi[:, 0], box)
-    diameters = np.where(data[:, 1] == 1, small, large)
+    lo = frame.bounds[:, 0]
+    box = frame.bounds[:, 1] - lo
+    positions = np.mod(np.column_stack([t.column("x"), t.column("y")]) - lo, box)
+    diameters = np.where(t.column("type") == 1, small, large)
     return Packing(positions, diameters, (float(box[0]), float(box[1])), None)

@@ -17,9 +17,14 @@ The protocol (2D discs, periodic box, LAMMPS ``lj`` units):
    ``max_kinetic_energy`` per particle; ``thermo_modify lost error`` stops on lost atoms.
 5. Outputs, all with ``%.17g`` floats and sorted by atom id:
    ``final.dump`` (id type diameter x y vx vy, the stress/atom virial xx yy xy, the time
-   average of it when ``average_steps > 0``, the Voronoi area when asked) and
-   ``contacts.dump`` (atom ids, signed normal force magnitude, tangential force on the first
-   atom, x_i - x_j) when ``contacts`` is true.
+   average of it when ``average_steps > 0``, the columns of the area rule, e.g. the Voronoi
+   area) and ``contacts.dump`` (atom ids, signed normal force magnitude, tangential force on
+   the first atom, x_i - x_j: the granular layout of :mod:`stresscorr.io.lammps_dump`) when
+   ``contacts`` is true.
+
+What depends on the system comes from its :class:`~stresscorr.samples.systems.System`
+(``boundary``, extra commands, the particle bound of ``fix halt``) and from the config's area rule
+(:class:`~stresscorr.samples.systems.AreaRule`: its computes and dump columns).
 
 The pieces :func:`setup_commands` (system, contact model, integrator, guards; from a data file or
 a restart file) and :func:`relax_commands` are shared with :mod:`~stresscorr.samples.elastic`.
@@ -31,12 +36,13 @@ xx, yy, xy.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
+from ..io.lammps_dump import GRANULAR_CONTACT_COLUMNS
 from .config import SimulationConfig
+from .lammps_text import lammps_number
 from .lattices import Packing
 
 __all__ = [
@@ -60,20 +66,8 @@ CONTACTS_FILE = "contacts.dump"
 #: Columns of ``final.dump`` that are always there, in order.
 ATOM_COLUMNS = ("id", "type", "diameter", "x", "y", "vx", "vy", "sxx", "syy", "sxy")
 #: Columns of ``contacts.dump``: ids, signed normal force (> 0 repulsive), tangential force on
-#: atom 1, and ``x_1 - x_2`` (minimum image).
-CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
-
-
-def lammps_number(value: float | int) -> str:
-    """A number as LAMMPS reads it: plain Python text, full precision, never ``np.float64(...)``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"expected a number, got a boolean ({value!r})")
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"cannot write a non-finite number ({value!r}) into a LAMMPS input")
-    return repr(value)
+#: atom 1, and ``x_1 - x_2`` (minimum image): the granular layout of :mod:`stresscorr.io.lammps_dump`.
+CONTACT_COLUMNS = GRANULAR_CONTACT_COLUMNS
 
 
 def lammps_seed(seed: int) -> int:
@@ -154,9 +148,9 @@ def build_lammps_input(
             f"{lammps_number(c.n_steps)} c_stress[1] c_stress[2] c_stress[4]"
         )
         columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
-    if c.area_method == "voronoi":
-        cmds += ["variable rad atom radius", "compute vor all voronoi/atom radius v_rad"]
-        columns += " c_vor[1]"
+    area = c.area_rule
+    cmds += list(area.commands)
+    columns += "".join(f" {name}" for name in area.dump_columns)
     if c.contacts:
         cmds += [
             "compute cpair all property/local patom1 patom2",
@@ -194,7 +188,7 @@ def setup_commands(
         cmds = [
             "units lj",
             "dimension 2",
-            "boundary p p p",
+            f"boundary {c.system_strategy.boundary}",
             "atom_style sphere",
             "comm_modify vel yes",
             "newton off",
@@ -216,6 +210,7 @@ def setup_commands(
         ),
         "fix integ all nve/sphere disc",
         "fix e2d all enforce2d",
+        *c.system_strategy.commands(c),
         f"timestep {lammps_number(c.timestep)}",
         "compute stress all stress/atom NULL virial",
         "variable ekin equal ke",
@@ -224,7 +219,7 @@ def setup_commands(
         f"thermo {lammps_number(c.thermo_every)}",
     ]
     halt = f"fix halt all halt {lammps_number(min(c.thermo_every, 100))} v_ekin > "
-    ke_limit = c.max_kinetic_energy * _particles_upper_bound(c)
+    ke_limit = c.max_kinetic_energy * c.system_strategy.max_particles(c)
     cmds.append(halt + f"{lammps_number(ke_limit)} error hard message yes")
     return cmds
 
@@ -239,7 +234,3 @@ def relax_commands(config: SimulationConfig) -> list[str]:
         "unfix relax",
     ]
 
-
-def _particles_upper_bound(c: SimulationConfig) -> int:
-    """Number of particles, or of lattice sites (an upper bound with vacancies)."""
-    return c.n_x * c.n_y if c.is_lattice else c.n_particles

@@ -17,6 +17,7 @@ Conventions owned here
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,4 +134,4 @@ def apply_disorder(
     diameters = packing.diameters * (1.0 + polydispersity * xi)
     keep = np.ones(n, dtype=bool)
     keep[order[: int(round(vacancy_fraction * n))]] = False
-    return Packing(packing.positions[keep].copy(), diameters[keep], packing.box, packing.cell_area)
+    return dataclasses.replace(packing, positions=packing.positions[keep].copy(), diameters=diameters[keep])

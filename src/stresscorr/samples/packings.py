@@ -1,4 +1,4 @@
-"""Initial packings: the dispatch from a config to a :class:`Packing`, and amorphous packings.
+"""Amorphous packings (numpy reference protocol), and :func:`build_packing` for any config.
 
 Amorphous protocol (frictionless, numpy, before LAMMPS):
 
@@ -20,32 +20,26 @@ The pressure here is the harmonic virial pressure ``P = sum_contacts f r / (2 A)
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .config import SimulationConfig
-from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
+from .lattices import Packing
+
+if TYPE_CHECKING:
+    from .config import SimulationConfig
 
 __all__ = ["amorphous_packing", "build_packing", "fire_minimize", "harmonic_forces", "random_bidisperse"]
 
 
 def build_packing(config: SimulationConfig, rng: np.random.Generator) -> Packing:
-    """The initial packing of a sample described by ``config``, drawn from ``rng``."""
-    if config.system == "amorphous":
-        return amorphous_packing(
-            config.n_particles,
-            rng,
-            diameter=config.diameter,
-            size_ratio=config.size_ratio,
-            small_fraction=config.small_fraction,
-            jamming_pressure=config.jamming_pressure,
-            extra_compression=config.extra_compression,
-        )
-    make = triangular_lattice if config.system == "triangular" else square_lattice
-    perfect = make(config.n_x, config.n_y, config.spacing * config.diameter, config.diameter)
-    return apply_disorder(
-        perfect, rng, polydispersity=config.polydispersity, vacancy_fraction=config.vacancy_fraction
-    )
+    """The initial packing of a sample described by ``config``, drawn from ``rng``.
+
+    The system of the config builds it (:meth:`stresscorr.samples.systems.System.build_packing`):
+    a disordered lattice, or the numpy amorphous protocol of this module.
+    """
+    return config.system_strategy.build_packing(config, rng)
 
 
 def _pairs(positions: np.ndarray, cutoff: float, box: np.ndarray) -> np.ndarray:

@@ -1,0 +1,310 @@
+"""The simulated systems as strategies: one class per kind of sample, registered by name.
+
+A :class:`System` holds everything about a sample that depends on *what* is simulated; the rest of
+the package (:class:`~stresscorr.samples.config.SimulationConfig`, the packing, the LAMMPS input,
+the driver) asks the system of its config and never tests the system's name:
+
+==========================  ======================================================================
+``defaults``                values of the config fields left at ``None`` (lattice size, spacing,
+                            Young's modulus, polydispersity, area rule)
+:meth:`System.check`        the system's own validity rules for a config
+:meth:`System.build_packing`  the initial packing drawn from the sample's generator (numpy only)
+:meth:`System.prepare_packing`  what a sample starts from (may run a LAMMPS preparation first)
+:meth:`System.max_particles`  an upper bound of the particle count (the ``fix halt`` limit)
+``boundary``, ``periodic``  LAMMPS' ``boundary`` and the sample's ``periodic`` flag
+:meth:`System.commands`     LAMMPS commands of the system after the contact model (walls...)
+``area_methods``            the per-particle area rules (:data:`AREA_RULES`) it allows
+==========================  ======================================================================
+
+The per-particle area that turns LAMMPS' stress x area into a stress is an :class:`AreaRule`:
+``"lattice"`` (the cell area of the perfect lattice, exact on a lattice without vacancies) or
+``"voronoi"`` (the radical Voronoi cell of ``compute voronoi/atom``, an area in 2D), each with the
+LAMMPS commands and the ``final.dump`` columns it needs.
+
+:data:`SYSTEMS` (name -> system) is the one registry: the config's choices, defaults and error
+messages come from it. A new system is one subclass decorated with :func:`register_system`, plus a
+preset in ``stresscorr/presets/``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+
+import numpy as np
+
+from .jamming import jam_with_lammps
+from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
+from .packings import amorphous_packing
+
+if TYPE_CHECKING:
+    from .config import SimulationConfig
+
+__all__ = [
+    "AREA_RULES",
+    "SYSTEMS",
+    "AmorphousSystem",
+    "AreaRule",
+    "LatticeArea",
+    "LatticeSystem",
+    "SquareSystem",
+    "System",
+    "TriangularSystem",
+    "VoronoiArea",
+    "get_system",
+    "register_system",
+]
+
+#: ``need(ok, key, rule)``: raise ``ValueError("<key> must be <rule> (got <value>)")`` unless ok.
+Need = Callable[[bool, str, str], None]
+
+
+# ---------------------------------------------------------------------------------- area rules
+class AreaRule:
+    """How the per-particle area ``a_p`` of ``sigma_p = S_p / a_p`` is obtained."""
+
+    #: The ``area_method`` value that selects the rule.
+    name: ClassVar[str]
+    #: LAMMPS commands the rule needs before the last ``run`` (computes used by the dump).
+    commands: ClassVar[tuple[str, ...]] = ()
+    #: Columns the rule adds to ``final.dump``.
+    dump_columns: ClassVar[tuple[str, ...]] = ()
+
+    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
+        """The areas, shape ``(n_particles,)``, from the rule's dump ``columns`` (name -> values)
+        or from the lattice ``cell_area`` of the packing (``None`` off a lattice)."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class LatticeArea(AreaRule):
+    """The cell area of the perfect lattice (``Packing.cell_area``), the same for every disc."""
+
+    name = "lattice"
+
+    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
+        if cell_area is None:
+            raise ValueError("area_method 'lattice' needs a packing with a lattice cell area")
+        return np.full(n_particles, float(cell_area))
+
+
+class VoronoiArea(AreaRule):
+    """The radical (radius-weighted) Voronoi cell of each disc, from ``compute voronoi/atom``."""
+
+    name = "voronoi"
+    commands = ("variable rad atom radius", "compute vor all voronoi/atom radius v_rad")
+    dump_columns = ("c_vor[1]",)
+
+    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
+        return columns["c_vor[1]"]
+
+
+#: The area rules by ``area_method`` name.
+AREA_RULES: Mapping[str, AreaRule] = MappingProxyType({r.name: r for r in (LatticeArea(), VoronoiArea())})
+
+
+# ---------------------------------------------------------------------------------- systems
+class System:
+    """A kind of simulated sample (see the module docstring for what it decides).
+
+    Subclasses set the class attributes and override the methods that differ; instances hold no
+    state (the registry keeps one of each).
+    """
+
+    #: The ``system`` value of a config.
+    name: ClassVar[str]
+    #: One line for listings and error messages.
+    description: ClassVar[str] = ""
+    #: Values of the config fields whose declared default is ``None``.
+    defaults: ClassVar[Mapping[str, Any]] = {}
+    #: The area rules (:data:`AREA_RULES` names) this system allows.
+    area_methods: ClassVar[tuple[str, ...]] = tuple(AREA_RULES)
+    #: LAMMPS ``boundary`` of the sample (x y z).
+    boundary: ClassVar[str] = "p p p"
+    #: Whether the sample's box is periodic (every axis of ``boundary`` in the plane is ``p``).
+    periodic: ClassVar[bool] = True
+    #: True for crystals on fixed lattice sites (``n_x``, ``n_y``, ``spacing`` apply).
+    is_lattice: ClassVar[bool] = False
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        """Raise ``ValueError`` (through ``need``) for values this system cannot run."""
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        """The number of particles, or an upper bound of it."""
+        raise NotImplementedError
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        """The initial packing of a sample, drawn from ``rng`` (numpy only, no LAMMPS)."""
+        raise NotImplementedError
+
+    def prepare_packing(
+        self, config: SimulationConfig, rng: np.random.Generator, workdir: Path, *, seed: int | None = None
+    ) -> Packing:
+        """The packing a sample starts from; ``workdir`` is the sample's folder. Default:
+        :meth:`build_packing`."""
+        return self.build_packing(config, rng)
+
+    def commands(self, config: SimulationConfig) -> list[str]:
+        """System-specific LAMMPS commands after the contact model and the integrator."""
+        return []
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class LatticeSystem(System):
+    """Discs on the fixed sites of a periodic crystal, with quenched disorder
+    (:func:`~stresscorr.samples.lattices.apply_disorder`: polydispersity, vacancies)."""
+
+    is_lattice = True
+
+    def perfect_lattice(self, n_x: int, n_y: int, spacing: float, diameter: float) -> Packing:
+        """The perfect lattice of ``n_x * n_y`` sites (nearest-neighbour distance ``spacing``)."""
+        raise NotImplementedError
+
+    def check_shape(self, config: SimulationConfig, need: Need) -> None:
+        """Extra conditions on ``n_x``, ``n_y`` of this lattice."""
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        need(config.n_x >= 2, "n_x", ">= 2")
+        need(config.n_y >= 2, "n_y", ">= 2")
+        self.check_shape(config, need)
+        need(0.5 < config.spacing <= 1.5, "spacing", "in (0.5, 1.5] (units of the diameter)")
+        if config.area_method == "lattice" and config.vacancy_fraction > 0:
+            raise ValueError(
+                "area_method 'lattice' cannot be used with vacancies "
+                f"(vacancy_fraction = {config.vacancy_fraction!r}); use 'voronoi'"
+            )
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        return config.n_x * config.n_y  # the sites: an upper bound with vacancies
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        perfect = self.perfect_lattice(config.n_x, config.n_y, config.spacing * config.diameter, config.diameter)
+        return apply_disorder(
+            perfect, rng, polydispersity=config.polydispersity, vacancy_fraction=config.vacancy_fraction
+        )
+
+
+_SystemT = TypeVar("_SystemT", bound=type[System])
+
+#: The registry: system name -> system. Fill it with :func:`register_system`.
+SYSTEMS: dict[str, System] = {}
+
+
+def register_system(cls: _SystemT) -> _SystemT:
+    """Class decorator: register one instance of ``cls`` under ``cls.name`` in :data:`SYSTEMS`.
+
+    Raises
+    ------
+    TypeError
+        If ``cls`` is not a :class:`System` subclass.
+    ValueError
+        If the name is taken, or the area rules are unknown or the default one not allowed.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, System)):
+        raise TypeError(f"a system must be a subclass of System (got {cls!r})")
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{cls.__name__}.name must be a non-empty string (got {name!r})")
+    if name in SYSTEMS:
+        raise ValueError(f"system {name!r} is already registered ({type(SYSTEMS[name]).__name__})")
+    unknown = [m for m in cls.area_methods if m not in AREA_RULES]
+    if unknown or not cls.area_methods:
+        raise ValueError(f"{cls.__name__}.area_methods must be some of {list(AREA_RULES)} (got {list(cls.area_methods)})")
+    default_area = cls.defaults.get("area_method", cls.area_methods[0])
+    if default_area not in cls.area_methods:
+        raise ValueError(f"{cls.__name__}: default area_method {default_area!r} is not in {list(cls.area_methods)}")
+    SYSTEMS[name] = cls()
+    return cls
+
+
+def get_system(name: str) -> System:
+    """The registered system called ``name``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, listing the registered ones.
+    """
+    try:
+        return SYSTEMS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"system must be one of {sorted(SYSTEMS)} (got {name!r})") from None
+
+
+@register_system
+class TriangularSystem(LatticeSystem):
+    """Periodic triangular crystal (6 neighbours), compressed: spacing 0.97 d, E = 1e5."""
+
+    name = "triangular"
+    description = "periodic triangular lattice with quenched size disorder"
+    defaults = MappingProxyType({
+        "n_x": 160, "n_y": 140, "spacing": 0.97, "young_modulus": 1e5,
+        "polydispersity": 0.01, "area_method": "lattice",
+    })
+
+    def perfect_lattice(self, n_x: int, n_y: int, spacing: float, diameter: float) -> Packing:
+        return triangular_lattice(n_x, n_y, spacing, diameter)
+
+    def check_shape(self, config: SimulationConfig, need: Need) -> None:
+        need(config.n_y % 2 == 0, "n_y", "even for a periodic triangular lattice")
+
+
+@register_system
+class SquareSystem(LatticeSystem):
+    """Periodic square crystal (4 neighbours; stands by friction and rolling resistance):
+    spacing 0.98 d, E = 1e6."""
+
+    name = "square"
+    description = "periodic square lattice with quenched size disorder"
+    defaults = MappingProxyType({
+        "n_x": 100, "n_y": 100, "spacing": 0.98, "young_modulus": 1e6,
+        "polydispersity": 0.01, "area_method": "lattice",
+    })
+
+    def perfect_lattice(self, n_x: int, n_y: int, spacing: float, diameter: float) -> Packing:
+        return square_lattice(n_x, n_y, spacing, diameter)
+
+
+@register_system
+class AmorphousSystem(System):
+    """Jammed bidisperse packing (:mod:`~stresscorr.samples.packings`), prepared frictionless by
+    LAMMPS' FIRE (:mod:`~stresscorr.samples.jamming`, ``jamming_engine="lammps"``) or by numpy."""
+
+    name = "amorphous"
+    description = "jammed bidisperse amorphous packing (Voronoi areas)"
+    defaults = MappingProxyType({
+        "n_x": 0, "n_y": 0, "spacing": 0.0, "young_modulus": 1e5,
+        "polydispersity": 0.0, "area_method": "voronoi",
+    })
+    area_methods = ("voronoi",)
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        need(config.n_particles >= 4, "n_particles", ">= 4")
+        need(config.area_method == "voronoi", "area_method", "'voronoi' for an amorphous packing")
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        return config.n_particles
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        return amorphous_packing(
+            config.n_particles,
+            rng,
+            diameter=config.diameter,
+            size_ratio=config.size_ratio,
+            small_fraction=config.small_fraction,
+            jamming_pressure=config.jamming_pressure,
+            extra_compression=config.extra_compression,
+        )
+
+    def prepare_packing(
+        self, config: SimulationConfig, rng: np.random.Generator, workdir: Path, *, seed: int | None = None
+    ) -> Packing:
+        if config.jamming_engine == "lammps":
+            return jam_with_lammps(config, rng, Path(workdir) / "jamming", seed=seed)
+        return self.build_packing(config, rng)
