@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from stresscorr.io.errors import DataFormatError
-from stresscorr.io.lammps_dump import LammpsDumpReader, read_lammps_dump
+from stresscorr.io.lammps_dump import LammpsDumpReader, granular_contacts, read_dump_frame, read_lammps_dump
 from stresscorr.stress import contact_virial, stress_from_contacts
 
 
@@ -109,6 +109,48 @@ def test_local_errors(tmp_path):
         LammpsDumpReader(atoms, local(tmp_path, ["1 2 1.0 0.0"]), contact_columns=("a", "b", "c", "d"))
     with pytest.raises(DataFormatError, match=r"no area column 'c_v\[1\]'"):
         LammpsDumpReader(atoms, local(tmp_path, ["1 2 1.0 0.0"]), area="c_v[1]")
+
+
+GRANULAR = "c_cpair[1] c_cpair[2] c_cforce[1] c_cforce[2] c_cforce[3] c_cforce[4] c_cforce[5]"
+
+
+def test_granular_contact_layout_by_construction(tmp_path):
+    """id1 id2 fn ftx fty dx dy: force on 1 = fn n + ft, n = d/|d|, LAMMPS' contact point."""
+    # discs 1 (R 0.5, x 1.0) and 2 (R 0.6, x 2.0): |d| = 1, overlap 0.1; disc 3 only a neighbour
+    rows = ["1 2 2.0 0.0 0.3 -1.0 0.0", "1 3 0 0 0 -2.0 0.0", "2 1 2.0 0.0 -0.3 1.0 0.0"]
+    entries = read_dump_frame(local(tmp_path, rows, columns=GRANULAR), "ENTRIES")
+    c = granular_contacts(entries, np.array([1, 2, 3]), np.array([0.5, 0.6, 0.5]))
+    assert len(c) == 1 and (c.i[0], c.j[0]) == (0, 1)  # the copy from another rank dropped
+    np.testing.assert_allclose(c.force, [[-2.0, 0.3]])  # repulsive: pushes disc 1 towards -x
+    np.testing.assert_allclose(c.branch_i, [[0.45, 0.0]])  # x1 - n (R1 - delta/2) = 1.45
+    np.testing.assert_allclose(c.branch_j, [[-0.55, 0.0]])  # the same point seen from disc 2
+    np.testing.assert_allclose(c.branch_i - c.branch_j, [[1.0, 0.0]])  # = x_j - x_i
+
+
+@pytest.mark.parametrize(
+    "rows, columns, message",
+    [
+        (["1 2 2.0 0.0 0.3 -1.0 0.0", "2 1 2.0 0.0 0.3 1.0 0.0"], GRANULAR,
+         r"dump.local:11: the contact between particle 1 and particle 2 is listed twice with different values"),
+        (["1 9 2.0 0.0 0.3 -1.0 0.0"], GRANULAR, r"dump.local:10: contact refers to atom id 9, which is not in the atom dump"),
+        (["1 2 2.0 0.0 0.3 0.0 0.0"], GRANULAR, r"dump.local:10: the two centres of this contact coincide"),
+        (["1 2 2.0 0.0"], "c_pa[1] c_pa[2] c_pf[1] c_pf[2]", r"dump.local:1: expected the 7 columns id1 id2 fn ftx fty dx dy"),
+    ],
+)
+def test_granular_contact_errors(tmp_path, rows, columns, message):
+    entries = read_dump_frame(local(tmp_path, rows, columns=columns), "ENTRIES")
+    with pytest.raises(DataFormatError, match=message):
+        granular_contacts(entries, np.array([1, 2, 3]), np.full(3, 0.5))
+
+
+def test_read_dump_frame_wants_one_frame(tmp_path):
+    fr = read_dump_frame(dump(tmp_path, frame(7, ATOMS)))
+    assert fr.timestep == 7 and fr.table.names[:2] == ("id", "type") and fr.flags == ("pp", "pp")
+    np.testing.assert_array_equal(fr.bounds, [[0, 4], [0, 2]])
+    with pytest.raises(DataFormatError, match=r"dump.atoms:12: expected one frame, found a second \(timestep 5\)"):
+        read_dump_frame(dump(tmp_path, frame(0, ATOMS) + frame(5, ATOMS)))
+    with pytest.raises(ValueError, match=r"item must be 'ATOMS' or 'ENTRIES' \(got 'BONDS'\)"):
+        read_dump_frame(dump(tmp_path, frame(0, ATOMS)), "BONDS")
 
 
 def _lammps():
