@@ -15,6 +15,13 @@ Conventions owned here
     * The bond-orientational order is ``psi_k(p) = (1/n_p) sum_q exp(i k theta_pq)``
       over the ``n_p`` neighbours ``q`` of ``p``, ``theta_pq`` the angle of
       ``x_q - x_p`` to the x axis; ``|psi_6| = 1`` in a perfect triangular lattice.
+
+Dimension
+    Everything here but :func:`subset` is plane geometry and 2D only: the domains
+    (rectangle, disc, annulus, polygon), the circle and annulus fits, ``psi_k`` (an angle
+    in the plane) and the Voronoi areas (a square grid). A 3D experiment would need its
+    own containers; :attr:`Domain.cell` is the :class:`~stresscorr.box.Box` a domain
+    gives a sample either way.
 """
 
 from __future__ import annotations
@@ -28,7 +35,9 @@ from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 from scipy.spatial import Delaunay, cKDTree
 
-from .sample import Contacts, Sample
+from .box import Box
+from .sample import Sample
+from .validation import check_integer, check_type, require, to_float
 
 __all__ = [
     "Annulus",
@@ -61,19 +70,17 @@ def _points(points: ArrayLike) -> np.ndarray:
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_, str, bytes)) or np.ndim(value) != 0:
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number, got {value!r}") from None
+    return to_float(name, value, must="be a number", accept="real")
 
 
 def _positive(name: str, value: Any) -> float:
     v = _number(name, value)
-    if not (v > 0 and np.isfinite(v)):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    require(v > 0 and np.isfinite(v), name, value, must="be finite and > 0")
     return v
+
+
+def _check_domain(domain: Any) -> "Domain":
+    return check_type("domain", domain, Domain, must="be a stresscorr.domains.Domain")
 
 
 def _centre(value: Any) -> tuple[float, float]:
@@ -91,7 +98,7 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 
 
 class Domain(ABC):
-    """A bounded region of the plane (abstract base)."""
+    """A bounded region of the plane (abstract base; 2D only)."""
 
     @abstractmethod
     def contains(self, points: ArrayLike) -> np.ndarray:
@@ -134,6 +141,11 @@ class Domain(ABC):
         """Size of :attr:`bounds` (the ``Sample.box``)."""
         b = self.bounds
         return (b[2] - b[0], b[3] - b[1])
+
+    @property
+    def cell(self) -> Box:
+        """:attr:`bounds` as the (non-periodic) :class:`~stresscorr.box.Box` of a sample in this domain."""
+        return Box(self.box, origin=self.origin, periodic=False)
 
 
 @dataclass(frozen=True)
@@ -393,8 +405,7 @@ def boundary_taper(points: ArrayLike, domain: Domain, width: float) -> np.ndarra
     transform, hence the leakage, is set by the domain shape: a taper width of a few
     grid wavelengths ``2 pi / |q|`` suppresses the edge sidelobes at that ``|q|``.
     """
-    if not isinstance(domain, Domain):
-        raise TypeError(f"domain must be a stresscorr.domains.Domain, got {type(domain).__name__}")
+    _check_domain(domain)
     w = _positive("width", width)
     d = domain.distance_to_boundary(_points(points))
     return np.where(d <= 0, 0.0, np.where(d >= w, 1.0, np.sin(0.5 * np.pi * np.clip(d, 0, w) / w) ** 2))
@@ -411,8 +422,7 @@ def voronoi_areas(positions: ArrayLike, domain: Domain, *, resolution: float | N
     grid point (a tiny cell, or a centre outside the domain) is given one grid cell, so
     every area is > 0.
     """
-    if not isinstance(domain, Domain):
-        raise TypeError(f"domain must be a stresscorr.domains.Domain, got {type(domain).__name__}")
+    _check_domain(domain)
     p = _points(positions)
     if len(p) == 0:
         raise ValueError("voronoi_areas needs at least one particle")
@@ -593,11 +603,9 @@ def interior_mask(
     Keeps particle ``p`` if its centre is inside, its distance to the boundary minus its
     radius (if ``radii`` given) is at least ``margin``, and its edge flag (if given) is 0.
     """
-    if not isinstance(domain, Domain):
-        raise TypeError(f"domain must be a stresscorr.domains.Domain, got {type(domain).__name__}")
+    _check_domain(domain)
     p = _points(positions)
-    if not (np.isfinite(margin) and margin >= 0):
-        raise ValueError(f"margin must be finite and >= 0, got {margin!r}")
+    require(np.isfinite(margin) and margin >= 0, "margin", margin, must="be finite and >= 0")
     gap = domain.distance_to_boundary(p)
     if radii is not None:
         r = np.asarray(radii, dtype=float)
@@ -613,8 +621,20 @@ def interior_mask(
     return keep
 
 
-def _neighbour_pairs(p: np.ndarray, cutoff: float | None, box: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+def _periodic_cell(box: Any) -> Box | None:
+    """``box`` (lengths or a periodic :class:`~stresscorr.box.Box`) as a periodic Box, or None."""
+    if box is None:
+        return None
+    if isinstance(box, Box):
+        if not box.periodic:
+            raise ValueError(f"box must be a periodic box (for minimum images), got {box!r}; leave it out for a bounded sample")
+        return box
+    return Box(box, periodic=True)
+
+
+def _neighbour_pairs(p: np.ndarray, cutoff: float | None, box: Any) -> tuple[np.ndarray, np.ndarray]:
     """Neighbour pairs (both directions) and their separation vectors ``x_q - x_p``."""
+    cell = _periodic_cell(box)
     if cutoff is None:
         if box is not None:
             raise ValueError("Delaunay neighbours are for bounded domains; give a cutoff for a periodic box")
@@ -631,10 +651,9 @@ def _neighbour_pairs(p: np.ndarray, cutoff: float | None, box: tuple[float, floa
             edges = cKDTree(p).query_pairs(cutoff, output_type="ndarray")
             d = p[edges[:, 1]] - p[edges[:, 0]]
         else:
-            b = np.asarray(box, dtype=float)
+            b = np.asarray(cell.lengths)
             edges = cKDTree(np.mod(p, b), boxsize=b).query_pairs(cutoff, output_type="ndarray")
-            d = p[edges[:, 1]] - p[edges[:, 0]]
-            d -= b * np.round(d / b)
+            d = cell.minimum_image(p[edges[:, 1]] - p[edges[:, 0]])
     both = np.concatenate([edges, edges[:, ::-1]])
     return both, np.concatenate([d, -d])
 
@@ -644,9 +663,9 @@ def bond_orientational_order(
     *,
     k: int = 6,
     cutoff: float | None = None,
-    box: tuple[float, float] | None = None,
+    box: tuple[float, float] | Box | None = None,
 ) -> np.ndarray:
-    """Local bond-orientational order ``psi_k`` of every particle, complex, shape (N,).
+    """Local bond-orientational order ``psi_k`` of every particle, complex, shape (N,) (2D only).
 
     Parameters
     ----------
@@ -657,16 +676,15 @@ def bond_orientational_order(
         Neighbours closer than ``cutoff`` (scipy ``cKDTree``). Default: the Delaunay
         triangulation (parameter free; hull particles then get spurious neighbours, so
         exclude the boundary).
-    box : (float, float), optional
-        Periodic box (minimum image); needs ``cutoff``.
+    box : (float, float) or Box, optional
+        Periodic box (minimum image; the origin does not matter); needs ``cutoff``.
 
     Returns
     -------
     ndarray of complex
         ``psi_k``; 0 for a particle without neighbours.
     """
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise ValueError(f"k must be a positive integer, got {k!r}")
+    check_integer("k", k, minimum=1, must="be a positive integer")
     p = _points(positions)
     pairs, d = _neighbour_pairs(p, cutoff, box)
     phase = np.exp(1j * k * np.arctan2(d[:, 1], d[:, 0]))
@@ -683,7 +701,7 @@ def crystalline_mask(
     threshold: float = 0.7,
     k: int = 6,
     cutoff: float | None = None,
-    box: tuple[float, float] | None = None,
+    box: tuple[float, float] | Box | None = None,
 ) -> np.ndarray:
     """Particles in well-crystallised regions: ``|psi_k| >= threshold``.
 
@@ -692,8 +710,7 @@ def crystalline_mask(
     and about ``1/sqrt(n_neighbours) ~ 0.4`` in a random gas (Delaunay neighbours), so
     the default 0.7 separates the two; state the value used with any result.
     """
-    if not (0 <= threshold <= 1):
-        raise ValueError(f"threshold must be in [0, 1], got {threshold!r}")
+    require(0 <= threshold <= 1, "threshold", threshold, must="be in [0, 1]")
     return np.abs(bond_orientational_order(positions, k=k, cutoff=cutoff, box=box)) >= threshold
 
 
@@ -701,42 +718,16 @@ def crystalline_mask(
 
 
 def subset(sample: Sample, keep: ArrayLike, *, reason: str = "") -> Sample:
-    """A new sample with the particles where ``keep`` is true.
+    """A new sample with the particles where ``keep`` is true: :meth:`Sample.select` as a function.
 
-    Unlike :meth:`Sample.select`, contacts are kept (re-indexed) when both of their
-    particles are kept (wall contacts when their particle is), and per-particle lists in
-    the metadata (any list of length N, e.g. ``ids``, ``edge_flags``) are filtered too;
-    ``metadata["selections"]`` records ``reason`` and the counts. Stresses are not
-    recomputed: a kept particle keeps the stress of all its contacts.
+    Contacts are kept (re-indexed) when both of their particles are kept (wall contacts
+    when their particle is), and per-particle lists in the metadata (any list of length
+    N, e.g. ``ids``, ``edge_flags``) are filtered too; ``metadata["selections"]``
+    records ``reason`` and the counts. Stresses are not recomputed: a kept particle
+    keeps the stress of all its contacts.
     """
-    if not isinstance(sample, Sample):
-        raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
-    keep = np.asarray(keep)
-    if keep.dtype != bool or keep.shape != (sample.n_particles,):
-        raise ValueError(f"keep must be a boolean array of shape ({sample.n_particles},), got {keep.dtype} {keep.shape}")
-    if not keep.any():
-        raise ValueError(f"the selection ({reason or 'keep'}) removes every particle")
-    n = sample.n_particles
-    contacts = None
-    if sample.contacts is not None:
-        c = sample.contacts
-        new_index = np.cumsum(keep) - 1
-        ok = keep[c.i] & ((c.j < 0) | keep[np.maximum(c.j, 0)])
-        j = np.where(c.j[ok] < 0, -1, new_index[np.maximum(c.j[ok], 0)])
-        contacts = Contacts(new_index[c.i[ok]], j, c.force[ok], c.branch_i[ok], c.branch_j[ok])
-    metadata = {}
-    for key, value in sample.metadata.items():
-        if isinstance(value, (list, np.ndarray)) and len(value) == n and key != "files":
-            value = [v for v, k in zip(value, keep) if k] if isinstance(value, list) else np.asarray(value)[keep]
-        metadata[key] = value
-    metadata["selections"] = list(sample.metadata.get("selections", [])) + [
-        {"reason": reason, "kept": int(keep.sum()), "of": n}
-    ]
-    return Sample(
-        sample.positions[keep], sample.stress[keep], sample.box, areas=sample.areas[keep],
-        radii=None if sample.radii is None else sample.radii[keep], contacts=contacts,
-        periodic=sample.periodic, origin=sample.origin, metadata=metadata,
-    )
+    check_type("sample", sample, Sample, must="be a stresscorr.Sample")
+    return sample.select(keep, reason=reason)
 
 
 def select_interior(
@@ -771,8 +762,8 @@ def select_crystalline(
     cutoff: float | None = None,
 ) -> Sample:
     """The particles of well-crystallised regions (:func:`crystalline_mask`)."""
-    box = sample.box if (sample.periodic and cutoff is not None) else None
+    box = sample.cell if (sample.periodic and cutoff is not None) else None
     if sample.periodic and cutoff is None:
         raise ValueError("a periodic sample needs a neighbour cutoff for psi_k (Delaunay is for bounded samples)")
-    keep = crystalline_mask(sample.positions - np.asarray(sample.origin), threshold=threshold, k=k, cutoff=cutoff, box=box)
+    keep = crystalline_mask(sample.cell.relative(sample.positions), threshold=threshold, k=k, cutoff=cutoff, box=box)
     return subset(sample, keep, reason=f"|psi_{k}| >= {threshold:g}")

@@ -3,13 +3,19 @@
 Conventions owned here
     * Stress is **tension positive** (the mechanics sign; LAMMPS' ``stress/atom`` sign),
       in stress units of a 2D solid (force per length), *not* stress x area.
-    * Components are ordered ``(xx, yy, xy)``.
-    * A box is ``(Lx, Ly)`` with its lower-left corner at ``origin`` (default (0, 0));
-      positions lie in ``[origin, origin + box)``. ``periodic=True`` (default) means a
-      periodic box; ``periodic=False`` a bounded domain (an experiment), for which the
-      box is the bounding rectangle used to define the Fourier grid.
+    * Components are ordered ``(xx, yy, xy)`` (:mod:`stresscorr.theory.notation`, which
+      keys the order on the dimension).
+    * The geometry is a :class:`~stresscorr.box.Box`: lengths ``(Lx, Ly)``, lower-left
+      corner ``origin`` (default (0, 0)), ``periodic``; positions lie in
+      ``[origin, origin + box)``. ``periodic=True`` (default) means a periodic box;
+      ``periodic=False`` a bounded domain (an experiment), for which the box is the
+      bounding rectangle used to define the Fourier grid.
     * ``areas`` are per-particle areas with ``sum(areas) ~ box area`` in a dense
       periodic packing (Voronoi cells); the default is ``box area / N``.
+    * The dimension of a sample is the dimension of its box; the shapes of positions
+      ``(N, d)``, stresses ``(N, n)`` (``n`` components of the notation) and contact
+      vectors ``(M, d)`` follow from it. :data:`DIMENSIONS` lists those the package
+      analyses (2D only, for now).
 """
 
 from __future__ import annotations
@@ -20,7 +26,25 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Contacts", "Sample"]
+from .box import Box, box_lengths
+from .theory.notation import notation
+from .validation import check_flag, check_type, float_array, index_array, require_all
+
+__all__ = ["DIMENSIONS", "Contacts", "Sample"]
+
+#: The dimensions of the samples the package analyses (the estimator, the theory and the
+#: readers are 2D); a 3D sample needs 3 here and the 3D pieces behind it.
+DIMENSIONS: tuple[int, ...] = (2,)
+
+
+class _FromBox:
+    """Default of ``Sample.origin`` and ``Sample.periodic``: the box's, or ``(0, ..., 0)`` and ``True``."""
+
+    def __repr__(self) -> str:
+        return "<from box>"
+
+
+_FROM_BOX: Any = _FromBox()
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -29,68 +53,28 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _shape_text(shape: tuple[int | str | None, ...]) -> str:
-    """``(N, 2)``, ``(3,)``: a shape as Python writes it, ``None`` shown as ``N``."""
-    dims = ["N" if s is None else str(s) for s in shape]
-    return "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
+def _dimension(value: Any) -> int:
+    """The dimension a box value asks for: its ``dim``, its number of lengths, else the first of :data:`DIMENSIONS`.
 
-
-def _where(name: str, index: np.ndarray) -> str:
-    return f"{name}[{', '.join(str(int(k)) for k in index)}]"
-
-
-def _float_array(name: str, value: Any, shape: tuple[int | None, ...], why: str = "") -> np.ndarray:
-    """``value`` as a float64 array of ``shape`` (``None``: any length), all finite.
-
-    Raises ``TypeError`` for what is not an array of real numbers (None, strings,
-    booleans, complex numbers, ragged lists) and ``ValueError`` for a wrong shape or a
-    NaN/inf, naming ``name`` and the bad value; ``why`` explains the expected shape.
+    A value of an unsupported length falls back to the default, so that the box check
+    names the shape it expected (``box must have shape (2,), got (4,)``).
     """
-    if value is None:
-        raise TypeError(f"{name} must be an array of numbers of shape {_shape_text(shape)}, got None")
+    if isinstance(value, Box):
+        return value.dim
     try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise TypeError(f"{name} must be a rectangular array of numbers, got a ragged {type(value).__name__}") from exc
-    dtype = raw.dtype
-    if dtype.kind == "b":
-        raise TypeError(f"{name} must hold numbers, got booleans")
-    if dtype.kind == "c":
-        raise TypeError(f"{name} must hold real numbers, got complex values (dtype {dtype})")
-    if dtype.kind == "O":  # e.g. a list mixing Python and numpy numbers
-        try:
-            raw = raw.astype(float)
-        except (TypeError, ValueError):
-            raw = None
-    elif dtype.kind not in "iuf":  # strings, dates, bytes
-        raw = None
-    if raw is None:
-        raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__} of dtype {dtype}")
-    arr = np.asarray(raw, dtype=float)
-    if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
-        raise ValueError(f"{name} must have shape {_shape_text(shape)}{why}, got {arr.shape}")
-    finite = np.isfinite(arr)
-    if not np.all(finite):
-        bad = np.argwhere(~finite)[0]
-        raise ValueError(f"{name} contains a non-finite value: {_where(name, bad)} = {float(arr[tuple(bad)])!r}")
-    return arr
+        shape = np.shape(value)
+    except ValueError:  # ragged
+        shape = ()
+    return shape[0] if len(shape) == 1 and shape[0] in DIMENSIONS else DIMENSIONS[0]
 
 
-def _index_array(name: str, value: Any) -> np.ndarray:
-    """A 1D array of integers (contact indices); floats, booleans, None are a TypeError."""
-    if value is None:
-        raise TypeError(f"{name} must be a 1D array of integers, got None")
+def _vector_dimension(value: Any) -> int:
+    """The dimension of an ``(M, d)`` array of vectors, else the first of :data:`DIMENSIONS`."""
     try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be a 1D array of integers, got a ragged {type(value).__name__}") from exc
-    if arr.ndim != 1:
-        raise ValueError(f"{name} must be 1D, got shape {arr.shape}")
-    if arr.size and (arr.dtype.kind not in "iu"):
-        raise TypeError(f"{name} must hold integers (particle indices), got dtype {arr.dtype}")
-    if arr.dtype.kind == "u" and arr.size and arr.max() > np.iinfo(np.int64).max:
-        raise ValueError(f"{name} holds an index too large for int64: {int(arr.max())}")
-    return arr.astype(np.int64)
+        shape = np.shape(value)
+    except ValueError:
+        shape = ()
+    return shape[1] if len(shape) == 2 and shape[1] in DIMENSIONS else DIMENSIONS[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,7 +87,8 @@ class Contacts:
         Particle indices (0-based, into the sample's arrays) of each contact, listed
         once. ``j = -1`` marks a contact of particle ``i`` with a wall.
     force : array_like, shape (M, 2)
-        Force exerted **on particle i by j** (on j it is ``-force``).
+        Force exerted **on particle i by j** (on j it is ``-force``). Its number of
+        columns is the dimension of the contacts (:attr:`dim`).
     branch_i, branch_j : array_like, shape (M, 2)
         Contact point minus the centre of ``i`` (resp. ``j``), minimum-image in a
         periodic box. ``branch_j`` is ignored for wall contacts.
@@ -116,19 +101,16 @@ class Contacts:
     branch_j: np.ndarray
 
     def __post_init__(self) -> None:
-        i = _index_array("contacts.i", self.i)
-        j = _index_array("contacts.j", self.j)
+        i = index_array("contacts.i", self.i)
+        j = index_array("contacts.j", self.j)
         if j.shape != i.shape:
             raise ValueError(f"contacts.i and contacts.j must have equal lengths, got {i.shape[0]} and {j.shape[0]}")
         m = i.shape[0]
+        dim = _vector_dimension(self.force)
         for name in ("force", "branch_i", "branch_j"):
-            object.__setattr__(self, name, _readonly(_float_array(f"contacts.{name}", getattr(self, name), (m, 2))))
-        if m and i.min() < 0:
-            k = int(np.argmax(i < 0))
-            raise ValueError(f"contact indices i must be >= 0; contacts.i[{k}] = {int(i[k])}")
-        if m and j.min() < -1:
-            k = int(np.argmax(j < -1))
-            raise ValueError(f"contact indices j must be >= -1 (-1 = wall); contacts.j[{k}] = {int(j[k])}")
+            object.__setattr__(self, name, _readonly(float_array(f"contacts.{name}", getattr(self, name), (m, dim))))
+        require_all(i >= 0, "contact indices i", i, must="be >= 0", label="contacts.i")
+        require_all(j >= -1, "contact indices j", j, must="be >= -1 (-1 = wall)", label="contacts.j")
         same = i == j
         if np.any(same):
             k = int(np.argmax(same))
@@ -139,6 +121,11 @@ class Contacts:
     def __len__(self) -> int:
         return int(self.i.shape[0])
 
+    @property
+    def dim(self) -> int:
+        """The dimension of the force and branch vectors."""
+        return int(self.force.shape[1])
+
 
 @dataclass(frozen=True, eq=False)
 class Sample:
@@ -147,10 +134,13 @@ class Sample:
     Parameters
     ----------
     positions : array_like, shape (N, 2)
+        ``(N, d)`` for a box of dimension ``d``.
     stress : array_like, shape (N, 3)
         Per-particle stress ``(xx, yy, xy)``, tension positive, in stress units.
-    box : (float, float)
-        ``(Lx, Ly)``, both > 0.
+    box : (float, float) or Box
+        ``(Lx, Ly)``, both > 0; or a :class:`~stresscorr.box.Box`, which carries the
+        origin and the periodicity too (then ``origin`` and ``periodic`` may be left
+        out, and if given must agree with it).
     areas : array_like, shape (N,), optional
         Per-particle areas (> 0); default ``Lx Ly / N``.
     radii : array_like, shape (N,), optional
@@ -160,9 +150,21 @@ class Sample:
     periodic : bool
         Periodic box (default) or bounded domain.
     origin : (float, float)
-        Lower-left corner of the box.
+        Lower-left corner of the box (default ``(0, 0)``).
     metadata : dict
         Free-form provenance (seed, file, frame ...).
+
+    Attributes
+    ----------
+    box : tuple of float
+        The box *lengths* ``(Lx, Ly)``, whatever was given (a tuple or a Box), so that
+        code reading ``sample.box``, ``sample.origin`` and ``sample.periodic`` sees what
+        it always saw.
+    cell : Box
+        The box as one value (lengths, origin, periodic): what the estimator, the
+        Fourier adapter and the domains take. ``sample.cell.lengths == sample.box``.
+    dim : int
+        The dimension, ``cell.dim``.
     """
 
     positions: np.ndarray
@@ -171,65 +173,63 @@ class Sample:
     areas: np.ndarray | None = None
     radii: np.ndarray | None = None
     contacts: Contacts | None = None
-    periodic: bool = True
-    origin: tuple[float, float] = (0.0, 0.0)
+    periodic: bool = _FROM_BOX
+    origin: tuple[float, float] = _FROM_BOX
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        positions = _float_array("positions", self.positions, (None, 2))
+        dim = _dimension(self.box)
+        if dim not in DIMENSIONS:
+            raise ValueError(
+                f"a Sample is {' or '.join(f'{d}D' for d in DIMENSIONS)}: got a {dim}D box {self.box!r}"
+            )
+        positions = float_array("positions", self.positions, (None, dim))
         n = positions.shape[0]
         if n == 0:
             raise ValueError("a sample needs at least one particle (positions is empty)")
         per_particle = f" (N = {n} particles in positions)"
-        stress = _float_array("stress", self.stress, (n, 3), per_particle)
-        box = _float_array("box", self.box, (2,))
-        if np.any(box <= 0):
-            raise ValueError(f"box lengths must be > 0, got {tuple(box.tolist())}")
-        box_area = float(box[0]) * float(box[1])  # Python floats: overflow gives inf, underflow 0
-        if not (np.isfinite(box_area) and box_area >= np.finfo(float).tiny):
-            raise ValueError(f"box area Lx * Ly = {box_area!r} of box {tuple(box.tolist())} is not a usable float64 area; rescale the lengths")
-        if not isinstance(self.periodic, (bool, np.bool_)):
-            raise TypeError(f"periodic must be True or False, got {self.periodic!r}")
-        if not isinstance(self.metadata, dict):
-            raise TypeError(f"metadata must be a dict, got {type(self.metadata).__name__}")
-        origin = _float_array("origin", self.origin, (2,))
-        with np.errstate(over="ignore"):  # |x - x0| beyond float64 is simply outside
-            rel = positions - origin
-        # A particle exactly on the upper face of a periodic box is the image of one on
-        # the lower face; allow a rounding tolerance rather than rejecting it.
-        tol = 1e-9 * box
-        outside = np.any((rel < -tol) | (rel > box + tol), axis=1)
-        if np.any(outside):
-            k = int(np.argmax(outside))
+        stress = float_array("stress", self.stress, (n, notation(dim).n_components), per_particle)
+        if isinstance(self.box, Box):
+            cell = self.box
+            for name in ("periodic", "origin"):
+                given = getattr(self, name)
+                if given is not _FROM_BOX and not _same(given, getattr(cell, name)):
+                    raise ValueError(
+                        f"{name} = {given!r} disagrees with the box given, {cell!r}; give the {name} in the Box only"
+                    )
+            check_type("metadata", self.metadata, dict, must="be a dict")
+        else:
+            lengths = box_lengths(self.box, dim)
+            periodic = True if self.periodic is _FROM_BOX else check_flag("periodic", self.periodic)
+            check_type("metadata", self.metadata, dict, must="be a dict")
+            origin = (0.0,) * dim if self.origin is _FROM_BOX else float_array("origin", self.origin, (dim,))
+            cell = Box(lengths, origin=origin, periodic=periodic)
+        inside = cell.contains(positions)
+        if not np.all(inside):
+            k = int(np.argmax(~inside))
             raise ValueError(
-                f"positions of {int(outside.sum())} particle(s) lie outside the box "
-                f"[{origin[0]:g}, {float(origin[0]) + float(box[0]):g}) x "
-                f"[{origin[1]:g}, {float(origin[1]) + float(box[1]):g}) (origin + box); "
-                f"first: index {k} at {tuple(positions[k].tolist())}"
-                + ("; wrap periodic coordinates into the box first" if self.periodic else "")
+                f"positions of {int((~inside).sum())} particle(s) lie outside the box "
+                f"{cell.extent_text()} (origin + box); first: index {k} at {tuple(positions[k].tolist())}"
+                + ("; wrap periodic coordinates into the box first" if cell.periodic else "")
             )
         if self.areas is None:
-            areas = np.full(n, box_area / n)
+            areas = np.full(n, cell.volume / n)
         else:
-            areas = _float_array("areas", self.areas, (n,), per_particle)
-            if np.any(areas <= 0):
-                k = int(np.argmax(areas <= 0))
-                raise ValueError(f"areas must be > 0; areas[{k}] = {float(areas[k])!r}")
+            areas = float_array("areas", self.areas, (n,), per_particle)
+            require_all(areas > 0, "areas", areas, must="be > 0")
             with np.errstate(over="ignore"):
                 total = float(np.sum(areas))
             if not np.isfinite(total):
                 raise ValueError(f"areas are too large for float64: their sum overflows (largest {float(areas.max())!r})")
         radii = None
         if self.radii is not None:
-            radii = _float_array("radii", self.radii, (n,), per_particle)
-            if np.any(radii <= 0):
-                k = int(np.argmax(radii <= 0))
-                raise ValueError(f"radii must be > 0; radii[{k}] = {float(radii[k])!r}")
+            radii = float_array("radii", self.radii, (n,), per_particle)
+            require_all(radii > 0, "radii", radii, must="be > 0")
             radii = _readonly(radii)
         if self.contacts is not None:
-            if not isinstance(self.contacts, Contacts):
-                raise TypeError(f"contacts must be a Contacts instance, got {type(self.contacts).__name__}")
-            c = self.contacts
+            c = check_type("contacts", self.contacts, Contacts, must="be a Contacts instance")
+            if c.dim != dim:
+                raise ValueError(f"the contacts hold {c.dim}D vectors but the box is {dim}D")
             too_big = (c.i >= n) | (c.j >= n)
             if np.any(too_big):
                 k = int(np.argmax(too_big))
@@ -239,12 +239,23 @@ class Sample:
                 )
         object.__setattr__(self, "positions", _readonly(positions))
         object.__setattr__(self, "stress", _readonly(stress))
-        object.__setattr__(self, "box", (float(box[0]), float(box[1])))
-        object.__setattr__(self, "origin", (float(origin[0]), float(origin[1])))
+        object.__setattr__(self, "box", cell.lengths)
+        object.__setattr__(self, "origin", cell.origin)
         object.__setattr__(self, "areas", _readonly(areas))
         object.__setattr__(self, "radii", radii)
-        object.__setattr__(self, "periodic", bool(self.periodic))
+        object.__setattr__(self, "periodic", cell.periodic)
         object.__setattr__(self, "metadata", dict(self.metadata))
+        object.__setattr__(self, "_cell", cell)
+
+    @property
+    def cell(self) -> Box:
+        """The box as a :class:`~stresscorr.box.Box` (lengths ``box``, ``origin``, ``periodic``)."""
+        return self._cell
+
+    @property
+    def dim(self) -> int:
+        """The dimension of the sample (of its box)."""
+        return self._cell.dim
 
     @property
     def n_particles(self) -> int:
@@ -252,18 +263,20 @@ class Sample:
 
     @property
     def box_area(self) -> float:
-        return self.box[0] * self.box[1]
+        """The area of the box, ``Lx Ly`` (its volume, ``cell.volume``, in any dimension)."""
+        return self._cell.volume
 
     @property
     def spacing(self) -> float:
         """Mean interparticle spacing ``a``: ``sqrt(A_box / N)`` in a periodic box.
 
         In a bounded domain the bounding box is not the occupied area, so ``a`` is
-        ``sqrt(sum(areas) / N)``, the root of the mean particle area.
+        ``sqrt(sum(areas) / N)``, the root of the mean particle area. (In ``d``
+        dimensions, the ``d``-th root of the volume per particle.)
         """
         if self.periodic:
-            return float(np.sqrt(self.box_area / self.n_particles))
-        return float(np.sqrt(np.sum(self.areas) / self.n_particles))
+            return _root(self.box_area / self.n_particles, self.dim)
+        return _root(np.sum(self.areas) / self.n_particles, self.dim)
 
     def mean_stress(self) -> np.ndarray:
         """Area-weighted mean stress ``sum a_p sigma_p / sum a_p``."""
@@ -273,16 +286,65 @@ class Sample:
         """A copy with some fields changed (validated again); every other field is kept.
 
         The one way to derive a sample from another: rebuilding one field by field
-        silently drops the fields one forgets (``periodic``, ``origin``...).
+        silently drops the fields one forgets (``periodic``, ``origin``...). A
+        :class:`~stresscorr.box.Box` given as ``box`` brings its own origin and
+        periodicity (unless these are changed too).
         """
+        if isinstance(changes.get("box"), Box):
+            changes.setdefault("origin", _FROM_BOX)
+            changes.setdefault("periodic", _FROM_BOX)
         return dataclasses.replace(self, **changes)
 
     def select(self, keep: np.ndarray, *, reason: str = "") -> "Sample":
-        """A new sample with only the particles where ``keep`` is true.
+        """A new sample with only the particles where ``keep`` (boolean, shape ``(N,)``) is true.
 
-        Contacts among kept particles are kept (re-indexed) and per-particle metadata
-        lists are filtered; see :func:`stresscorr.domains.subset`.
+        Contacts are kept (re-indexed) when both of their particles are kept (wall
+        contacts when their particle is), and per-particle lists in the metadata (any
+        list of length N other than ``files``, e.g. ``ids``, ``edge_flags``) are filtered
+        too; ``metadata["selections"]`` records ``reason`` and the counts. Stresses are
+        not recomputed: a kept particle keeps the stress of all its contacts. Box, origin
+        and periodicity are kept. (:func:`stresscorr.domains.subset` is the same as a
+        function.)
         """
-        from .domains import subset
+        keep = np.asarray(keep)
+        if keep.dtype != bool or keep.shape != (self.n_particles,):
+            raise ValueError(f"keep must be a boolean array of shape ({self.n_particles},), got {keep.dtype} {keep.shape}")
+        if not keep.any():
+            raise ValueError(f"the selection ({reason or 'keep'}) removes every particle")
+        n = self.n_particles
+        contacts = None
+        if self.contacts is not None:
+            c = self.contacts
+            new_index = np.cumsum(keep) - 1
+            ok = keep[c.i] & ((c.j < 0) | keep[np.maximum(c.j, 0)])
+            j = np.where(c.j[ok] < 0, -1, new_index[np.maximum(c.j[ok], 0)])
+            contacts = Contacts(new_index[c.i[ok]], j, c.force[ok], c.branch_i[ok], c.branch_j[ok])
+        metadata = {}
+        for key, value in self.metadata.items():
+            if isinstance(value, (list, np.ndarray)) and len(value) == n and key != "files":
+                value = [v for v, k in zip(value, keep) if k] if isinstance(value, list) else np.asarray(value)[keep]
+            metadata[key] = value
+        metadata["selections"] = list(self.metadata.get("selections", [])) + [
+            {"reason": reason, "kept": int(keep.sum()), "of": n}
+        ]
+        return Sample(
+            self.positions[keep], self.stress[keep], self.cell, areas=self.areas[keep],
+            radii=None if self.radii is None else self.radii[keep], contacts=contacts, metadata=metadata,
+        )
 
-        return subset(self, keep, reason=reason)
+
+def _same(given: Any, value: Any) -> bool:
+    """``given`` (an origin or a periodic flag as a user wrote it) equals the box's ``value``."""
+    if isinstance(value, tuple):
+        try:
+            return np.shape(given) == (len(value),) and tuple(float(v) for v in given) == value
+        except (TypeError, ValueError):
+            return False
+    return isinstance(given, (bool, np.bool_)) and bool(given) == value
+
+
+def _root(volume_per_particle: float, dim: int) -> float:
+    """``a = (V / N)^(1/d)`` as a float (``sqrt`` in 2D)."""
+    if dim == 2:
+        return float(np.sqrt(volume_per_particle))
+    return float(volume_per_particle ** (1.0 / dim))

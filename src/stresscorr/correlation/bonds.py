@@ -44,6 +44,7 @@ from math import lgamma, log
 import numpy as np
 
 from ..sample import Contacts, Sample
+from ..theory.notation import notation, symmetric_part
 
 __all__ = ["bond_points", "bond_segments", "bond_transform_direct", "quadrature_nodes"]
 
@@ -54,6 +55,7 @@ def bond_segments(sample: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Segments of the bond-resolved stress: ``(start (S, 2), vector (S, 2), weight (S, 3))``.
 
     Weights are ``sym(b (x) f)`` in ``(xx, yy, xy)``, tension positive, in stress x area.
+    (``(S, d)`` vectors and ``(S, n)`` weights for a ``d``-dimensional sample.)
     """
     contacts = sample.contacts
     if not isinstance(contacts, Contacts):
@@ -66,8 +68,7 @@ def bond_segments(sample: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     start = np.concatenate(starts)
     d = np.concatenate(vectors)
     fo = np.concatenate(forces)
-    weight = np.stack([d[:, 0] * fo[:, 0], d[:, 1] * fo[:, 1], 0.5 * (d[:, 0] * fo[:, 1] + d[:, 1] * fo[:, 0])], axis=1)
-    return start, d, weight
+    return start, d, symmetric_part(d, fo)
 
 
 def _log_error_bound(kappa: float, k: int) -> float:
@@ -100,25 +101,35 @@ def bond_points(sample: Sample, q_max: float, eps: float) -> tuple[np.ndarray, n
     Accurate to about ``eps`` (relative to the weights) for ``|q| <= q_max``.
     """
     start, d, weight = bond_segments(sample)
-    length = np.hypot(d[:, 0], d[:, 1])
+    length = _lengths(d)
     kappa = float(q_max) * (float(length.max()) if length.size else 0.0)
     t, w = quadrature_nodes(kappa, eps)
-    points = (start[:, None, :] + t[None, :, None] * d[:, None, :]).reshape(-1, 2)
-    weights = (weight[:, None, :] * w[None, :, None]).reshape(-1, 3)
+    points = (start[:, None, :] + t[None, :, None] * d[:, None, :]).reshape(-1, sample.dim)
+    weights = (weight[:, None, :] * w[None, :, None]).reshape(-1, weight.shape[1])
     return points, weights
 
 
-def bond_transform_direct(sample: Sample, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """Exact bond-resolved transform (slow, numpy), shape ``(3,) + qx.shape``."""
+def _lengths(d: np.ndarray) -> np.ndarray:
+    """``|d|`` of each row (``hypot`` in 2D)."""
+    if d.shape[1] == 2:
+        return np.hypot(d[:, 0], d[:, 1])
+    return np.sqrt(np.sum(d * d, axis=1))
+
+
+def bond_transform_direct(sample: Sample, *q: np.ndarray) -> np.ndarray:
+    """Exact bond-resolved transform (slow, numpy) at the wavevectors ``qx, qy``, shape ``(3,) + qx.shape``."""
     start, d, weight = bond_segments(sample)
-    qx = np.asarray(qx, dtype=float)
-    qy = np.asarray(qy, dtype=float)
-    q = np.stack([qx.ravel(), qy.ravel()], axis=1)
-    out = np.empty((3, q.shape[0]), dtype=complex)
+    if len(q) != sample.dim:
+        raise TypeError(f"bond_transform_direct needs {sample.dim} wavevector components (qx, qy), got {len(q)}")
+    q = tuple(np.asarray(c, dtype=float) for c in q)
+    shape = q[0].shape
+    q = np.stack([c.ravel() for c in q], axis=1)
+    n = notation(sample.dim).n_components
+    out = np.empty((n, q.shape[0]), dtype=complex)
     for s in range(0, q.shape[0], 64):
         qs = q[s : s + 64]
         kappa = qs @ d.T
         # int_0^1 exp(-i kappa t) dt = exp(-i kappa / 2) sinc(kappa / 2 pi), numpy's sinc
         segment = np.exp(-1j * (qs @ start.T + kappa / 2.0)) * np.sinc(kappa / (2.0 * np.pi))
         out[:, s : s + 64] = (segment @ weight).T
-    return out.reshape((3,) + qx.shape)
+    return out.reshape((n,) + shape)

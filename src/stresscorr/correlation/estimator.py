@@ -6,11 +6,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..box import Box
 from ..errors import StresscorrError
 from ..sample import Sample
-from ..theory.notation import COMPONENTS
+from ..theory.notation import Notation, notation
+from ..validation import check_choice, check_flag, check_integer, check_type, require, to_float
 from .bonds import bond_points
-from .fourier import FourierTransform, _check_n_modes, wavevectors
+from .fourier import FourierTransform, check_n_modes, wavevectors
 from .profiles import (
     AngularBinning,
     AngularProfile,
@@ -26,8 +28,9 @@ __all__ = ["NotComputedError", "StressCorrelation"]
 
 MEANS: tuple[str, ...] = ("field", "particle")
 SOURCES: tuple[str, ...] = ("particles", "bonds")
-#: (row, column) of each stored component, in the order of profiles.NAMES (theory COMPONENTS).
-_PAIRS: tuple[tuple[int, int], ...] = tuple(COMPONENTS.values())
+#: The dimension of the samples an estimator takes (2D: the profiles and the force
+#: balance are 2D); every shape below follows from its notation.
+DIM = 2
 _BOX_RTOL = 1e-9
 
 
@@ -35,10 +38,8 @@ class NotComputedError(StresscorrError, RuntimeError):
     """A result was read before any sample was computed."""
 
 
-def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
-    return value
+def _check_sample(sample: Any) -> Sample:
+    return check_type("sample", sample, Sample, must="be a stresscorr.Sample")
 
 
 def _qa_range(name: str, value: Any) -> tuple[float, float]:
@@ -49,12 +50,6 @@ def _qa_range(name: str, value: Any) -> tuple[float, float]:
     if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo < hi):
         raise ValueError(f"{name} must satisfy 0 <= qa_min < qa_max (finite), got {value!r}")
     return lo, hi
-
-
-def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
 
 
 class StressCorrelation:
@@ -120,7 +115,9 @@ class StressCorrelation:
     :meth:`merge` combines estimators filled on disjoint samples (other processes).
     ``stderr`` is the standard error of the mean over samples (NaN for one sample).
     All samples of one estimator must share the box (relative tolerance 1e-9), so that
-    the grids agree.
+    the grids agree. Samples are 2D (:data:`DIM`); the shapes of the maps (``M`` per
+    axis, ``n`` components, ``n (n + 1) / 2`` stored correlations) come from the
+    notation of that dimension.
     """
 
     def __init__(
@@ -137,18 +134,14 @@ class StressCorrelation:
         ring_half_width: float = 0.05,
         finufft_opts: dict | None = None,
     ) -> None:
-        self.n_modes = _check_n_modes(n_modes)
-        self.mean_mode = _choice("mean", mean, MEANS)
-        self.source = _choice("source", source, SOURCES)
+        self.n_modes = check_n_modes(n_modes)
+        self.mean_mode = check_choice("mean", mean, MEANS)
+        self.source = check_choice("source", source, SOURCES)
         self.window = check_window(window)
         self.band = None if band is None else _qa_range("band", band)
-        self.n_theta = _positive_int("n_theta", n_theta)
-        try:
-            h = float(ring_half_width)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"ring_half_width must be a number > 0, got {ring_half_width!r}") from exc
-        if not (np.isfinite(h) and h > 0):
-            raise ValueError(f"ring_half_width must be a finite number > 0, got {ring_half_width!r}")
+        self.n_theta = check_integer("n_theta", n_theta, minimum=1)
+        h = to_float("ring_half_width", ring_half_width, must="be a number > 0", accept="any", exc=ValueError)
+        require(np.isfinite(h) and h > 0, "ring_half_width", ring_half_width, must="be a finite number > 0")
         self.ring_half_width = h
         try:
             ring_list = [float(r) for r in rings]
@@ -160,18 +153,21 @@ class StressCorrelation:
         if len(set(ring_list)) != len(ring_list):
             raise ValueError(f"rings must be distinct (each ring is one q-cut), got rings={rings!r}")
         self.rings = tuple(ring_list)
-        self._fourier = FourierTransform(self.n_modes, n_trans=3, eps=eps, finufft_opts=finufft_opts)
+        self.dim = DIM
+        self._notation: Notation = notation(self.dim)
+        self._fourier = FourierTransform(self.n_modes, n_trans=self._notation.n_components, eps=eps, finufft_opts=finufft_opts)
         self.eps = self._fourier.eps
         self._reset()
 
     # ------------------------------------------------------------------ state
     def _reset(self) -> None:
-        m = self.n_modes
-        self._box: tuple[float, float] | None = None
+        grid = (self.n_modes,) * self.dim
+        stored = self._notation.n_correlations
+        self._cell: Box | None = None
         self._spacing: float | None = None
-        self._map = RunningStats((m, m, 6))
-        self._band = RunningStats((self.n_theta, 6))
-        self._ring = {r: RunningStats((self.n_theta, 6)) for r in self.rings}
+        self._map = RunningStats(grid + (stored,))
+        self._band = RunningStats((self.n_theta, stored))
+        self._ring = {r: RunningStats((self.n_theta, stored)) for r in self.rings}
         self._fb = RunningStats((3,))  # numerator, denominator, ratio
         self._counts: dict[Any, np.ndarray] = {}
 
@@ -182,10 +178,16 @@ class StressCorrelation:
         if self._map.n == 0:
             raise NotComputedError("no sample accumulated yet: call compute() first")
 
+    @property
+    def _box(self) -> tuple[float, ...] | None:
+        """The ensemble's box lengths (None before a compute)."""
+        return None if self._cell is None else self._cell.lengths
+
     # ------------------------------------------------------------------ per sample
     def _weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
-        """Points, weights (P, 3) and the normalising area of one sample."""
-        w_p = window_weights(sample.positions, sample.box, sample.origin, self.window)
+        """Points, weights (P, n) and the normalising area of one sample."""
+        cell = sample.cell
+        w_p = window_weights(sample.positions, cell.lengths, cell.origin, self.window)
         if not np.any(w_p > 0):
             raise ValueError(
                 f"the window {self.window} is zero at every particle of this sample "
@@ -196,11 +198,10 @@ class StressCorrelation:
         else:
             area = float(np.sum(sample.areas * w_p * w_p))
         if self.source == "bonds":
-            qx, qy = wavevectors(sample.box, self.n_modes)
-            q_max = float(np.sqrt(np.max(qx * qx + qy * qy)))
+            q_max = float(np.sqrt(np.max(_squared_norm(wavevectors(cell, self.n_modes)))))
             points, weights = bond_points(sample, q_max, self.eps)
             if self.window is not None:
-                weights = weights * window_weights(points, sample.box, sample.origin, self.window)[:, None]
+                weights = weights * window_weights(points, cell.lengths, cell.origin, self.window)[:, None]
             if self.mean_mode == "particle":
                 aw = sample.areas * w_p
                 offset = weights.sum(axis=0) / aw.sum()
@@ -208,12 +209,13 @@ class StressCorrelation:
                 weights = np.concatenate([weights, -aw[:, None] * offset[None, :]])
             return points, weights, area
         stress = np.asarray(sample.stress)
+        n = self._notation.n_components
         aw = sample.areas * w_p
-        offset = np.average(stress, axis=0, weights=aw) if self.mean_mode == "particle" else np.zeros(3)
-        # Built straight into a complex (3, N) buffer, handed to the adapter as its
-        # (N, 3) transpose: no real (N, 3) intermediate (memory at N = 1e6).
-        weights = np.zeros((3, sample.n_particles), dtype=complex)
-        for k in range(3):
+        offset = np.average(stress, axis=0, weights=aw) if self.mean_mode == "particle" else np.zeros(n)
+        # Built straight into a complex (n, N) buffer, handed to the adapter as its
+        # (N, n) transpose: no real (N, n) intermediate (memory at N = 1e6).
+        weights = np.zeros((n, sample.n_particles), dtype=complex)
+        for k in range(n):
             np.multiply(stress[:, k] - offset[k], aw, out=weights.real[k])
         return np.asarray(sample.positions), weights.T, area
 
@@ -240,35 +242,40 @@ class StressCorrelation:
             )
         return points, weights, area
 
+    def _check_dim(self, sample: Sample) -> None:
+        if sample.dim != self.dim:
+            raise ValueError(f"this estimator takes {self.dim}D samples, got a {sample.dim}D sample")
+
     def fourier_stress(self, sample: Sample) -> np.ndarray:
         """``F_a(q)`` of one sample (weights, mean and window as configured), shape ``(3, M, M)``.
 
         ``q = 0`` is included as computed (it is the total weight, zero with
         ``mean="particle"``).
         """
-        if not isinstance(sample, Sample):
-            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        _check_sample(sample)
+        self._check_dim(sample)
         points, weights, _ = self._checked_weights(sample)
-        return self._fourier(points, weights, sample.box, sample.origin)
+        return self._fourier(points, weights, sample.cell)
 
     def sample_map(self, sample: Sample) -> np.ndarray:
         """``C_ab(q)`` of one sample alone, shape ``(M, M, 3, 3)`` (not accumulated)."""
-        return _expand(self._map6(sample))
+        return _expand(self._map6(sample), self._notation)
 
     def _map6(self, sample: Sample) -> np.ndarray:
-        if not isinstance(sample, Sample):
-            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+        """The stored correlations ``(M, M, 6)`` of one sample (``(M,) * d + (n (n + 1) / 2,)``)."""
+        _check_sample(sample)
+        self._check_dim(sample)
         if self.source == "bonds" and sample.contacts is None:
             raise ValueError("source='bonds' needs a sample with contacts (sample.contacts is None)")
         points, weights, area = self._checked_weights(sample)
-        f = self._fourier(points, weights, sample.box, sample.origin)
+        f = self._fourier(points, weights, sample.cell)
         re, im = f.real, f.imag
-        out = np.empty((self.n_modes, self.n_modes, 6))
-        for k, (a, b) in enumerate(_PAIRS):
+        pairs = self._notation.correlation_pairs
+        out = np.empty((self.n_modes,) * self.dim + (len(pairs),))
+        for k, (a, b) in enumerate(pairs):
             out[..., k] = re[a] * re[b] + im[a] * im[b]
         out /= area
-        c = self.n_modes // 2
-        out[c, c] = 0.0
+        out[(self.n_modes // 2,) * self.dim] = 0.0  # q = 0
         return out
 
     def _check_reach(self, sample: Sample) -> None:
@@ -292,10 +299,8 @@ class StressCorrelation:
         (wrong box, grid too coarse for the band, no contacts for ``source="bonds"``), the
         accumulated statistics are unchanged.
         """
-        if not isinstance(sample, Sample):
-            raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
-        if not isinstance(reset, (bool, np.bool_)):
-            raise TypeError(f"reset must be True or False, got {reset!r}")
+        _check_sample(sample)
+        check_flag("reset", reset)
         if not reset and self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
             raise ValueError(
                 f"sample box {sample.box} differs from the ensemble's box {self._box}: the q grids would differ; "
@@ -303,7 +308,7 @@ class StressCorrelation:
             )
         self._check_reach(sample)
         map6 = self._map6(sample)
-        qx, qy = wavevectors(sample.box, self.n_modes)
+        qx, qy = wavevectors(sample.cell, self.n_modes)
         a = sample.spacing
         pushes: list[tuple[Any, np.ndarray]] = []
         counts: dict[Any, np.ndarray] = {}
@@ -326,7 +331,7 @@ class StressCorrelation:
         self._map.push(map6)
         self._last_map6 = map6
         self._counts.update(counts)
-        self._box = sample.box
+        self._cell = sample.cell
         self._spacing = a
         return self
 
@@ -346,8 +351,8 @@ class StressCorrelation:
             self._ring[r].merge(other._ring[r])
         self._fb.merge(other._fb)
         self._counts = {**other._counts, **self._counts}
-        if self._box is None:
-            self._box, self._spacing = other._box, other._spacing
+        if self._cell is None:
+            self._cell, self._spacing = other._cell, other._spacing
         return self
 
     # ------------------------------------------------------------------ results
@@ -358,20 +363,31 @@ class StressCorrelation:
 
     @property
     def box(self) -> tuple[float, float]:
+        """The box lengths of the ensemble (``cell.lengths``)."""
         self._require()
         return self._box
 
     @property
+    def cell(self) -> Box:
+        """The :class:`~stresscorr.box.Box` of the last sample (all share its lengths)."""
+        self._require()
+        return self._cell
+
+    @property
+    def wavevectors(self) -> tuple[np.ndarray, ...]:
+        """``(qx, qy)``: the ``(M, M)`` wavevector grids, one per axis (``indexing='ij'``)."""
+        self._require()
+        return wavevectors(self._cell, self.n_modes)
+
+    @property
     def qx(self) -> np.ndarray:
         """``(M, M)`` x components of the wavevectors (``indexing='ij'``)."""
-        self._require()
-        return wavevectors(self._box, self.n_modes)[0]
+        return self.wavevectors[0]
 
     @property
     def qy(self) -> np.ndarray:
         """``(M, M)`` y components of the wavevectors (``indexing='ij'``)."""
-        self._require()
-        return wavevectors(self._box, self.n_modes)[1]
+        return self.wavevectors[1]
 
     @property
     def last_sample_map(self) -> np.ndarray:
@@ -381,19 +397,19 @@ class StressCorrelation:
         (e.g. jackknife resampling) need no second transform; same as :meth:`sample_map`.
         """
         self._require()
-        return _expand(self._last_map6)
+        return _expand(self._last_map6, self._notation)
 
     @property
     def mean(self) -> np.ndarray:
         """Ensemble mean ``C_ab(q)``, shape ``(M, M, 3, 3)``, symmetric in the last two axes."""
         self._require()
-        return _expand(self._map.mean)
+        return _expand(self._map.mean, self._notation)
 
     @property
     def stderr(self) -> np.ndarray:
         """Standard error of :attr:`mean` over samples, ``(M, M, 3, 3)``; NaN for one sample."""
         self._require()
-        return _expand(self._map.stderr)
+        return _expand(self._map.stderr, self._notation)
 
     def angular_profile(self, *, normalized: bool = False) -> AngularProfile:
         """The band-averaged ``C(theta)`` (see :mod:`stresscorr.correlation.profiles`)."""
@@ -469,10 +485,19 @@ class StressCorrelation:
         )
 
 
-def _expand(map6: np.ndarray) -> np.ndarray:
-    """``(..., 6)`` in storage order to the symmetric ``(..., 3, 3)``."""
-    out = np.empty(map6.shape[:-1] + (3, 3))
-    for k, (a, b) in enumerate(_PAIRS):
+def _squared_norm(q: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``|q|^2`` summed over the components in axis order (``qx qx + qy qy``)."""
+    out = q[0] * q[0]
+    for qk in q[1:]:
+        out = out + qk * qk
+    return out
+
+
+def _expand(map6: np.ndarray, nt: Notation) -> np.ndarray:
+    """``(..., 6)`` in storage order to the symmetric ``(..., 3, 3)`` (``(..., n, n)``)."""
+    n = nt.n_components
+    out = np.empty(map6.shape[:-1] + (n, n))
+    for k, (a, b) in enumerate(nt.correlation_pairs):
         out[..., a, b] = map6[..., k]
         out[..., b, a] = map6[..., k]
     return out

@@ -11,6 +11,13 @@ Transform
     .. math::  F(q) = \sum_p w_p \, e^{-i q \cdot r_p},
 
     the sign of the theory module (``theory.stress_correlations``) and of the paper.
+Box and dimension
+    Every function takes the box as a :class:`~stresscorr.box.Box` (or, as before, the
+    lengths ``(Lx, Ly)`` with a separate origin); the dimension is the box's. The grid,
+    the array order and the finufft mapping below are written for ``d`` axes and shown
+    for 2D; the adapter transforms 2D boxes only (:data:`DIMENSIONS`): 3D is finufft's
+    type 1 in 3D on the same conventions, and a triclinic cell changes the wavevectors
+    (the reciprocal lattice of the box's edges) and the scaling of the points.
 Wavevector grid
     ``q = 2 pi (n / Lx, m / Ly)`` with integers ``n, m`` in ``[-M/2, M/2)``, i.e.
     ``-M//2 <= n <= (M - 1)//2`` (for odd ``M`` the grid is symmetric, for even ``M``
@@ -46,23 +53,46 @@ from typing import Any
 import finufft
 import numpy as np
 
+from ..box import Box
+from ..validation import check_integer, is_integer, refusal, require, to_float
+
+#: Smallest ``M``: the modes ``-1`` and ``0`` of each axis.
+MIN_MODES = 2
 #: Largest ``M``: the estimator's running statistics alone take ``96 M^2`` bytes (26 GB here).
 MAX_MODES = 16384
+#: The dimensions of the boxes the adapter transforms.
+DIMENSIONS: tuple[int, ...] = (2,)
 
-__all__ = ["FourierTransform", "direct_sum", "mode_numbers", "wavevectors"]
+__all__ = ["DIMENSIONS", "MAX_MODES", "MIN_MODES", "FourierTransform", "check_n_modes", "direct_sum", "mode_numbers", "wavevectors"]
 
 
-def _check_n_modes(n_modes: Any) -> int:
-    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
-        raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
-    if n_modes < 2:
-        raise ValueError(f"n_modes must be >= 2, got {n_modes!r}")
-    if n_modes > MAX_MODES:
+def check_n_modes(n_modes: Any, *, limits: tuple[int, int] = (MIN_MODES, MAX_MODES), template: str | None = None) -> int:
+    """``n_modes`` (``M``, modes per axis) as an ``int``: the one definition of a valid ``M``.
+
+    By default the limits are the adapter's, ``[MIN_MODES, MAX_MODES]``, with one message
+    per failure (``TypeError`` for a non-integer). A caller with a narrower policy (a run
+    configuration: ``[4, 4096]``) passes ``limits`` inside those and its message
+    ``template`` (e.g. :data:`stresscorr.validation.SETTING`): then any failure is one
+    ``ValueError`` ``"must be an integer in [lo, hi] (got M)"``.
+    """
+    lo, hi = limits
+    if not (MIN_MODES <= lo <= hi <= MAX_MODES):
+        raise ValueError(f"n_modes limits must lie within [{MIN_MODES}, {MAX_MODES}], got {limits!r}")
+    if template is not None:
+        return check_integer("n_modes", n_modes, minimum=lo, maximum=hi, template=template)
+    if not is_integer(n_modes):
+        raise refusal("n_modes", "be an integer", repr(n_modes), exc=TypeError)
+    require(n_modes >= lo, "n_modes", n_modes, must=f"be >= {lo}")
+    if n_modes > hi:
         raise ValueError(
-            f"n_modes must be <= {MAX_MODES}, got {n_modes!r} "
+            f"n_modes must be <= {hi}, got {n_modes!r} "
             f"(an (M, M) grid of statistics would take {96 * int(n_modes) ** 2 / 2**30:.0f} GiB)"
         )
     return int(n_modes)
+
+
+#: The previous private name of :func:`check_n_modes`.
+_check_n_modes = check_n_modes
 
 
 def _check_finufft_opts(opts: Any) -> dict:
@@ -95,25 +125,42 @@ def _check_finufft_opts(opts: Any) -> dict:
     return opts
 
 
-def _check_box(box: Any) -> tuple[float, float]:
-    arr = np.asarray(box, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"box must be two finite lengths > 0, got {box!r}")
-    return float(arr[0]), float(arr[1])
+def _as_box(box: Any, origin: Any = None) -> Box:
+    """``box`` as a :class:`Box` the adapter can transform: a Box, or lengths with ``origin``.
+
+    Lengths are checked as before (``box must be two finite lengths > 0``); a Box given
+    with an ``origin`` that differs from its own is refused.
+    """
+    if isinstance(box, Box):
+        if origin is not None and tuple(float(v) for v in origin) != box.origin:
+            raise ValueError(f"origin {origin!r} differs from the origin of the Box given, {box.origin}; give one of them")
+        cell = box
+    else:
+        arr = np.asarray(box, dtype=float)
+        if arr.shape != (DIMENSIONS[0],) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ValueError(f"box must be two finite lengths > 0, got {box!r}")
+        if origin is None:
+            origin = (0.0,) * arr.shape[0]
+        cell = Box(tuple(float(v) for v in arr), origin=tuple(float(v) for v in origin))
+    if cell.dim not in DIMENSIONS:
+        raise ValueError(f"the Fourier adapter transforms {' or '.join(f'{d}D' for d in DIMENSIONS)} boxes, got a {cell.dim}D box")
+    return cell
 
 
 def mode_numbers(n_modes: int) -> np.ndarray:
     """Integer mode numbers ``-M//2 ... (M-1)//2`` of one grid axis, in array order."""
-    m = _check_n_modes(n_modes)
+    m = check_n_modes(n_modes)
     return np.arange(-(m // 2), (m + 1) // 2)
 
 
-def wavevectors(box: tuple[float, float], n_modes: int) -> tuple[np.ndarray, np.ndarray]:
-    """The ``(M, M)`` wavevector grids ``qx, qy = 2 pi (n / Lx, m / Ly)`` (``indexing='ij'``)."""
-    lx, ly = _check_box(box)
+def wavevectors(box: Box | tuple[float, float], n_modes: int) -> tuple[np.ndarray, ...]:
+    """The ``(M, M)`` wavevector grids ``qx, qy = 2 pi (n / Lx, m / Ly)`` (``indexing='ij'``).
+
+    One ``(M,) * d`` grid per axis of the box (a :class:`Box` or its lengths), as a tuple.
+    """
+    lengths = _as_box(box).lengths
     n = mode_numbers(n_modes)
-    qx, qy = np.meshgrid(2.0 * np.pi * n / lx, 2.0 * np.pi * n / ly, indexing="ij")
-    return qx, qy
+    return tuple(np.meshgrid(*(2.0 * np.pi * n / length for length in lengths), indexing="ij"))
 
 
 def _as_weights(weights: Any, n_points: int) -> np.ndarray:
@@ -125,16 +172,14 @@ def _as_weights(weights: Any, n_points: int) -> np.ndarray:
     return w
 
 
-def _as_positions(positions: Any) -> np.ndarray:
+def _as_positions(positions: Any, dim: int = DIMENSIONS[0]) -> np.ndarray:
     r = np.asarray(positions, dtype=float)
-    if r.ndim != 2 or r.shape[1] != 2:
-        raise ValueError(f"positions must have shape (N, 2), got {r.shape}")
+    if r.ndim != 2 or r.shape[1] != dim:
+        raise ValueError(f"positions must have shape (N, {dim}), got {r.shape}")
     return r
 
 
-def direct_sum(
-    positions: np.ndarray, weights: np.ndarray, qx: np.ndarray, qy: np.ndarray, *, chunk: int = 64
-) -> np.ndarray:
+def direct_sum(positions: np.ndarray, weights: np.ndarray, *q: np.ndarray, chunk: int = 64) -> np.ndarray:
     """Slow exact ``F_k(q) = sum_p w_pk exp(-i q . r_p)`` (numpy; the reference for tests).
 
     Parameters
@@ -142,7 +187,7 @@ def direct_sum(
     positions : (N, 2) array
     weights : (N,) or (N, K) array, real or complex
     qx, qy : arrays of equal shape
-        Arbitrary wavevectors.
+        Arbitrary wavevectors, one component per axis of the positions.
     chunk : int
         Wavevectors evaluated per numpy call (bounds memory at ``chunk * N`` complex).
 
@@ -150,22 +195,25 @@ def direct_sum(
     -------
     ndarray, complex, shape ``(K,) + qx.shape``
     """
-    r = _as_positions(positions)
+    r = _as_positions(positions, len(q) if len(q) in DIMENSIONS else DIMENSIONS[0])
     w = _as_weights(weights, r.shape[0])
-    qx = np.asarray(qx, dtype=float)
-    qy = np.asarray(qy, dtype=float)
-    if qx.shape != qy.shape:
-        raise ValueError(f"qx and qy must have equal shapes, got {qx.shape} and {qy.shape}")
-    q = np.stack([qx.ravel(), qy.ravel()], axis=1)
+    if len(q) != r.shape[1]:
+        raise TypeError(f"direct_sum needs {r.shape[1]} wavevector components (qx, qy), got {len(q)}")
+    q = tuple(np.asarray(c, dtype=float) for c in q)
+    if any(c.shape != q[0].shape for c in q):
+        names = ("qx", "qy", "qz")[: len(q)]
+        raise ValueError(f"{' and '.join(names)} must have equal shapes, got {' and '.join(str(c.shape) for c in q)}")
+    shape = q[0].shape
+    q = np.stack([c.ravel() for c in q], axis=1)
     out = np.empty((w.shape[1], q.shape[0]), dtype=complex)
     for start in range(0, q.shape[0], chunk):
         phase = np.exp(-1j * (q[start : start + chunk] @ r.T))  # (chunk, N)
         out[:, start : start + chunk] = (phase @ w).T
-    return out.reshape((w.shape[1],) + qx.shape)
+    return out.reshape((w.shape[1],) + shape)
 
 
 class FourierTransform:
-    """Reusable type-1 NUFFT of ``n_trans`` weight sets onto the ``M x M`` box grid.
+    """Reusable type-1 NUFFT of ``n_trans`` weight sets onto the ``M x M`` box grid (2D boxes).
 
     Parameters
     ----------
@@ -187,21 +235,14 @@ class FourierTransform:
     def __init__(
         self, n_modes: int, *, n_trans: int = 3, eps: float = 1e-9, finufft_opts: dict | None = None
     ) -> None:
-        self.n_modes = _check_n_modes(n_modes)
-        if isinstance(n_trans, bool) or not isinstance(n_trans, (int, np.integer)) or n_trans < 1:
-            raise ValueError(f"n_trans must be an integer >= 1, got {n_trans!r}")
-        self.n_trans = int(n_trans)
-        if isinstance(eps, (bool, np.bool_, str, bytes)) or np.ndim(eps) != 0:
-            raise TypeError(f"eps must be a number in [1e-15, 1e-1], got {eps!r}")
-        try:
-            eps = float(eps)
-        except (TypeError, ValueError):
-            raise TypeError(f"eps must be a number in [1e-15, 1e-1], got {eps!r}") from None
-        if not (1e-15 <= eps <= 1e-1):
-            raise ValueError(f"eps must lie in [1e-15, 1e-1], got {eps!r}")
+        self.n_modes = check_n_modes(n_modes)
+        self.n_trans = check_integer("n_trans", n_trans, minimum=1)
+        eps = to_float("eps", eps, must="be a number in [1e-15, 1e-1]", accept="real")
+        require(1e-15 <= eps <= 1e-1, "eps", eps, must="lie in [1e-15, 1e-1]")
         self.eps = eps
         self._opts = _check_finufft_opts(finufft_opts)
         self._plan: finufft.Plan | None = None
+        self._plan_dim: int | None = None
 
     def __getstate__(self) -> dict:
         # A finufft plan holds C pointers: drop it; it is rebuilt on first use.
@@ -209,11 +250,12 @@ class FourierTransform:
         state["_plan"] = None
         return state
 
-    def _get_plan(self) -> finufft.Plan:
-        if self._plan is None:
+    def _get_plan(self, dim: int) -> finufft.Plan:
+        if self._plan is None or getattr(self, "_plan_dim", None) != dim:
+            self._plan_dim = dim
             self._plan = finufft.Plan(
                 1,
-                (self.n_modes, self.n_modes),
+                (self.n_modes,) * dim,
                 n_trans=self.n_trans,
                 eps=self.eps,
                 isign=-1,
@@ -235,8 +277,8 @@ class FourierTransform:
         self,
         positions: np.ndarray,
         weights: np.ndarray,
-        box: tuple[float, float],
-        origin: tuple[float, float] = (0.0, 0.0),
+        box: Box | tuple[float, float],
+        origin: tuple[float, float] | None = None,
     ) -> np.ndarray:
         """``F_k(q)`` on the grid, complex array of shape ``(n_trans, M, M)``.
 
@@ -245,22 +287,25 @@ class FourierTransform:
         positions : (N, 2) array
             Any positions; they are wrapped into the box (exact for the grid modes).
         weights : (N, n_trans) array, real or complex
-        box : (Lx, Ly)
-        origin : (x0, y0)
-            Lower-left corner of the box.
+        box : Box or (Lx, Ly)
+            A :class:`~stresscorr.box.Box` carries its origin; lengths take ``origin``.
+        origin : (x0, y0), optional
+            Lower-left corner of the box (default the Box's, or ``(0, 0)``).
         """
-        r = _as_positions(positions)
+        cell = _as_box(box, origin)
+        r = _as_positions(positions, cell.dim)
         w = _as_weights(weights, r.shape[0])
         if w.shape[1] != self.n_trans:
             raise ValueError(f"weights must have {self.n_trans} columns (n_trans), got {w.shape[1]}")
-        lx, ly = _check_box(box)
-        x0, y0 = (float(v) for v in origin)
-        x, y = self._scaled(r[:, 0], x0, lx), self._scaled(r[:, 1], y0, ly)
+        coords = [self._scaled(r[:, k], start, length) for k, (start, length) in enumerate(zip(cell.origin, cell.lengths))]
         c = np.ascontiguousarray(w.T, dtype=complex)
-        plan = self._get_plan()
-        plan.setpts(x, y)
-        f = plan.execute(c[0] if self.n_trans == 1 else c).reshape(self.n_trans, self.n_modes, self.n_modes)
-        if x0 != 0.0 or y0 != 0.0:
-            qx, qy = wavevectors((lx, ly), self.n_modes)
-            f *= np.exp(-1j * (qx * x0 + qy * y0))
+        plan = self._get_plan(cell.dim)
+        plan.setpts(*coords)
+        f = plan.execute(c[0] if self.n_trans == 1 else c).reshape((self.n_trans,) + (self.n_modes,) * cell.dim)
+        if any(start != 0.0 for start in cell.origin):
+            q = wavevectors(cell, self.n_modes)
+            phase = q[0] * cell.origin[0]
+            for qk, start in zip(q[1:], cell.origin[1:]):
+                phase = phase + qk * start
+            f *= np.exp(-1j * phase)
         return f

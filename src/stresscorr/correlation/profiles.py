@@ -40,6 +40,10 @@ Force-balance diagnostic
 
     The reported value is the ratio of the ensemble means of numerator and denominator;
     its standard error is that of the per-sample ratios.
+Dimension
+    2D only: the profiles bin the polar angle of ``q`` in the plane, and the
+    force-balance sums are written out in the 2D components. The component names and
+    their storage order come from :func:`stresscorr.theory.notation.notation` (2D).
 """
 
 from __future__ import annotations
@@ -48,12 +52,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..theory.notation import COMPONENTS
+from ..theory.notation import notation
 
 __all__ = ["NAMES", "AngularBinning", "AngularProfile", "ForceBalance", "force_balance_spectrum", "force_balance_sums", "theta_centres"]
 
 #: Names of the six stored components, in storage order.
-NAMES: tuple[str, ...] = tuple(COMPONENTS)
+NAMES: tuple[str, ...] = notation(2).correlation_names
 
 
 class AngularBinning:
@@ -100,7 +104,7 @@ def force_balance_sums(qx: np.ndarray, qy: np.ndarray, map6: np.ndarray, mask: n
     """
     c = map6[mask]
     x, y = qx[mask], qy[mask]
-    xxxx, yyyy, xyxy, _, xxxy, yyxy = (c[:, k] for k in range(6))
+    xxxx, yyyy, xyxy, xxxy, yyxy = (c[:, NAMES.index(name)] for name in ("xxxx", "yyyy", "xyxy", "xxxy", "yyxy"))
     num = x * x * (xxxx + xyxy) + y * y * (xyxy + yyyy) + 2.0 * x * y * (xxxy + yyxy)
     den = (x * x + y * y) * (xxxx + yyyy + 2.0 * xyxy)
     return float(num.sum()), float(den.sum())

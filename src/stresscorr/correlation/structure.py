@@ -1,5 +1,8 @@
 r"""Pair distribution function ``g(r)`` of a 2D sample.
 
+(2D only: the shell area ``pi((r + dr)^2 - r^2)`` below; the pair counting and the
+periodic images come from the sample's :class:`~stresscorr.box.Box` in any dimension.)
+
 .. math::  g(r) = \frac{A}{N (N - 1)} \frac{\#\{(i \ne j): r_{ij} \in [r, r + dr)\}}{\pi((r + dr)^2 - r^2)},
 
 counting ordered pairs, so that an ideal gas (uniform, independent positions) has
@@ -28,6 +31,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..sample import Sample
+from ..validation import check_integer, check_type, require, to_float
 
 __all__ = ["PairDistribution", "pair_distribution"]
 
@@ -57,11 +61,9 @@ class PairDistribution:
 
 
 def _tree(sample: Sample) -> cKDTree:
-    box = np.asarray(sample.box)
-    if sample.periodic:
-        rel = np.mod(np.asarray(sample.positions) - np.asarray(sample.origin), box)
-        rel[rel >= box] = 0.0  # mod can round up to exactly the box length
-        return cKDTree(rel, boxsize=box)
+    cell = sample.cell
+    if cell.periodic:
+        return cKDTree(cell.relative(sample.positions, wrap=True), boxsize=np.asarray(cell.lengths))
     return cKDTree(np.asarray(sample.positions))
 
 
@@ -89,15 +91,12 @@ def pair_distribution(
         ``"peak"``: the first peak of ``g`` (see the module docstring); a number: that
         length in the sample's units.
     """
-    if not isinstance(sample, Sample):
-        raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+    check_type("sample", sample, Sample, must="be a stresscorr.Sample")
     if sample.n_particles < 2:
         raise ValueError(f"g(r) needs at least 2 particles, got {sample.n_particles}")
-    if isinstance(n_bins, bool) or not isinstance(n_bins, (int, np.integer)) or n_bins < 1:
-        raise ValueError(f"n_bins must be an integer >= 1, got {n_bins!r}")
+    check_integer("n_bins", n_bins, minimum=1)
     r_max = float(r_max)
-    if not (np.isfinite(r_max) and r_max > 0):
-        raise ValueError(f"r_max must be a finite number > 0, got {r_max!r}")
+    require(np.isfinite(r_max) and r_max > 0, "r_max", r_max, must="be a finite number > 0")
     tree = _tree(sample)
     a = sample.spacing
     if isinstance(unit, str):
@@ -108,12 +107,8 @@ def pair_distribution(
         k = int(np.argmax(g_fine))
         length = 0.5 * (fine[k] + fine[k + 1])
     else:
-        try:
-            length = float(unit)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"unit must be 'peak' or a length > 0, got {unit!r}") from exc
-        if not (np.isfinite(length) and length > 0):
-            raise ValueError(f"unit must be 'peak' or a length > 0, got {unit!r}")
+        length = to_float("unit", unit, must="be 'peak' or a length > 0", accept="any", exc=ValueError)
+        require(np.isfinite(length) and length > 0, "unit", unit, must="be 'peak' or a length > 0")
     if sample.periodic and r_max * length >= 0.5 * min(sample.box):
         raise ValueError(
             f"r_max = {r_max:g} x {length:.4g} = {r_max * length:.4g} must be below half the shorter box side "

@@ -8,7 +8,8 @@ measured spectrum becomes the true one convolved with the normalised ``|W(q)|^2`
 .. math::  C_w(q) = \frac{\int d^2k\,|W(q - k)|^2\, C(k) / (2\pi)^2}{\int d^2r\, w(r)^2}.
 
 The windows are separable, ``w(x, y) = w_1(u) w_1(v)`` with ``u = (x - x_0)/L_x`` and
-``v = (y - y_0)/L_y`` over the sample's box (its bounding rectangle):
+``v = (y - y_0)/L_y`` over the sample's box (its bounding rectangle; one factor per axis
+of the box in any dimension):
 
 ``"hann"``
     ``w_1(u) = sin^2(pi u)``: main lobe of ``|W|^2`` two grid modes wide on each side,
@@ -34,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from ..validation import require, to_float
+
 __all__ = ["WINDOWS", "check_window", "window_weights"]
 
 #: Valid window names.
@@ -56,12 +59,9 @@ def check_window(window: Any) -> tuple[str, float] | None:
         raise ValueError(f"unknown window {name!r}; choose None or one of {', '.join(map(repr, WINDOWS))}")
     if name == "hann" and not isinstance(window, str) and window[1] != 1.0:
         raise ValueError(f"the 'hann' window takes no parameter, got {window!r}; use ('tukey', alpha)")
-    try:
-        alpha = float(alpha)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"window parameter alpha must be a number in (0, 1], got {alpha!r}") from exc
-    if not (0.0 < alpha <= 1.0):
-        raise ValueError(f"window parameter alpha must lie in (0, 1], got {alpha!r}")
+    name_alpha = "window parameter alpha"
+    alpha = to_float(name_alpha, alpha, must="be a number in (0, 1]", accept="any", exc=ValueError)
+    require(0.0 < alpha <= 1.0, name_alpha, alpha, must="lie in (0, 1]")
     return name, (1.0 if name == "hann" else alpha)
 
 
@@ -78,14 +78,19 @@ def _taper(u: np.ndarray, alpha: float) -> np.ndarray:
 
 
 def window_weights(
-    positions: np.ndarray, box: tuple[float, float], origin: tuple[float, float], window: Any
+    positions: np.ndarray, box: tuple[float, ...], origin: tuple[float, ...], window: Any
 ) -> np.ndarray:
-    """Window values ``w(r_p)`` at the given positions, shape ``(N,)`` (ones for ``None``)."""
+    """Window values ``w(r_p)`` at the given positions, shape ``(N,)`` (ones for ``None``).
+
+    ``box`` and ``origin`` are the lengths and the lower corner of the box (``Box.lengths``,
+    ``Box.origin``), one per column of ``positions``.
+    """
     spec = check_window(window)
     r = np.asarray(positions, dtype=float)
     if spec is None:
         return np.ones(r.shape[0])
     _, alpha = spec
-    u = (r[:, 0] - origin[0]) / box[0]
-    v = (r[:, 1] - origin[1]) / box[1]
-    return _taper(u, alpha) * _taper(v, alpha)
+    w = _taper((r[:, 0] - origin[0]) / box[0], alpha)
+    for k in range(1, r.shape[1]):
+        w = w * _taper((r[:, k] - origin[k]) / box[k], alpha)
+    return w

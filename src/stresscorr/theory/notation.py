@@ -1,15 +1,26 @@
-"""Index conventions for 2D symmetric tensors and elastic tensors.
+"""Index conventions for symmetric tensors and elastic tensors, keyed on the dimension.
 
-This module owns every convention about how a symmetric 2x2 tensor and a 2D elastic
-tensor are written as vectors and matrices. Nothing else in the package repeats
-these factors.
+This module owns every convention about how a symmetric ``d x d`` tensor and an elastic
+tensor are written as vectors and matrices. Nothing else in the package repeats these
+factors. As in jax-md's ``elasticity`` module, the conventions are a value per
+dimension: :func:`notation` returns a frozen :class:`Notation` (component order, index
+pairs, Mandel weights, component and correlation names); the module constants
+(:data:`COMPONENTS`, :data:`PAIRS`, :data:`MANDEL_WEIGHTS`, :data:`COMPONENT_LABELS`)
+are those of ``notation(2)``, the dimension the package analyses today.
 
 Component order
-    Stress-like vectors are always ordered ``(xx, yy, xy)``; the ``(3, 3)`` correlation
-    matrices of the package use this order for both index pairs, with the *plain*
-    components (no weights): ``C[..., 0, 2]`` is ``<sigma_xx sigma_xy>``.
+    2D: stress-like vectors are always ordered ``(xx, yy, xy)``; the ``(3, 3)``
+    correlation matrices of the package use this order for both index pairs, with the
+    *plain* components (no weights): ``C[..., 0, 2]`` is ``<sigma_xx sigma_xy>``.
+    3D (definitions only, no 3D physics yet): Voigt order ``(xx, yy, zz, yz, xz, xy)``.
+Correlation components
+    The independent entries of the symmetric ``(n, n)`` correlation matrix, named by
+    their two component names: first the diagonal, then the upper triangle row by
+    row. 2D: ``xxxx, yyyy, xyxy, xxyy, xxxy, yyxy`` (six); 3D: 21.
 
-The three notations of an elastic tensor E_ijkl (sigma_ij = E_ijkl u_kl)
+The three notations of an elastic tensor E_ijkl (sigma_ij = E_ijkl u_kl), written for 2D
+(in ``d`` dimensions the matrices are ``n x n`` with ``n = d (d + 1) / 2`` and every
+off-diagonal component carries the weight ``sqrt(2)``)
     ``"tensor"``
         the full ``(2, 2, 2, 2)`` array with minor and major symmetries.
     ``"voigt"``
@@ -38,132 +49,216 @@ tests.
 
 from __future__ import annotations
 
+import types
+from dataclasses import dataclass
+from functools import lru_cache
+
 import numpy as np
+
+from ..validation import real_array, real_number
 
 __all__ = [
     "COMPONENTS",
     "COMPONENT_LABELS",
+    "DIMENSIONS",
     "MANDEL_WEIGHTS",
     "PAIRS",
+    "Notation",
     "mandel_to_tensor",
     "mandel_to_voigt",
+    "notation",
     "rotation_matrix",
     "stress_rotation_matrix",
+    "symmetric_part",
     "tensor_to_mandel",
     "tensor_to_voigt",
     "voigt_to_mandel",
     "voigt_to_tensor",
 ]
 
-#: Index pairs (i, j) of the components xx, yy, xy in the package's order.
-PAIRS: tuple[tuple[int, int], ...] = ((0, 0), (1, 1), (0, 1))
+#: The dimensions whose notation is defined.
+DIMENSIONS: tuple[int, ...] = (2, 3)
 
-#: The six independent correlation components and their (row, column) in a (3, 3) matrix.
-COMPONENTS: dict[str, tuple[int, int]] = {
-    "xxxx": (0, 0),
-    "yyyy": (1, 1),
-    "xyxy": (2, 2),
-    "xxyy": (0, 1),
-    "xxxy": (0, 2),
-    "yyxy": (1, 2),
+_AXES = "xyz"
+#: Index pairs (i, j) of the components, in the package's order, per dimension.
+_ORDER: dict[int, tuple[tuple[int, int], ...]] = {
+    2: ((0, 0), (1, 1), (0, 1)),
+    3: ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)),  # Voigt
 }
 
+
+@dataclass(frozen=True, eq=False)
+class Notation:
+    """The component conventions of symmetric tensors in ``dim`` dimensions (see the module docstring).
+
+    Build it with :func:`notation`; it pickles as a reference to that shared instance.
+
+    Attributes
+    ----------
+    dim : int
+    pairs : tuple of (int, int)
+        Index pairs ``(i, j)``, ``i <= j``, of the ``n = dim (dim + 1) / 2`` components.
+    component_names : tuple of str
+        ``("xx", "yy", "xy")`` in 2D.
+    mandel_weights : ndarray, shape (n,)
+        1 for a diagonal component, ``sqrt(2)`` for an off-diagonal one (read-only).
+    correlations : mapping name -> (int, int)
+        The independent correlation components and their (row, column) in the ``(n, n)``
+        matrix: the diagonal, then the upper triangle row by row.
+    """
+
+    dim: int
+    pairs: tuple[tuple[int, int], ...]
+    component_names: tuple[str, ...]
+    mandel_weights: np.ndarray
+    correlations: types.MappingProxyType
+
+    def __reduce__(self):
+        return (notation, (self.dim,))
+
+    @property
+    def n_components(self) -> int:
+        """``n = dim (dim + 1) / 2``: 3 in 2D, 6 in 3D."""
+        return len(self.pairs)
+
+    @property
+    def n_correlations(self) -> int:
+        """``n (n + 1) / 2`` independent correlation components: 6 in 2D, 21 in 3D."""
+        return len(self.correlations)
+
+    @property
+    def correlation_names(self) -> tuple[str, ...]:
+        """The names of :attr:`correlations`, in storage order (``xxxx, yyyy, xyxy, ...`` in 2D)."""
+        return tuple(self.correlations)
+
+    @property
+    def correlation_pairs(self) -> tuple[tuple[int, int], ...]:
+        """(row, column) of each correlation component, in storage order."""
+        return tuple(self.correlations.values())
+
+    @property
+    def correlation_labels(self) -> dict[str, str]:
+        """LaTeX labels ``$C_{xxxx}$`` of the correlation components, for figures."""
+        return {name: rf"$C_{{{name}}}$" for name in self.correlations}
+
+    def component(self, i: int, j: int) -> int:
+        """Index of the component ``(i, j)`` (either order) in the component vectors."""
+        key = (min(i, j), max(i, j))
+        if key not in self.pairs:
+            raise ValueError(f"({i}, {j}) is not a pair of axes of a {self.dim}D tensor")
+        return self.pairs.index(key)
+
+
+def _build(dim: int) -> Notation:
+    pairs = _ORDER[dim]
+    names = tuple(_AXES[i] + _AXES[j] for i, j in pairs)
+    weights = np.array([1.0 if i == j else np.sqrt(2.0) for i, j in pairs])
+    weights.flags.writeable = False
+    n = len(pairs)
+    rows = [(a, a) for a in range(n)] + [(a, b) for a in range(n) for b in range(a + 1, n)]
+    correlations = {names[a] + names[b]: (a, b) for a, b in rows}
+    return Notation(dim, pairs, names, weights, types.MappingProxyType(correlations))
+
+
+@lru_cache(maxsize=None)
+def notation(dim: int) -> Notation:
+    """The :class:`Notation` of ``dim`` dimensions (one shared instance per dimension)."""
+    if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or int(dim) not in DIMENSIONS:
+        raise ValueError(f"dim must be one of {', '.join(map(str, DIMENSIONS))}, got {dim!r}")
+    return _build(int(dim))
+
+
+_2D = notation(2)
+
+#: Index pairs (i, j) of the components xx, yy, xy in the package's order.
+PAIRS: tuple[tuple[int, int], ...] = _2D.pairs
+
+#: The six independent correlation components and their (row, column) in a (3, 3) matrix.
+COMPONENTS: dict[str, tuple[int, int]] = dict(_2D.correlations)
+
 #: LaTeX labels of the six components, for figures.
-COMPONENT_LABELS: dict[str, str] = {name: rf"$C_{{{name}}}$" for name in COMPONENTS}
+COMPONENT_LABELS: dict[str, str] = _2D.correlation_labels
 
 #: Mandel weights of the (xx, yy, xy) components.
-MANDEL_WEIGHTS = np.array([1.0, 1.0, np.sqrt(2.0)])
+MANDEL_WEIGHTS = np.array(_2D.mandel_weights)
 
 
-def real_array(value: object, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    """``value`` as a float64 array (of ``shape`` if given).
+def symmetric_part(r: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Plain components of ``sym(r (x) f) = (r f^T + f r^T) / 2`` for rows of vectors, shape ``(M, n)``.
 
-    ``TypeError`` names ``name`` for what is not an array of real numbers (None, strings,
-    booleans, complex values); ``ValueError`` for a wrong shape. NaN is left to the caller.
+    ``r`` and ``f`` are ``(M, d)``; in 2D the columns are ``(r_x f_x, r_y f_y,
+    (r_x f_y + r_y f_x) / 2)``.
     """
-    if value is None or isinstance(value, (str, bytes)):
-        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise TypeError(f"{name} must be a rectangular array of real numbers, got a ragged {type(value).__name__}") from exc
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be an array of real numbers, got dtype {raw.dtype}")
-    arr = raw.astype(float)
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
-    return arr
+    nt = notation(r.shape[1])
+    return np.column_stack(
+        [r[:, i] * f[:, i] if i == j else 0.5 * (r[:, i] * f[:, j] + r[:, j] * f[:, i]) for i, j in nt.pairs]
+    )
 
 
-def real_number(value: object, name: str) -> float:
-    """``value`` as a finite float; ``TypeError`` for a non-number (bool, str, array), ``ValueError`` for NaN/inf."""
-    if isinstance(value, (bool, np.bool_, str, bytes)) or np.ndim(value) != 0:
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    try:
-        out = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
-    if isinstance(value, complex) or not np.isfinite(out):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return out
+def _as_matrix(matrix: np.ndarray, name: str, dim: int) -> np.ndarray:
+    n = notation(dim).n_components
+    return real_array(matrix, name, (n, n))
 
 
-def _as_matrix(matrix: np.ndarray, name: str) -> np.ndarray:
-    return real_array(matrix, name, (3, 3))
+def _weights_outer(dim: int) -> np.ndarray:
+    w = notation(dim).mandel_weights
+    return np.outer(w, w)
 
 
-def voigt_to_mandel(voigt: np.ndarray) -> np.ndarray:
+def voigt_to_mandel(voigt: np.ndarray, *, dim: int = 2) -> np.ndarray:
     """Convert a Voigt stiffness (shear entry mu) to Mandel form (shear entry 2 mu)."""
-    v = _as_matrix(voigt, "voigt matrix")
-    return v * np.outer(MANDEL_WEIGHTS, MANDEL_WEIGHTS)
+    v = _as_matrix(voigt, "voigt matrix", dim)
+    return v * _weights_outer(dim)
 
 
-def mandel_to_voigt(mandel: np.ndarray) -> np.ndarray:
+def mandel_to_voigt(mandel: np.ndarray, *, dim: int = 2) -> np.ndarray:
     """Convert a Mandel matrix (shear entry 2 mu) to Voigt stiffness (shear entry mu)."""
-    m = _as_matrix(mandel, "mandel matrix")
-    return m / np.outer(MANDEL_WEIGHTS, MANDEL_WEIGHTS)
+    m = _as_matrix(mandel, "mandel matrix", dim)
+    return m / _weights_outer(dim)
 
 
-def tensor_to_voigt(tensor: np.ndarray) -> np.ndarray:
-    """Read the Voigt stiffness off a (2, 2, 2, 2) elastic tensor (no weights)."""
-    t = real_array(tensor, "elastic tensor", (2, 2, 2, 2))
-    out = np.empty((3, 3))
-    for a, (i, j) in enumerate(PAIRS):
-        for b, (k, l) in enumerate(PAIRS):
+def tensor_to_voigt(tensor: np.ndarray, *, dim: int = 2) -> np.ndarray:
+    """Read the Voigt stiffness off a ``(d, d, d, d)`` elastic tensor (no weights)."""
+    nt = notation(dim)
+    t = real_array(tensor, "elastic tensor", (dim,) * 4)
+    out = np.empty((nt.n_components, nt.n_components))
+    for a, (i, j) in enumerate(nt.pairs):
+        for b, (k, l) in enumerate(nt.pairs):
             out[a, b] = t[i, j, k, l]
     return out
 
 
-def voigt_to_tensor(voigt: np.ndarray) -> np.ndarray:
-    """Expand a Voigt stiffness to the full (2, 2, 2, 2) tensor with minor symmetries."""
-    v = _as_matrix(voigt, "voigt matrix")
-    out = np.empty((2, 2, 2, 2))
-    for a, (i, j) in enumerate(PAIRS):
-        for b, (k, l) in enumerate(PAIRS):
+def voigt_to_tensor(voigt: np.ndarray, *, dim: int = 2) -> np.ndarray:
+    """Expand a Voigt stiffness to the full ``(d, d, d, d)`` tensor with minor symmetries."""
+    nt = notation(dim)
+    v = _as_matrix(voigt, "voigt matrix", dim)
+    out = np.empty((dim,) * 4)
+    for a, (i, j) in enumerate(nt.pairs):
+        for b, (k, l) in enumerate(nt.pairs):
             for ii, jj in {(i, j), (j, i)}:
                 for kk, ll in {(k, l), (l, k)}:
                     out[ii, jj, kk, ll] = v[a, b]
     return out
 
 
-def tensor_to_mandel(tensor: np.ndarray) -> np.ndarray:
-    """Mandel matrix of a (2, 2, 2, 2) elastic tensor."""
-    return voigt_to_mandel(tensor_to_voigt(tensor))
+def tensor_to_mandel(tensor: np.ndarray, *, dim: int = 2) -> np.ndarray:
+    """Mandel matrix of a ``(d, d, d, d)`` elastic tensor."""
+    return voigt_to_mandel(tensor_to_voigt(tensor, dim=dim), dim=dim)
 
 
-def mandel_to_tensor(mandel: np.ndarray) -> np.ndarray:
-    """Full (2, 2, 2, 2) tensor of a Mandel matrix."""
-    return voigt_to_tensor(mandel_to_voigt(mandel))
+def mandel_to_tensor(mandel: np.ndarray, *, dim: int = 2) -> np.ndarray:
+    """Full ``(d, d, d, d)`` tensor of a Mandel matrix."""
+    return voigt_to_tensor(mandel_to_voigt(mandel, dim=dim), dim=dim)
 
 
 def rotation_matrix(angle: float) -> np.ndarray:
-    """Counter-clockwise rotation of vectors by ``angle`` radians."""
+    """Counter-clockwise rotation of 2D vectors by ``angle`` radians (2D only: one angle)."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s], [s, c]])
 
 
 def stress_rotation_matrix(angle: float) -> np.ndarray:
-    """Matrix ``T`` with ``s' = T s`` for plain stress vectors s = (xx, yy, xy).
+    """Matrix ``T`` with ``s' = T s`` for plain 2D stress vectors s = (xx, yy, xy) (2D only).
 
     It represents ``sigma' = R sigma R^T`` (R a counter-clockwise rotation by
     ``angle``) on the package's plain component vectors, so a correlation matrix
