@@ -7,6 +7,7 @@ Subpackages: :mod:`stresscorr.theory` (elasticity predictions),
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .box import Box
 from .sample import Contacts, Sample
 
 try:
@@ -14,4 +15,4 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["Contacts", "Sample", "__version__"]
+__all__ = ["Box", "Contacts", "Sample", "__version__"]

@@ -185,7 +185,7 @@ class Box:
         with np.errstate(over="ignore"):  # |x - x0| beyond float64 is simply outside
             rel = np.asarray(points, dtype=float) - np.asarray(self.origin)
         tol = rtol * length
-        return ~np.any((rel < -tol) | (rel > length + tol), axis=-1)
+        return np.all((rel >= -tol) & (rel <= length + tol), axis=-1)  # NaN is outside
 
     def extent_text(self) -> str:
         """``[0, 1) x [0, 2)``: the box as intervals, for messages."""

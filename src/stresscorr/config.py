@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import InputError
+from .validation import SETTING, check_choice, check_flag, check_integer, is_integer, is_real, require, to_float
 from .io.readers import FORMATS
 
 if sys.version_info >= (3, 11):
@@ -36,20 +37,31 @@ class ConfigError(InputError):
 #: Seeds must fit in a signed 64-bit integer (JSON, numpy, LAMMPS).
 MAX_SEED = 2**63 - 1
 
+#: ``[analysis] n_modes`` of a run: a policy inside the Fourier adapter's own limits
+#: (:func:`stresscorr.correlation.fourier.check_n_modes`, the one definition of a valid ``M``).
+N_MODES_RANGE = (4, 4096)
+
 # A schema entry: key -> (default, checker). A checker returns the normalised value or
-# raises ValueError with the text after "<key> ".
+# raises ValueError with the text after "<key> " (the SETTING form of stresscorr.validation).
+# Values come from TOML: numbers are Python int/float (numpy scalars are not accepted).
 Checker = Callable[[Any], Any]
+
+
+def _require(condition: Any, value: Any, must: str) -> None:
+    require(condition, "", value, must=must, template=SETTING)
 
 
 def _int(minimum: int | None = None, maximum: int | None = None) -> Checker:
     def check(value):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"must be an integer{_range_text(minimum, maximum)} (got {value!r})")
-        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-            raise ValueError(f"must be an integer{_range_text(minimum, maximum)} (got {value!r})")
-        return value
+        return check_integer("", value, minimum=minimum, maximum=maximum, numpy=False, template=SETTING)
 
     return check
+
+
+def _n_modes(value):
+    from .correlation.fourier import check_n_modes
+
+    return check_n_modes(value, limits=N_MODES_RANGE, numpy=False, template=SETTING)
 
 
 def _float(minimum: float | None = None, *, strict: bool = False, optional: bool = False,
@@ -59,56 +71,37 @@ def _float(minimum: float | None = None, *, strict: bool = False, optional: bool
     def check(value):
         if optional and value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"must be a number{'' if minimum is None else f' {op} {minimum:g}'} (got {value!r})")
-        value = float(value)
-        if value != value or value in (float("inf"), float("-inf")):
-            raise ValueError(f"must be finite (got {value!r})")
-        if minimum is not None and (value <= minimum if strict else value < minimum):
-            raise ValueError(f"must be {op} {minimum:g} (got {value!r})")
-        if maximum is not None and value > maximum:
-            raise ValueError(f"must be <= {maximum:g} (got {value!r})")
+        must = f"be a number{'' if minimum is None else f' {op} {minimum:g}'}"
+        value = to_float("", value, must=must, accept="python", exc=ValueError, template=SETTING)
+        _require(math.isfinite(value), value, "be finite")
+        if minimum is not None:
+            _require(value > minimum if strict else value >= minimum, value, f"be {op} {minimum:g}")
+        if maximum is not None:
+            _require(value <= maximum, value, f"be <= {maximum:g}")
         return value
 
     return check
 
 
-def _range_text(minimum, maximum) -> str:
-    if minimum is not None and maximum is not None:
-        return f" in [{minimum}, {maximum}]"
-    if minimum is not None:
-        return f" >= {minimum}"
-    if maximum is not None:
-        return f" <= {maximum}"
-    return ""
-
-
 def _choice(*choices: str) -> Checker:
     def check(value):
-        if value not in choices:
-            raise ValueError(f"must be one of {', '.join(map(repr, choices))} (got {value!r})")
-        return value
+        return check_choice("", value, choices, template=SETTING)
 
     return check
 
 
 def _str(value):
-    if not isinstance(value, str):
-        raise ValueError(f"must be a string (got {value!r})")
+    _require(isinstance(value, str), value, "be a string")
     return value
 
 
 def _float_list(min_len: int = 0, positive: bool = True) -> Checker:
     def check(value):
-        if not isinstance(value, list) or len(value) < min_len or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-        ):
-            raise ValueError(f"must be a list of at least {min_len} numbers (got {value!r})")
+        _require(isinstance(value, list) and len(value) >= min_len and all(is_real(v, numpy=False) for v in value),
+                 value, f"be a list of at least {min_len} numbers")
         values = [float(v) for v in value]
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"must contain only finite numbers (got {value!r})")
-        if positive and any(v <= 0 for v in values):
-            raise ValueError(f"must contain only numbers > 0 (got {value!r})")
+        _require(all(math.isfinite(v) for v in values), value, "contain only finite numbers")
+        _require(not positive or all(v > 0 for v in values), value, "contain only numbers > 0")
         return values
 
     return check
@@ -122,37 +115,26 @@ def _auto_or(check: Checker) -> Checker:
 
 
 def _band(value):
-    if (
-        not isinstance(value, list)
-        or len(value) != 2
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    ):
-        raise ValueError(f"must be a list [low, high] of two numbers (got {value!r})")
+    _require(isinstance(value, list) and len(value) == 2 and all(is_real(v, numpy=False) for v in value),
+             value, "be a list [low, high] of two numbers")
     low, high = float(value[0]), float(value[1])
-    if not (math.isfinite(low) and math.isfinite(high)):
-        raise ValueError(f"must be two finite numbers (got {value!r})")
-    if not (0 <= low < high):
-        raise ValueError(f"must satisfy 0 <= low < high (got {value!r})")
+    _require(math.isfinite(low) and math.isfinite(high), value, "be two finite numbers")
+    _require(0 <= low < high, value, "satisfy 0 <= low < high")
     return [low, high]
 
 
 def _paths(value):
     if isinstance(value, str):
         value = [value]
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ValueError(f"must be a path or a list of paths (got {value!r})")
+    _require(isinstance(value, list) and all(isinstance(v, str) for v in value), value, "be a path or a list of paths")
     return value
 
 
 def _seeds(value):
     if value is None:
         return None
-    if (
-        not isinstance(value, list)
-        or not value
-        or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= MAX_SEED for v in value)
-    ):
-        raise ValueError(f"must be a non-empty list of integers in [0, {MAX_SEED}] (got {value!r})")
+    _require(isinstance(value, list) and value and all(is_integer(v, numpy=False) and 0 <= v <= MAX_SEED for v in value),
+             value, f"be a non-empty list of integers in [0, {MAX_SEED}]")
     return value
 
 
@@ -175,7 +157,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "crystal_threshold": (None, _float(0.0, optional=True)),
     },
     "analysis": {
-        "n_modes": (64, _int(4, 4096)),
+        "n_modes": (64, _n_modes),
         "eps": (1e-9, _float(0.0, strict=True, maximum=0.1)),
         "q_band": ([0.0, 1.0], _band),
         "n_theta": (36, _int(4, 3600)),
@@ -196,14 +178,12 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
 
 
 def _bool(value):
-    if not isinstance(value, bool):
-        raise ValueError(f"must be true or false (got {value!r})")
-    return value
+    return check_flag("", value, must="be true or false", exc=ValueError, template=SETTING, numpy=False)
 
 
 def _int_list(value):
-    if not isinstance(value, list) or not value or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-        raise ValueError(f"must be a non-empty list of integers (got {value!r})")
+    _require(isinstance(value, list) and value and all(is_integer(v, numpy=False) for v in value),
+             value, "be a non-empty list of integers")
     return value
 
 

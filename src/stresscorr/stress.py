@@ -33,6 +33,12 @@ Conventions owned here
       vector ``l_c = branch_i - branch_j`` (for walls ``l_c = branch_i``), which for a
       periodic packing in equilibrium equals ``box stress x box area``. See
       :func:`contact_virial`.
+    * **Dimension.** The contact frame (a normal and *one* tangential direction, ``z x n``),
+      :func:`contacts_from_forces`, :func:`normal_tangential` and
+      :func:`scaled_disc_areas` (disc areas ``~ r^2``) are 2D only. The stress and virial
+      sums (:func:`stress_from_contacts`, :func:`contact_virial`, :func:`net_forces`,
+      :func:`force_imbalance`) take the dimension of the contacts' vectors and the
+      components of :mod:`stresscorr.theory.notation`.
 """
 
 from __future__ import annotations
@@ -42,7 +48,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .box import Box
 from .sample import Contacts
+from .theory.notation import notation, symmetric_part
+from .validation import check_choice, check_integer, check_type, require_all
 
 __all__ = [
     "contact_frame",
@@ -59,11 +68,11 @@ ContactPoint = Literal["ratio", "radius"]
 _CONTACT_POINTS = ("ratio", "radius")
 
 
-def _sym(r: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Symmetric part of ``r (x) f`` as ``(xx, yy, xy)``, shape (M, 3)."""
-    return np.column_stack(
-        [r[:, 0] * f[:, 0], r[:, 1] * f[:, 1], 0.5 * (r[:, 0] * f[:, 1] + r[:, 1] * f[:, 0])]
-    )
+def _norms(v: np.ndarray) -> np.ndarray:
+    """``|v|`` of each row (``hypot`` in 2D)."""
+    if v.shape[1] == 2:
+        return np.hypot(v[:, 0], v[:, 1])
+    return np.sqrt(np.sum(v * v, axis=1))
 
 
 def contact_frame(normal: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -98,12 +107,6 @@ def normal_tangential(force: ArrayLike, normal: ArrayLike) -> tuple[np.ndarray, 
     return -np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", f, t)
 
 
-def _minimum_image(d: np.ndarray, box: np.ndarray | None) -> np.ndarray:
-    if box is None:
-        return d
-    return d - box * np.round(d / box)
-
-
 def contacts_from_forces(
     i: ArrayLike,
     j: ArrayLike,
@@ -112,7 +115,7 @@ def contacts_from_forces(
     positions: ArrayLike,
     radii: ArrayLike,
     *,
-    box: tuple[float, float] | None = None,
+    box: tuple[float, float] | Box | None = None,
     periodic: bool = False,
     contact_point: ContactPoint = "ratio",
     wall_normals: ArrayLike | None = None,
@@ -130,8 +133,9 @@ def contacts_from_forces(
         Particle centres.
     radii : array_like, shape (N,)
         Particle radii (> 0), used to place the contact point.
-    box : (float, float), optional
-        Box lengths, needed when ``periodic`` (minimum-image normals).
+    box : (float, float) or Box, optional
+        Box lengths, needed when ``periodic`` (minimum-image normals); a periodic
+        :class:`~stresscorr.box.Box` implies ``periodic``.
     periodic : bool
         Use the minimum image of ``x_j - x_i``.
     contact_point : {"ratio", "radius"}
@@ -145,8 +149,7 @@ def contacts_from_forces(
     -------
     Contacts
     """
-    if contact_point not in _CONTACT_POINTS:
-        raise ValueError(f"contact_point must be one of {_CONTACT_POINTS}, got {contact_point!r}")
+    check_choice("contact_point", contact_point, _CONTACT_POINTS, must=f"be one of {_CONTACT_POINTS}")
     i = np.asarray(i)
     j = np.asarray(j)
     if i.ndim != 1 or j.shape != i.shape:
@@ -171,9 +174,7 @@ def contacts_from_forces(
     n_particles = x.shape[0]
     if r.shape != (n_particles,):
         raise ValueError(f"radii must have shape ({n_particles},), got {r.shape}")
-    if np.any(~(r > 0)):
-        k = int(np.argmax(~(r > 0)))
-        raise ValueError(f"radii must be > 0; radii[{k}] = {float(r[k])!r}")
+    require_all(r > 0, "radii", r, must="be > 0")
     if m and (i.min() < 0 or i.max() >= n_particles or j.min() < -1 or j.max() >= n_particles):
         raise ValueError(
             f"contact indices must satisfy 0 <= i < {n_particles} and -1 <= j < {n_particles}, "
@@ -182,19 +183,26 @@ def contacts_from_forces(
     if m and np.any(i == j):
         k = int(np.argmax(i == j))
         raise ValueError(f"contact {k} joins particle {int(i[k])} to itself")
-    box_arr = None
-    if periodic:
+    cell = None
+    if isinstance(box, Box):
+        if periodic and not box.periodic:
+            raise ValueError(f"periodic=True contradicts the non-periodic box {box!r}")
+        cell = box if box.periodic else None
+    elif periodic:
         if box is None:
             raise ValueError("periodic=True needs the box lengths (box=(Lx, Ly))")
         box_arr = np.asarray(box, dtype=float)
         if box_arr.shape != (2,) or np.any(~(box_arr > 0)):
             raise ValueError(f"box must be two lengths > 0, got {box!r}")
+        cell = Box(tuple(float(v) for v in box_arr), periodic=True)
 
     wall = j == -1
     pair = ~wall
     normal = np.zeros((m, 2))
     dist = np.zeros(m)
-    d = _minimum_image(x[j[pair]] - x[i[pair]], box_arr)
+    d = x[j[pair]] - x[i[pair]]
+    if cell is not None:
+        d = cell.minimum_image(d)
     normal[pair] = d
     dist[pair] = np.hypot(d[:, 0], d[:, 1])
     if np.any(wall):
@@ -223,10 +231,8 @@ def contacts_from_forces(
 
 
 def _check_contacts(n_particles: int, contacts: Contacts) -> None:
-    if not isinstance(contacts, Contacts):
-        raise TypeError(f"contacts must be a stresscorr.Contacts, got {type(contacts).__name__}")
-    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) or n_particles < 1:
-        raise ValueError(f"n_particles must be a positive integer, got {n_particles!r}")
+    check_type("contacts", contacts, Contacts, must="be a stresscorr.Contacts")
+    check_integer("n_particles", n_particles, minimum=1, must="be a positive integer")
     if len(contacts) and max(int(contacts.i.max()), int(contacts.j.max())) >= n_particles:
         raise ValueError(
             f"a contact refers to particle {max(int(contacts.i.max()), int(contacts.j.max()))}, "
@@ -258,13 +264,11 @@ def stress_from_contacts(n_particles: int, contacts: Contacts, areas: ArrayLike)
         a = np.full(n_particles, float(a))
     if a.shape != (n_particles,):
         raise ValueError(f"areas must have shape ({n_particles},) or be a scalar, got {a.shape}")
-    if np.any(~(a > 0)) or np.any(~np.isfinite(a)):
-        k = int(np.argmax(~(a > 0) | ~np.isfinite(a)))
-        raise ValueError(f"areas must be finite and > 0; areas[{k}] = {float(a[k])!r}")
-    moment = np.zeros((n_particles, 3))
-    np.add.at(moment, contacts.i, _sym(contacts.branch_i, contacts.force))
+    require_all((a > 0) & np.isfinite(a), "areas", a, must="be finite and > 0")
+    moment = np.zeros((n_particles, notation(contacts.dim).n_components))
+    np.add.at(moment, contacts.i, symmetric_part(contacts.branch_i, contacts.force))
     pair = contacts.j >= 0
-    np.add.at(moment, contacts.j[pair], _sym(contacts.branch_j[pair], -contacts.force[pair]))
+    np.add.at(moment, contacts.j[pair], symmetric_part(contacts.branch_j[pair], -contacts.force[pair]))
     return moment / a[:, None]
 
 
@@ -275,16 +279,15 @@ def contact_virial(contacts: Contacts) -> np.ndarray:
     force on ``i``. Equals ``sum_p a_p sigma_p`` from :func:`stress_from_contacts`, and
     for a periodic packing it is the box stress times the box area (tension positive).
     """
-    if not isinstance(contacts, Contacts):
-        raise TypeError(f"contacts must be a stresscorr.Contacts, got {type(contacts).__name__}")
+    check_type("contacts", contacts, Contacts, must="be a stresscorr.Contacts")
     branch = contacts.branch_i - np.where((contacts.j >= 0)[:, None], contacts.branch_j, 0.0)
-    return _sym(branch, contacts.force).sum(axis=0)
+    return symmetric_part(branch, contacts.force).sum(axis=0)
 
 
 def net_forces(n_particles: int, contacts: Contacts) -> np.ndarray:
     """Net contact force on each particle, shape (N, 2) (zero in mechanical equilibrium)."""
     _check_contacts(n_particles, contacts)
-    total = np.zeros((n_particles, 2))
+    total = np.zeros((n_particles, contacts.dim))
     np.add.at(total, contacts.i, contacts.force)
     pair = contacts.j >= 0
     np.add.at(total, contacts.j[pair], -contacts.force[pair])
@@ -299,7 +302,7 @@ def force_imbalance(n_particles: int, contacts: Contacts) -> np.ndarray:
     """
     _check_contacts(n_particles, contacts)
     net = net_forces(n_particles, contacts)
-    magnitude = np.hypot(contacts.force[:, 0], contacts.force[:, 1])
+    magnitude = _norms(contacts.force)
     total = np.zeros(n_particles)
     count = np.zeros(n_particles)
     pair = contacts.j >= 0
@@ -308,7 +311,7 @@ def force_imbalance(n_particles: int, contacts: Contacts) -> np.ndarray:
     np.add.at(count, contacts.i, 1.0)
     np.add.at(count, contacts.j[pair], 1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(count > 0, np.hypot(net[:, 0], net[:, 1]) / (total / np.maximum(count, 1)), np.nan)
+        return np.where(count > 0, _norms(net) / (total / np.maximum(count, 1)), np.nan)
 
 
 def scaled_disc_areas(radii: ArrayLike, total_area: float) -> np.ndarray:

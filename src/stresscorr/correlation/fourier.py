@@ -66,21 +66,24 @@ DIMENSIONS: tuple[int, ...] = (2,)
 __all__ = ["DIMENSIONS", "MAX_MODES", "MIN_MODES", "FourierTransform", "check_n_modes", "direct_sum", "mode_numbers", "wavevectors"]
 
 
-def check_n_modes(n_modes: Any, *, limits: tuple[int, int] = (MIN_MODES, MAX_MODES), template: str | None = None) -> int:
+def check_n_modes(
+    n_modes: Any, *, limits: tuple[int, int] = (MIN_MODES, MAX_MODES), numpy: bool = True, template: str | None = None
+) -> int:
     """``n_modes`` (``M``, modes per axis) as an ``int``: the one definition of a valid ``M``.
 
     By default the limits are the adapter's, ``[MIN_MODES, MAX_MODES]``, with one message
     per failure (``TypeError`` for a non-integer). A caller with a narrower policy (a run
     configuration: ``[4, 4096]``) passes ``limits`` inside those and its message
     ``template`` (e.g. :data:`stresscorr.validation.SETTING`): then any failure is one
-    ``ValueError`` ``"must be an integer in [lo, hi] (got M)"``.
+    ``ValueError`` ``"must be an integer in [lo, hi] (got M)"``. ``numpy=False`` refuses
+    numpy integers (configuration values are Python ints).
     """
     lo, hi = limits
     if not (MIN_MODES <= lo <= hi <= MAX_MODES):
         raise ValueError(f"n_modes limits must lie within [{MIN_MODES}, {MAX_MODES}], got {limits!r}")
     if template is not None:
-        return check_integer("n_modes", n_modes, minimum=lo, maximum=hi, template=template)
-    if not is_integer(n_modes):
+        return check_integer("n_modes", n_modes, minimum=lo, maximum=hi, numpy=numpy, template=template)
+    if not is_integer(n_modes, numpy=numpy):
         raise refusal("n_modes", "be an integer", repr(n_modes), exc=TypeError)
     require(n_modes >= lo, "n_modes", n_modes, must=f"be >= {lo}")
     if n_modes > hi:

@@ -6,40 +6,32 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
+from ..validation import is_integer, require, to_float
 
 __all__ = ["check_column_names", "check_int_list", "check_positive", "check_rtol"]
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-
-
 def check_rtol(name: str, value: Any) -> float:
     """A finite tolerance ``>= 0``."""
-    if not _is_real(value):
-        raise TypeError(f"{name} must be a number >= 0, got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
+    x = to_float(name, value, must="be a number >= 0")
+    require(math.isfinite(x) and x >= 0, name, value, must="be a finite number >= 0")
+    return x
 
 
 def check_positive(name: str, value: Any) -> float:
     """A finite number ``> 0``."""
-    if not _is_real(value):
-        raise TypeError(f"{name} must be a number > 0, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
+    x = to_float(name, value, must="be a number > 0")
+    require(math.isfinite(x) and x > 0, name, value, must="be a finite number > 0")
+    return x
 
 
 def check_int_list(name: str, value: Any) -> tuple[int, ...]:
     """An iterable of integers (frame numbers, ids); a lone int or a string is refused."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
-        raise TypeError(f"{name} must be a list of integers, got {value!r}")
+    require(not isinstance(value, (str, bytes)) and isinstance(value, Iterable), name, value,
+            must="be a list of integers", exc=TypeError)
     out = []
     for v in value:
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+        if not is_integer(v):
             raise TypeError(f"{name} must be a list of integers, got {v!r} in {value!r}")
         out.append(int(v))
     return tuple(out)

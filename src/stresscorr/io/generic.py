@@ -32,9 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..box import Box
 from ..sample import Contacts, Sample
 from ..stress import normal_tangential, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
+from ..validation import check_choice
 from ._options import check_rtol
 from ._text import MAX_MAGNITUDE, Table, group_rows, read_table
 from .base import FrameReader
@@ -88,8 +90,7 @@ class GenericReader(FrameReader):
         stress: str = "auto",
         duplicate_rtol: float = 1e-6,
     ) -> None:
-        if not isinstance(stress, str) or stress not in _STRESS:
-            raise ValueError(f"stress must be one of {_STRESS}, got {stress!r}")
+        check_choice("stress", stress, _STRESS, must=f"be one of {_STRESS}")
         duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
         part, meta = read_table(particles_path, None, delimiter=",")
         _require(part, ("id", "x", "y"))
@@ -135,6 +136,11 @@ class GenericReader(FrameReader):
                     f"the bounding rectangle of the particles, {self.box[0]!r} x {self.box[1]!r}, is not a box "
                     "(zero width or height, or overflow); give '# box = Lx Ly'",
                 )
+        try:
+            #: The :class:`~stresscorr.box.Box` of every frame.
+            self.cell = Box(self.box, origin=self.origin, periodic=self.periodic)
+        except ValueError as exc:
+            raise DataFormatError(part.path, None, str(exc)) from None
         self._check_inside(part, meta)
         self.files = [part.path]
         self._rows = group_rows(self._frame)
@@ -155,18 +161,15 @@ class GenericReader(FrameReader):
 
     def _check_inside(self, part: Table, meta: dict[str, str]) -> None:
         """Every centre inside the box (what :class:`~stresscorr.Sample` requires), or an error at its line."""
-        lo, length = np.asarray(self.origin), np.asarray(self.box)
         with np.errstate(over="ignore", invalid="ignore"):
-            rel = self._xy - lo
-            tol = 1e-9 * length
-            outside = ~np.all((rel >= -tol) & (rel <= length + tol), axis=1)
+            outside = ~self.cell.contains(self._xy)
         if np.any(outside):
             k = int(np.argmax(outside))
             source = f"'# box = {meta['box']}', '# origin = {meta.get('origin', '0 0')}'" if "box" in meta else "the bounding rectangle"
             raise part.error(
                 k,
                 f"particle id {int(self._ids[k])} at {tuple(self._xy[k].tolist())} lies outside the box "
-                f"[{lo[0]:g}, {lo[0] + length[0]:g}) x [{lo[1]:g}, {lo[1] + length[1]:g}) of {source}"
+                f"{self.cell.extent_text()} of {source}"
                 + ("; wrap periodic coordinates into the box" if self.periodic else ""),
             )
 
@@ -184,7 +187,7 @@ class GenericReader(FrameReader):
         missing = sorted(set(groups) - set(self._rows))
         if missing:
             raise con.error(int(groups[missing[0]][0]), f"frame {missing[0]} has contacts but no particles")
-        box = np.asarray(self.box) if self.periodic else None
+        cell = self.cell
         for f, rows in self._rows.items():
             crow = groups.get(f, np.zeros(0, dtype=np.int64))
             ids = self._ids[rows]
@@ -212,14 +215,10 @@ class GenericReader(FrameReader):
             crow, index, fn, ft, wall = crow[keep], index[keep], fn[keep], ft[keep], wall[keep]
             x = self._xy[rows]
             i, j = index[:, 0], index[:, 1]
-            d = np.where(wall[:, None], 0.0, x[np.maximum(j, 0)] - x[i])
-            if box is not None:
-                d -= box * np.round(d / box)
+            d = cell.minimum_image(np.where(wall[:, None], 0.0, x[np.maximum(j, 0)] - x[i]))
             if point or branch:
                 if point:
-                    b_i = np.column_stack([con.column("cx")[crow], con.column("cy")[crow]]) - x[i]
-                    if box is not None:
-                        b_i -= box * np.round(b_i / box)
+                    b_i = cell.minimum_image(np.column_stack([con.column("cx")[crow], con.column("cy")[crow]]) - x[i])
                 else:
                     b_i = np.column_stack([con.column("bx")[crow], con.column("by")[crow]])
                 normal = np.where(wall[:, None], b_i, d)
@@ -248,7 +247,7 @@ class GenericReader(FrameReader):
         p = self._part
         n = len(rows)
         radii = None if self._radii is None else self._radii[rows]
-        box_area = self.box[0] * self.box[1]
+        box_area = self.cell.volume
         if p.has("area"):
             areas = p.column("area")[rows]
         elif radii is not None and not self.periodic:
@@ -263,8 +262,7 @@ class GenericReader(FrameReader):
         else:
             stress = stress_from_contacts(n, contacts, areas)
         return Sample(
-            self._xy[rows], stress, self.box, areas=areas, radii=radii, contacts=contacts,
-            periodic=self.periodic, origin=self.origin,
+            self._xy[rows], stress, self.cell, areas=areas, radii=radii, contacts=contacts,
             metadata={"format": self.format_name, "frame": f, "files": list(self.files),
                       "ids": self._ids[rows].tolist(), "stress_from": self._stress_from},
         )
@@ -295,7 +293,7 @@ def write_generic(
         raise TypeError("samples must be a Sample or a non-empty sequence of Sample")
     first = samples[0]
     for s in samples[1:]:
-        if s.box != first.box or s.origin != first.origin or s.periodic != first.periodic:
+        if s.cell != first.cell:
             raise ValueError("all samples written to one file must share box, origin and periodic")
     has_radii = all(s.radii is not None for s in samples)
     header = ["frame", "id", "x", "y"] + (["radius"] if has_radii else []) + ["area", "sxx", "syy", "sxy"]
@@ -323,10 +321,7 @@ def write_generic(
         if contacts_path is None or c is None or len(c) == 0:
             continue
         wall = c.j < 0
-        d = s.positions[np.maximum(c.j, 0)] - s.positions[c.i]
-        if s.periodic:
-            box = np.asarray(s.box)
-            d -= box * np.round(d / box)
+        d = s.cell.minimum_image(s.positions[np.maximum(c.j, 0)] - s.positions[c.i])
         normal = np.where(wall[:, None], c.branch_i, d)
         fn, ft = normal_tangential(c.force, normal)
         point = s.positions[c.i] + c.branch_i

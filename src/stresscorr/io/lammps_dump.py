@@ -67,6 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..box import Box
 from ..sample import Contacts, Sample
 from ..stress import stress_from_contacts
 from ._contacts import dedupe_contacts
@@ -504,9 +505,9 @@ class LammpsDumpReader(FrameReader):
                 )
         else:
             stress = stress_from_contacts(n, contacts, areas)
+        cell = Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
         return Sample(
-            atoms["xy"], stress, box, areas=areas, radii=atoms["radii"], contacts=contacts,
-            periodic=atoms["periodic"], origin=atoms["origin"],
+            atoms["xy"], stress, cell, areas=areas, radii=atoms["radii"], contacts=contacts,
             metadata={"format": self.format_name, "frame": fr.timestep, "timestep": fr.timestep,
                       "files": list(self.files), "ids": atoms["ids"].tolist(),
                       "stress_columns": None if self._stress_columns is None else list(self._stress_columns)},

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..sample import Contacts, Sample
+from ..validation import check_type
 from .base import FrameReader
 
 __all__ = ["NpzReader", "SampleFileError", "load_sample", "save_sample", "verify_sample"]
@@ -79,8 +80,7 @@ def save_sample(sample: Sample, path: str | Path) -> Path:
     TypeError
         If ``sample`` is not a :class:`Sample` or its metadata cannot be written as JSON.
     """
-    if not isinstance(sample, Sample):
-        raise TypeError(f"sample must be a stresscorr.Sample (got {type(sample).__name__})")
+    check_type("sample", sample, Sample, must="be a stresscorr.Sample", template="{name} must {must} (got {got})")
     path = Path(path)
     arrays: dict[str, np.ndarray] = {
         "positions": sample.positions,
@@ -99,9 +99,9 @@ def save_sample(sample: Sample, path: str | Path) -> Path:
     header = {
         "format": _FORMAT,
         "version": _VERSION,
-        "box": list(sample.box),
-        "origin": list(sample.origin),
-        "periodic": sample.periodic,
+        "box": list(sample.cell.lengths),
+        "origin": list(sample.cell.origin),
+        "periodic": sample.cell.periodic,
         "metadata": metadata,
         "sha256": _checksum(arrays),
     }

@@ -51,8 +51,10 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from ..box import Box
 from ..domains import Domain, Rectangle, fit_annulus, voronoi_areas
 from ..sample import Sample
+from ..validation import check_choice
 from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
 from ._options import check_int_list, check_positive, check_rtol
@@ -67,6 +69,7 @@ ADJACENCY_COLUMNS = ("frame", "id1", "id2", "ft", "fn")
 RIGIDLIBRARY_PX_TO_M = 2.7e-4
 _DOMAINS = ("auto", "annulus", "bounding-box")
 _AREAS = ("scaled-disc", "disc", "voronoi")
+_CONTACT_POINTS = ("ratio", "radius")
 
 
 class PegsReader(FrameReader):
@@ -121,10 +124,8 @@ class PegsReader(FrameReader):
         px_to_m = check_positive("px_to_m", px_to_m)
         if not isinstance(domain, (Domain, str)) or (isinstance(domain, str) and domain not in _DOMAINS):
             raise ValueError(f"domain must be a Domain or one of {_DOMAINS}, got {domain!r}")
-        if not isinstance(areas, str) or areas not in _AREAS:
-            raise ValueError(f"areas must be one of {_AREAS}, got {areas!r}")
-        if not isinstance(contact_point, str) or contact_point not in ("ratio", "radius"):
-            raise ValueError(f"contact_point must be one of ('ratio', 'radius'), got {contact_point!r}")
+        check_choice("areas", areas, _AREAS, must=f"be one of {_AREAS}")
+        check_choice("contact_point", contact_point, _CONTACT_POINTS, must=f"be one of {_CONTACT_POINTS}")
         duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
         wall_ids = check_int_list("wall_ids", wall_ids)
         frame_list = None if frames is None else check_int_list("frames", frames)
@@ -205,6 +206,11 @@ class PegsReader(FrameReader):
         self.domain = dom_px.scaled(self.px_to_m)
         self.origin = (float(lo[0] * self.px_to_m), float(lo[1] * self.px_to_m))
         self.box = (float((hi[0] - lo[0]) * self.px_to_m), float((hi[1] - lo[1]) * self.px_to_m))
+        try:
+            #: The (non-periodic) :class:`~stresscorr.box.Box` of every frame.
+            self.cell = Box(self.box, origin=self.origin, periodic=False)
+        except ValueError as exc:
+            raise DataFormatError(pos.path, None, f"the box of the frames read: {exc}") from None
         self._domain_px = dom_px
         # validate every selected frame's contacts now, so that a bad file fails at once
         self._contacts = {f: self._frame_contacts(f) for f in chosen}
@@ -331,10 +337,7 @@ class PegsReader(FrameReader):
             "areas": self.areas,
             "contact_point": self.contact_point,
         }
-        return Sample(
-            positions, stress, self.box, areas=areas, radii=radii, contacts=contacts,
-            periodic=False, origin=self.origin, metadata=metadata,
-        )
+        return Sample(positions, stress, self.cell, areas=areas, radii=radii, contacts=contacts, metadata=metadata)
 
 
 def read_pegs(
