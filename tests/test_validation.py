@@ -399,3 +399,52 @@ def test_load_config_binary_file(tmp_path):
         return
     except UnicodeDecodeError:
         raise AssertionError("UnicodeDecodeError, not ConfigError") from None
+
+
+# ---------------------------------------------------------------- the shared helpers (stresscorr.validation)
+def test_helper_message_forms():
+    from stresscorr import validation as v
+
+    check(lambda: v.check_integer("n_theta", 0, minimum=1), ValueError, r"^n_theta must be an integer >= 1, got 0$")
+    check(lambda: v.check_integer("", 100, minimum=1, maximum=64, template=v.SETTING), ValueError, r"^must be an integer in \[1, 64\] \(got 100\)$")
+    check(lambda: v.check_integer("k", True, minimum=1, must="be a positive integer"), ValueError, r"^k must be a positive integer, got True$")
+    check(lambda: v.check_choice("mean", "x", ("field", "particle")), ValueError, r"^mean must be one of 'field', 'particle', got 'x'$")
+    check(lambda: v.check_flag("reset", "no"), TypeError, r"^reset must be True or False, got 'no'$")
+    check(lambda: v.check_type("sample", [1], Sample, must="be a stresscorr.Sample"), TypeError, r"^sample must be a stresscorr.Sample, got list$")
+    check(lambda: v.require_all(np.array([1.0, 0.0]) > 0, "areas", np.array([1.0, 0.0]), must="be > 0"), ValueError, r"^areas must be > 0; areas\[1\] = 0.0$")
+    assert v.check_integer("n", np.int64(3)) == 3 and type(v.check_integer("n", np.int64(3))) is int
+    check(lambda: v.check_integer("n", np.int64(3), numpy=False), ValueError, r"^n must be an integer, got np.int64\(3\)$")
+
+
+@pytest.mark.parametrize(
+    "accept, good, bad",
+    [
+        ("number", [1, 2.5, np.float32(1.5), np.int64(2)], [True, "1", np.array(1.0), None]),
+        ("python", [1, 2.5, np.float64(2.0)], [True, np.int64(2), np.float32(1.5), "1"]),
+        ("real", [1, np.array(2.0), np.float32(1.5)], [True, "1", b"1", np.ones(2), None]),
+        ("any", [1, "2.5", True, np.array(2.0)], [None, "x", [1.0]]),
+    ],
+)
+def test_helper_number_kinds(accept, good, bad):
+    from stresscorr.validation import to_float
+
+    for value in good:
+        assert to_float("x", value, must="be a number", accept=accept) == float(value)
+    for value in bad:
+        with pytest.raises(TypeError, match=r"^x must be a number, got "):
+            to_float("x", value, must="be a number", accept=accept)
+
+
+def test_n_modes_has_one_definition():
+    """The estimator and ``[analysis] n_modes`` check M with one function; the run's range lies inside the adapter's."""
+    from stresscorr.config import N_MODES_RANGE
+    from stresscorr.correlation.fourier import MAX_MODES, MIN_MODES, check_n_modes
+    from stresscorr.validation import SETTING
+
+    assert MIN_MODES <= N_MODES_RANGE[0] <= N_MODES_RANGE[1] <= MAX_MODES
+    assert check_n_modes(3) == 3
+    check(lambda: check_n_modes(3, limits=N_MODES_RANGE, template=SETTING), ValueError, r"^must be an integer in \[4, 4096\] \(got 3\)$")
+    check(lambda: check_n_modes(8, limits=(1, 8)), ValueError, r"^n_modes limits must lie within \[2, 16384\], got \(1, 8\)$")
+    assert parse_config({"analysis": {"n_modes": 4096}}).analysis["n_modes"] == 4096
+    config_error({"analysis": {"n_modes": 4097}}, r"^runs.toml: \[analysis\] n_modes must be an integer in \[4, 4096\] \(got 4097\)$")
+    config_error({"analysis": {"n_modes": 8.0}}, r"^runs.toml: \[analysis\] n_modes must be an integer in \[4, 4096\] \(got 8.0\)$")
