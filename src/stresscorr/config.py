@@ -5,7 +5,8 @@ A configuration has the tables ``[run]``, ``[simulation]`` (passed to
 files instead of a simulation), ``[analysis]`` and ``[theory]``. Every key is checked:
 an unknown key, a wrong type or an out-of-range value raises :class:`ConfigError`, whose
 message names the file, the table, the key, the bad value and the allowed values, e.g.
-``runs.toml: [analysis] n_modes must be an integer >= 4 (got 2)``.
+``runs.toml: [analysis] n_modes must be an integer in [4, 4096] (got 2)``. The checkers are
+those of :mod:`stresscorr.validation`, in its ``SETTING`` form.
 """
 
 from __future__ import annotations

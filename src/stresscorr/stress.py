@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike
 from .box import Box
 from .sample import Contacts
 from .theory.notation import notation, symmetric_part
-from .validation import check_choice, check_integer, check_type, require_all
+from .validation import check_choice, check_integer, check_type, require, require_all
 
 __all__ = [
     "contact_frame",
@@ -326,6 +326,5 @@ def scaled_disc_areas(radii: ArrayLike, total_area: float) -> np.ndarray:
     r = np.asarray(radii, dtype=float)
     if r.ndim != 1 or r.size == 0 or np.any(~(r > 0)) or not np.all(np.isfinite(r)):
         raise ValueError(f"radii must be a non-empty 1D array of finite values > 0, got shape {r.shape}")
-    if not (np.isfinite(total_area) and total_area > 0):
-        raise ValueError(f"total_area must be finite and > 0, got {total_area!r}")
+    require(np.isfinite(total_area) and total_area > 0, "total_area", total_area, must="be finite and > 0")
     return total_area * r**2 / np.sum(r**2)

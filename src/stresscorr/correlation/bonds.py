@@ -45,6 +45,7 @@ import numpy as np
 
 from ..sample import Contacts, Sample
 from ..theory.notation import notation, symmetric_part
+from ..validation import require
 
 __all__ = ["bond_points", "bond_segments", "bond_transform_direct", "quadrature_nodes"]
 
@@ -79,8 +80,7 @@ def _log_error_bound(kappa: float, k: int) -> float:
 def quadrature_nodes(kappa: float, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[0, 1]`` integrating ``exp(-i kappa t)`` to ``eps / 10``."""
     kappa = float(kappa)
-    if not np.isfinite(kappa) or kappa < 0:
-        raise ValueError(f"kappa must be finite and >= 0, got {kappa!r}")
+    require(np.isfinite(kappa) and kappa >= 0, "kappa", kappa, must="be finite and >= 0")
     target = log(eps / 10.0)
     k = 1
     if kappa > 0:
