@@ -5,8 +5,9 @@ nothing from the package, so the child starts as fast as a bare ``lmp``) runs
 ``WORKDIR/in.lammps`` with the ``lammps`` Python module, logging to ``WORKDIR/log.lammps``,
 and writes ``WORKDIR/status.json`` (rank 0): ``{"ok": true, "ke": ..., "atoms": ...,
 "wall_s": ...}`` or ``{"ok": false, "error": "<LAMMPS message>"}``. The parent
-(:mod:`stresscorr.samples.driver`) reads it; a crash that leaves no status file is reported as
-such. Keeping LAMMPS in a child process means a crash cannot take finished samples with it.
+(:func:`stresscorr.samples.process.run_child`) reads it; a crash that leaves no status file is
+reported as such. Keeping LAMMPS in a child process means a crash cannot take finished samples
+with it.
 
 LAMMPS from PyPI links ``libmpi.so.12`` from the mpich wheel, which lives in
 ``<sys.prefix>/lib`` where the loader does not look: :func:`load_lammps` preloads it with
