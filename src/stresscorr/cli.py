@@ -216,6 +216,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _add_run_parsers(sub) -> None:
     from .io.readers import FORMATS
+    from .theory.models import config_choices
 
     p = sub.add_parser("run", help="the main job: simulate (or read) -> correlations -> theory -> figures -> report")
     p.add_argument("config", nargs="?", help="TOML configuration file")
@@ -247,7 +248,7 @@ def _add_run_parsers(sub) -> None:
     p.add_argument("--format", required=True, choices=list(FORMATS))
     p.add_argument("--out", required=True)
     p.add_argument("--config", default=None, help="TOML file for [analysis] and [theory] options")
-    p.add_argument("--model", choices=["isotropic", "square", "general"], default=None)
+    p.add_argument("--model", choices=config_choices(), default=None)
     p.add_argument("--px-to-m", dest="px_to_m", type=float, default=None, help="length per pixel (pegs)")
     p.add_argument("--name", default=None, help="name shown in the report")
     p.set_defaults(func=_cmd_analyze)

@@ -1,23 +1,140 @@
 """Theory against measurement: the fitted model, R^2 of the profiles, jackknife errors.
 
-:func:`compare_with_theory` fits the configured model to the low-|q| band of the
-measured maps, evaluates it on the same modes, bins it like the data and compares the
-normalised angular profiles; fitted parameters get jackknife errors over samples.
+:func:`compare_with_theory` fits a model (:mod:`stresscorr.theory.models`) to the
+low-|q| band of the measured maps, evaluates it on the same modes, bins it like the data
+and compares the normalised angular profiles; fitted quantities get jackknife errors over
+samples. With independently measured elastic constants it also fits their prediction,
+where only ``g`` is free. The result is a :class:`Comparison`; its :meth:`~Comparison.to_dict`
+gives the theory keys of ``summary.json`` and :meth:`~Comparison.to_tree` the ``theory``
+group of ``results.h5``.
 """
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from .analysis import AnalysisResult, to_map6
+from .fitting import FitResult, compare_profiles, fit_model
+from .theory.models import Model, ScaledModel, from_config
 from .theory.notation import COMPONENTS
+from .theory.tensors import ElasticTensor
 
-__all__ = ["compare_with_theory"]
+__all__ = ["Comparison", "MeasuredTensorComparison", "compare_with_theory"]
 
 _NAMES = tuple(COMPONENTS)
 _PAIRS = tuple(COMPONENTS.values())
+
+#: The keys :meth:`Comparison.to_dict` gives ``summary.json``.
+SUMMARY_KEYS = (
+    "theory_model",
+    "theory_r2",
+    "theory_r2_mean",
+    "theory_r2_paper_normalisation",
+    "theory_chi2_reduced",
+    "theory_dof",
+    "elastic_parameters",
+    "elastic_parameters_origin",
+    "measured_tensor_comparison",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredTensorComparison:
+    """The prediction of independently measured elastic constants: only ``g`` is fitted.
+
+    ``implied`` holds the quantities of the compared model that the tensor fixes by
+    itself, under their ``summary.json`` labels (the square lattice's ``C_B/C_A``).
+    """
+
+    tensor: ElasticTensor
+    fit: FitResult
+    g: float
+    g_stderr: float
+    r2: dict[str, float]
+    r2_mean: float
+    implied: dict[str, float]
+
+    @property
+    def chi2_reduced(self) -> float:
+        return self.fit.redchi
+
+    def to_dict(self) -> dict[str, Any]:
+        """``summary.json``'s ``measured_tensor_comparison``."""
+        return {"g": self.g, "g_stderr": self.g_stderr, "r2": self.r2, "r2_mean": self.r2_mean,
+                "chi2_reduced": self.chi2_reduced, **self.implied}
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """A fitted model against the measured maps and profiles.
+
+    Profiles are keyed by component; ``*_normalised`` ones are divided by the maximum of
+    the fitted theory's binned ``C_xxxx`` profile (README, Conventions). ``elastic_parameters``
+    are the model's reported numbers under their ``summary.json`` labels, with jackknife
+    errors when ``jackknife`` is true (else least-squares errors).
+    """
+
+    model: Model
+    fit: FitResult
+    theory_map: np.ndarray
+    theory_profile: dict[str, np.ndarray]
+    theory_profile_normalised: dict[str, np.ndarray]
+    measured_profile_normalised: dict[str, np.ndarray]
+    measured_stderr_normalised: dict[str, np.ndarray]
+    r2: dict[str, float]
+    r2_mean: float
+    r2_paper_normalisation: dict[str, float]
+    jackknife: bool
+    elastic_parameters: dict[str, float]
+    measured: MeasuredTensorComparison | None = None
+
+    @property
+    def chi2_reduced(self) -> float:
+        return self.fit.redchi
+
+    @property
+    def dof(self) -> int:
+        return self.fit.dof
+
+    @property
+    def stderr_method(self) -> str:
+        if self.jackknife:
+            return "jackknife over samples"
+        return "least-squares covariance (no jackknife: fewer than 3 samples or no per-sample maps stored; underestimates)"
+
+    @property
+    def elastic_parameters_origin(self) -> str:
+        return "fitted to the measured maps in the band; errors: " + self.stderr_method
+
+    def to_dict(self) -> dict[str, Any]:
+        """The theory keys of ``summary.json`` (:data:`SUMMARY_KEYS`)."""
+        return {
+            "theory_model": self.model.label,
+            "theory_r2": self.r2,
+            "theory_r2_mean": self.r2_mean,
+            "theory_r2_paper_normalisation": self.r2_paper_normalisation,
+            "theory_chi2_reduced": self.chi2_reduced,
+            "theory_dof": self.dof,
+            "elastic_parameters": self.elastic_parameters,
+            "elastic_parameters_origin": self.elastic_parameters_origin,
+            "measured_tensor_comparison": None if self.measured is None else self.measured.to_dict(),
+        }
+
+    def to_tree(self) -> dict[str, Any]:
+        """The ``theory`` group of ``results.h5``.
+
+        ``model`` is the name of the first part (the elastic model; earlier versions wrote
+        the configured ``[theory] model`` there), ``coefficients`` the fitted quartic form.
+        """
+        tree: dict[str, Any] = {"model": self.model.parts[0].name}
+        if self.fit.coefficients is not None:
+            tree["coefficients"] = self.fit.coefficients
+        tree["maps"] = self.theory_map
+        tree.update({n: {"profile": self.theory_profile[n]} for n in _NAMES})
+        return tree
 
 
 def _binned(map33: np.ndarray, res: AnalysisResult, qa_range: tuple[float, float]) -> dict[str, np.ndarray]:
@@ -35,15 +152,16 @@ def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {n: v / peak for n, v in profile.items()}
 
 
-def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_tensor=None) -> dict[str, Any]:
-    """Fit the configured model to the band of the measured maps; R^2 of the normalised profiles.
+def compare_with_theory(
+    res: AnalysisResult, theory: Model | Mapping[str, Any], measured_tensor: ElasticTensor | None = None
+) -> Comparison:
+    """Fit a model to the band of the measured maps; R^2 of the normalised profiles.
 
-    The prediction is evaluated on the very q points of the measurement and binned in the
-    same way, so both profiles average the same modes.
+    ``theory`` is a model or a ``[theory]`` table (``model``, ``noise``). The prediction
+    is evaluated on the very q points of the measurement and binned in the same way, so
+    both profiles average the same modes.
     """
-    from .fitting import compare_profiles, fit_quartic, model_maps
-
-    model = theory["model"]
+    model = theory if isinstance(theory, Model) else from_config(theory)
     qa = np.hypot(res.qx, res.qy) * res.spacing
     lo, hi = res.band
     mask = (qa > lo) & (qa <= hi)
@@ -51,60 +169,48 @@ def compare_with_theory(res: AnalysisResult, theory: dict[str, Any], measured_te
     if not np.all(np.isfinite(stderr[mask])):
         # One sample: no scatter. Fall back to equal weights (chi2 then has no absolute meaning).
         stderr = np.ones_like(res.mean) * np.nanmax(np.abs(res.mean[mask]))
-    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model=model, noise=theory.get("noise", False))
-    theory_map = model_maps(fit.coefficients, res.qx, res.qy, noise=fit.noise)
+    fit = fit_model(model, res.qx, res.qy, res.mean, stderr, mask)
+    theory_map = fit.correlations(res.qx, res.qy)
     theory_profile = _binned(theory_map, res, res.band)
     # Normalisation: both profiles are divided by the maximum of the *fitted* C_xxxx profile.
     # The paper divides the data by its own maximum, which is biased upwards by noise (by
     # 30% with 12 samples of 3600 particles, measured); that R^2 is reported as well.
     peak = float(np.nanmax(theory_profile["xxxx"]))
     if not np.isfinite(peak) or peak <= 0:
-        raise ValueError(f"the fitted {model} model has max C_xxxx(theta) = {peak!r}; cannot normalise")
+        raise ValueError(f"the fitted {model.name} model has max C_xxxx(theta) = {peak!r}; cannot normalise")
     measured_norm = {n: v / peak for n, v in res.profile.items()}
     theory_norm = {n: v / peak for n, v in theory_profile.items()}
     r2 = compare_profiles(measured_norm, theory_norm)
     r2_paper = compare_profiles(_normalised(res.profile), _normalised(theory_profile))
+
     def refit(mean_map):
-        f = fit_quartic(res.qx, res.qy, mean_map, stderr, mask, model=model, noise=theory.get("noise", False))
+        f = fit_model(model, res.qx, res.qy, mean_map, stderr, mask)
         return {**f.derived, **f.params}
 
     jack = _jackknife(res, mask, refit)
     params: dict[str, float] = {}
-    if model == "isotropic":
-        params = {"gY (fitted amplitude)": fit.derived["gY"], "gY stderr": jack.get("gY", fit.derived_stderr["gY"])}
-    elif model == "square":
-        params = {
-            "C_B/C_A (fitted shape)": fit.derived["C_B_over_C_A"],
-            "C_B/C_A stderr": jack.get("C_B_over_C_A", fit.derived_stderr["C_B_over_C_A"]),
-            "g/C_A (fitted amplitude)": fit.derived["g_over_C_A"],
-            "g/C_A stderr": jack.get("g_over_C_A", fit.derived_stderr["g_over_C_A"]),
-        }
-    else:
-        params = {k: v for k, v in fit.params.items() if not k.startswith("noise_")}
-    if fit.noise is not None:
-        params.update({f"white noise {n}": float(v) for n, v in zip(_NAMES, fit.noise)})
+    for r in model.reported:
+        params[r.label] = fit.value(r.key)
+        if r.error_label is not None:
+            params[r.error_label] = jack.get(r.key, fit.error(r.key))
     measured = None
     if measured_tensor is not None:
-        measured = _compare_measured_tensor(res, measured_tensor, stderr, mask)
-        if model == "square" and measured_tensor is not None:
-            measured["C_B/C_A from elastic constants"] = _square_shape_ratio(measured_tensor)
-    return {
-        "measured": measured,
-        "model": model,
-        "fit": fit,
-        "theory_map": theory_map,
-        "theory_profile": theory_profile,
-        "theory_profile_normalised": theory_norm,
-        "measured_profile_normalised": measured_norm,
-        "measured_stderr_normalised": {n: res.profile_stderr[n] / peak for n in _NAMES},
-        "r2": r2,
-        "r2_mean": float(np.nanmean(list(r2.values()))),
-        "r2_paper_normalisation": r2_paper,
-        "stderr_method": "jackknife over samples" if jack else "least-squares covariance (no jackknife: fewer than 3 samples or no per-sample maps stored; underestimates)",
-        "elastic_parameters": params,
-        "chi2_reduced": fit.redchi,
-        "dof": fit.dof,
-    }
+        measured = _compare_measured_tensor(res, measured_tensor, stderr, mask, model)
+    return Comparison(
+        model=model,
+        fit=fit,
+        theory_map=theory_map,
+        theory_profile=theory_profile,
+        theory_profile_normalised=theory_norm,
+        measured_profile_normalised=measured_norm,
+        measured_stderr_normalised={n: res.profile_stderr[n] / peak for n in _NAMES},
+        r2=r2,
+        r2_mean=float(np.nanmean(list(r2.values()))),
+        r2_paper_normalisation=r2_paper,
+        jackknife=bool(jack),
+        elastic_parameters=params,
+        measured=measured,
+    )
 
 
 def _jackknife(res: AnalysisResult, mask: np.ndarray, fit: Callable[[np.ndarray], dict[str, float]]) -> dict[str, float]:
@@ -138,29 +244,24 @@ def _jackknife(res: AnalysisResult, mask: np.ndarray, fit: Callable[[np.ndarray]
     return out
 
 
-def _square_shape_ratio(tensor) -> float:
-    """``C_B / C_A`` of a tensor with square axes: ``(1/mu_s - 1/mu_p) 4 K mu_p / (K + mu_p)``."""
-    v = tensor.voigt
-    K = 0.25 * (v[0, 0] + v[1, 1] + 2 * v[0, 1])
-    mu_p = 0.25 * (v[0, 0] + v[1, 1] - 2 * v[0, 1])
-    mu_s = v[2, 2]
-    return float((1 / mu_s - 1 / mu_p) * 4 * K * mu_p / (K + mu_p))
-
-
-def _compare_measured_tensor(res: AnalysisResult, tensor, stderr: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+def _compare_measured_tensor(
+    res: AnalysisResult, tensor: ElasticTensor, stderr: np.ndarray, mask: np.ndarray, model: Model
+) -> MeasuredTensorComparison:
     """The prediction with independently measured elastic constants: only g is fitted."""
-    from .fitting import compare_profiles, fit_quartic, model_maps, theory_coefficients
-
-    base = theory_coefficients(tensor)
-    fit = fit_quartic(res.qx, res.qy, res.mean, stderr, mask, model="scaled", base=base)
-    jack = _jackknife(res, mask, lambda m: fit_quartic(res.qx, res.qy, m, stderr, mask, model="scaled", base=base).derived)
-    theory_profile = _binned(model_maps(fit.coefficients, res.qx, res.qy), res, res.band)
+    scaled = ScaledModel.from_tensor(tensor)
+    fit = fit_model(scaled, res.qx, res.qy, res.mean, stderr, mask)
+    jack = _jackknife(res, mask, lambda m: fit_model(scaled, res.qx, res.qy, m, stderr, mask).derived)
+    theory_profile = _binned(fit.correlations(res.qx, res.qy), res, res.band)
     peak = float(np.nanmax(theory_profile["xxxx"]))
     r2 = compare_profiles({n: v / peak for n, v in res.profile.items()}, {n: v / peak for n, v in theory_profile.items()})
-    return {
-        "g": fit.derived["g"],
-        "g_stderr": jack.get("g", fit.derived_stderr["g"]),
-        "r2": r2,
-        "r2_mean": float(np.nanmean(list(r2.values()))),
-        "chi2_reduced": fit.redchi,
-    }
+    values = model.tensor_values(tensor)
+    implied = {r.tensor_label: values[r.key] for r in model.reported if r.tensor_label is not None}
+    return MeasuredTensorComparison(
+        tensor=tensor,
+        fit=fit,
+        g=fit.derived["g"],
+        g_stderr=jack.get("g", fit.derived_stderr["g"]),
+        r2=r2,
+        r2_mean=float(np.nanmean(list(r2.values()))),
+        implied=implied,
+    )

@@ -170,12 +170,19 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "gr_rmax": (5.0, _float(0.0, strict=True)),
     },
     "theory": {
-        "model": ("isotropic", _choice("isotropic", "square", "general")),
+        # The choices are the configurable models of the registry (stresscorr.theory.models).
+        "model": ("isotropic", lambda v: _choice(*_model_choices())(v)),
         "noise": (False, lambda v: _bool(v)),
         "measure_elastic": (False, lambda v: _bool(v)),
         "elastic_amplitudes": ([1e-4], _float_list(1)),
     },
 }
+
+
+def _model_choices() -> tuple[str, ...]:
+    from .theory.models import config_choices
+
+    return config_choices()
 
 
 def _bool(value):

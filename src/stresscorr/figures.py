@@ -7,11 +7,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .analysis import AnalysisResult
+from .comparison import Comparison
 from .theory.notation import COMPONENTS
 
 __all__ = ["FIGURES", "make_figures"]
@@ -28,7 +28,7 @@ FIGURES = {
 }
 
 
-def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, title: str) -> list[Path]:
+def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: str) -> list[Path]:
     from .plotting import plot_angular_profiles, plot_correlation_maps, plot_pair_distribution, plot_qcuts, save_figure
 
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -45,30 +45,28 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
     # single modes would otherwise set the scale and wash the pinch points out).
     # When the theory does not describe the data (R^2 < 0.5), the data's own 99th percentile
     # sets the scale instead.
-    scale = float(np.nanmax(cmp["theory_map"][..., 0, 0]))
-    if not cmp["r2_mean"] > 0.5:
+    scale = float(np.nanmax(cmp.theory_map[..., 0, 0]))
+    if not cmp.r2_mean > 0.5:
         window = (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
         scale = float(np.nanpercentile(maps["xxxx"][window], 99))
     fig = plot_correlation_maps(qx_a, qy_a, maps, title=f"{title}: measured ({res.n_samples} samples)", qmax=qmax, scale=scale, circles=[res.band[1]])
     written += save_figure(fig, fig_dir / "correlation_maps")
     theta_fine = np.linspace(0, 2 * np.pi, 721)
-    from .fitting import model_maps
-
-    fine = model_maps(cmp["fit"].coefficients, np.cos(theta_fine), np.sin(theta_fine), noise=cmp["fit"].noise)
+    fine = cmp.fit.correlations(np.cos(theta_fine), np.sin(theta_fine))
     fine_prof = {n: fine[:, a, b] for n, (a, b) in COMPONENTS.items()}
-    peak_binned = float(np.nanmax(cmp["theory_profile"]["xxxx"]))
+    peak_binned = float(np.nanmax(cmp.theory_profile["xxxx"]))
     fine_norm = {n: v / peak_binned for n, v in fine_prof.items()}
-    measured = {n: (cmp["measured_profile_normalised"][n], cmp["measured_stderr_normalised"][n]) for n in _NAMES}
-    r2, ylabel = cmp["r2"], r"$C(\theta) / \max C^{\rm fit}_{xxxx}$"
-    if not cmp["r2_mean"] > 0.5:
+    measured = {n: (cmp.measured_profile_normalised[n], cmp.measured_stderr_normalised[n]) for n in _NAMES}
+    r2, ylabel = cmp.r2, r"$C(\theta) / \max C^{\rm fit}_{xxxx}$"
+    if not cmp.r2_mean > 0.5:
         # The fitted amplitude means little when the shape is wrong: show each curve
         # divided by its own maximum (the paper's normalisation) and that R^2.
         own = float(np.nanmax(res.profile["xxxx"]))
         measured = {n: (res.profile[n] / own, res.profile_stderr[n] / own) for n in _NAMES}
-        r2, ylabel = cmp["r2_paper_normalisation"], r"$C(\theta) / \max C_{xxxx}$"
+        r2, ylabel = cmp.r2_paper_normalisation, r"$C(\theta) / \max C_{xxxx}$"
     fig = plot_angular_profiles(
         res.theta, measured, (theta_fine, fine_norm), r2=r2, ylabel=ylabel,
-        theory_label="elasticity theory" + (" + white noise (fitted)" if cmp["fit"].noise is not None else ""),
+        theory_label="elasticity theory" + "".join(f" + {part.label} (fitted)" for part in cmp.model.parts[1:]),
         title=f"{title}: {res.band[0]:g} < |q|a <= {res.band[1]:g}, {res.n_samples} samples",
     )
     written += save_figure(fig, fig_dir / "angular_profiles")
@@ -80,7 +78,7 @@ def make_figures(res: AnalysisResult, cmp: dict[str, Any], fig_dir: Path, *, tit
         th = fine_prof["xyxy"] / float(np.nanmax(fine_prof["xyxy"]))
         fig = plot_qcuts(res.theta, cuts, component="xyxy", theory=(theta_fine, th), map_data=(qx_a, qy_a, maps["xyxy"]), qmax=qmax, title=title)
         written += save_figure(fig, fig_dir / "qcuts")
-    tmaps = {n: cmp["theory_map"][..., a, b] for n, (a, b) in COMPONENTS.items()}
-    fig = plot_correlation_maps(qx_a, qy_a, tmaps, title=f"{title}: elasticity theory ({cmp['model']}, fitted)", qmax=qmax, scale=scale)
+    tmaps = {n: cmp.theory_map[..., a, b] for n, (a, b) in COMPONENTS.items()}
+    fig = plot_correlation_maps(qx_a, qy_a, tmaps, title=f"{title}: elasticity theory ({cmp.model.label}, fitted)", qmax=qmax, scale=scale)
     written += save_figure(fig, fig_dir / "theory_maps")
     return written

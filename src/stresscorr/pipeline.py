@@ -248,12 +248,7 @@ def finish_run(
     if not stages.fresh("theory", theory_digest, [results_path]):
         stages.unmark("theory")
         tree = res.to_tree()
-        tree["theory"] = {
-            "model": cmp["model"],
-            "coefficients": cmp["fit"].coefficients,
-            "maps": cmp["theory_map"],
-            **{n: {"profile": cmp["theory_profile"][n]} for n in _NAMES},
-        }
+        tree["theory"] = cmp.to_tree()
         write_tree(results_path, tree, attrs=_provenance(config, seeds, system))
         stages.mark("theory", theory_digest)
 
@@ -270,6 +265,7 @@ def finish_run(
         log("stresscorr: figures up to date")
     timings["figures"] = time.perf_counter() - t0
 
+    theory = cmp.to_dict()
     summary = {
         "system": system,
         "name": config.run["name"],
@@ -280,18 +276,11 @@ def finish_run(
         "force_balance_ratio": res.force_balance,
         "force_balance_stderr": res.force_balance_stderr,
         "force_balance_reference": 0.5,
-        "theory_model": cmp["model"] + (" + white noise" if cmp["fit"].noise is not None else ""),
-        "theory_r2": cmp["r2"],
-        "theory_r2_mean": cmp["r2_mean"],
-        "theory_r2_paper_normalisation": cmp["r2_paper_normalisation"],
-        "theory_chi2_reduced": cmp["chi2_reduced"],
-        "theory_dof": cmp["dof"],
-        "elastic_parameters": cmp["elastic_parameters"],
-        "elastic_parameters_origin": "fitted to the measured maps in the band; errors: " + cmp["stderr_method"],
+        **{k: v for k, v in theory.items() if k != "measured_tensor_comparison"},
         "elastic_constants_measured": None if elastic is None else {
             k: elastic[1][k] for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes")
         },
-        "measured_tensor_comparison": cmp["measured"],
+        "measured_tensor_comparison": theory["measured_tensor_comparison"],
         "q_band": list(res.band),
         "spacing": res.spacing,
         "box": list(res.box),
@@ -306,7 +295,7 @@ def finish_run(
     from .report import write_report
 
     t0 = time.perf_counter()
-    write_report(out_dir, summary, FIGURES)
+    write_report(out_dir, summary, FIGURES, comparison=cmp)
     timings["report"] = time.perf_counter() - t0
     write_json(out_dir / "summary.json", summary)
     return summary

@@ -1,4 +1,8 @@
-"""A self-contained HTML report (figures embedded) of one run directory."""
+"""A self-contained HTML report (figures embedded) of one run directory.
+
+The theory sections are drawn from the :class:`~stresscorr.comparison.Comparison`, the
+rest (sizes, force balance, measured elastic constants, provenance) from the summary.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,10 @@ import base64
 import html
 import json
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
+
+if TYPE_CHECKING:
+    from .comparison import Comparison
 
 __all__ = ["write_report"]
 
@@ -46,7 +53,9 @@ def _fmt(value: Any) -> str:
     return html.escape(str(value))
 
 
-def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mapping[str, tuple[str, str]]) -> Path:
+def write_report(
+    run_dir: str | Path, summary: Mapping[str, Any], figures: Mapping[str, tuple[str, str]], *, comparison: "Comparison"
+) -> Path:
     """Write ``run_dir/report.html``.
 
     Parameters
@@ -55,7 +64,10 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
         The run's ``summary.json`` content.
     figures : mapping
         ``key -> (png file name in run_dir/figures, caption)`` in display order.
+    comparison : Comparison, keyword-only
+        The theory comparison the summary was made from.
     """
+    cmp = comparison
     run_dir = Path(run_dir)
     s = summary
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>stresscorr report: {html.escape(str(s.get('system', '')))}</title><style>{_CSS}</style></head><body>"]
@@ -68,7 +80,7 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
     )
 
     parts.append("<h2>Agreement with elasticity theory</h2>")
-    model = s.get("theory_model", "isotropic")
+    model = cmp.model.label
     parts.append(
         "<p>R<sup>2</sup> of the measured angular profile C(&theta;) over the band "
         f"{_fmt(s.get('q_band', ['?', '?'])[0])} &lt; |q|a &le; {_fmt(s.get('q_band', ['?', '?'])[1])} against the prediction of the "
@@ -77,22 +89,22 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
         "parameter-free and only the amplitude is fitted). Column 2: the paper's normalisation, the data divided by its own "
         "maximum (biased upwards by noise). 1 is perfect; &le; 0 means no better than a constant.</p>"
     )
-    r2 = s.get("theory_r2", {})
-    r2p = s.get("theory_r2_paper_normalisation", {})
+    r2 = cmp.r2
+    r2p = cmp.r2_paper_normalisation
     rows = "".join(
         f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td>"
         f"<td class='num'>{_fmt(r2p.get(k, float('nan')))}</td></tr>"
         for k, v in r2.items()
     )
-    mean_r2 = s.get("theory_r2_mean")
+    mean_r2 = cmp.r2_mean
     parts.append(
         f"<table><tr><th>component</th><th>R<sup>2</sup></th><th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
         f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th><th></th></tr></table>"
     )
-    if s.get("theory_chi2_reduced") is not None:
+    if cmp.chi2_reduced is not None:
         parts.append(
-            f"<p class='small'>Fit to the maps: reduced &chi;<sup>2</sup> = {_fmt(s['theory_chi2_reduced'])} "
-            f"with {s.get('theory_dof', '?')} degrees of freedom (measured standard errors; with few samples a perfect "
+            f"<p class='small'>Fit to the maps: reduced &chi;<sup>2</sup> = {_fmt(cmp.chi2_reduced)} "
+            f"with {cmp.dof} degrees of freedom (measured standard errors; with few samples a perfect "
             "model still gives &gt; 1, see stresscorr.fitting).</p>"
         )
     if s.get("n_failed"):
@@ -102,13 +114,13 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
             for f in s.get("failed_samples", [])
         )
         parts.append(f"<p class='bad'>{s['n_failed']} sample(s) failed and are not in the averages:</p><ul>{items}</ul>")
-    params = s.get("elastic_parameters", {})
+    params = cmp.elastic_parameters
     if params:
         prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
-        parts.append(f"<h3>Elastic parameters ({html.escape(str(s.get('elastic_parameters_origin', '')))})</h3><table>{prow}</table>")
+        parts.append(f"<h3>Elastic parameters ({html.escape(cmp.elastic_parameters_origin)})</h3><table>{prow}</table>")
 
     em = s.get("elastic_constants_measured")
-    mc = s.get("measured_tensor_comparison")
+    mc = cmp.measured
     if em and mc:
         c = em["constants"]
         parts.append("<h2>Independently measured elastic constants</h2>")
@@ -124,16 +136,15 @@ def write_report(run_dir: str | Path, summary: Mapping[str, Any], figures: Mappi
         rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em['mu_s'])}</td></tr>"
         parts.append(f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>")
         r2rows = "".join(
-            f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in mc["r2"].items()
+            f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in mc.r2.items()
         )
         parts.append(
-            f"<p>Fitted g = <b>{_fmt(mc['g'])} &plusmn; {_fmt(mc['g_stderr'])}</b>; R<sup>2</sup> of the profiles with the "
-            f"measured tensor (mean {_fmt(mc['r2_mean'])}):</p><table><tr><th>component</th><th>R<sup>2</sup></th></tr>{r2rows}</table>"
+            f"<p>Fitted g = <b>{_fmt(mc.g)} &plusmn; {_fmt(mc.g_stderr)}</b>; R<sup>2</sup> of the profiles with the "
+            f"measured tensor (mean {_fmt(mc.r2_mean)}):</p><table><tr><th>component</th><th>R<sup>2</sup></th></tr>{r2rows}</table>"
         )
-        if "C_B/C_A from elastic constants" in mc:
+        for label, value in mc.implied.items():
             parts.append(
-                f"<p>Square-lattice shape ratio C<sub>B</sub>/C<sub>A</sub>: {_fmt(mc['C_B/C_A from elastic constants'])} "
-                "from the elastic constants; the fitted value is in the table above.</p>"
+                f"<p>{html.escape(label)}: {_fmt(value)} (the fitted value is in the table above).</p>"
             )
 
     parts.append("<h2>Force balance</h2>")

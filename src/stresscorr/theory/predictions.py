@@ -35,9 +35,24 @@ its Eq. (ss_corre) pairs the Mandel tilde-E with the unweighted Airy vector, whi
 would not even give an isotropic denominator). The *shape* of its Eqs.
 (isotropicCorrel) and (SquareCorrel) is right; the square-lattice form carries its
 prefactor correctly (``1/C_A = 4 K mu_p/(K + mu_p)``). Tests check all of this.
+
+The quartic form (what a measurement can determine)
+---------------------------------------------------
+``C`` depends on the tensor and ``g`` only through ``D(q) = A.S.A / g``, a quartic form
+with five coefficients,
+
+.. math::  D(q) = d_{40} q_x^4 + d_{31} q_x^3 q_y + d_{22} q_x^2 q_y^2 + d_{13} q_x q_y^3 + d_{04} q_y^4,
+
+``d_40 = S_22/g``, ``d_31 = -2 S_26/g``, ``d_22 = (2 S_12 + S_66)/g``, ``d_13 = -2 S_16/g``,
+``d_04 = S_11/g`` (:func:`quartic_coefficients`), and ``C = A A^T / D``
+(:func:`quartic_correlations`). This module is the one place where the Airy vector and
+the quartic monomials are built: :class:`AiryBasis` holds both at a set of wavevectors,
+and every model of :mod:`stresscorr.theory.models` evaluates its prediction on one.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,10 +60,15 @@ from .notation import COMPONENTS, real_array
 from .tensors import ElasticTensor, _check_positive
 
 __all__ = [
+    "QUARTIC_COEFFICIENTS",
+    "AiryBasis",
     "airy_correlator",
     "airy_vector",
     "angular_profiles",
     "isotropic_prefactor",
+    "quartic_coefficients",
+    "quartic_correlations",
+    "quartic_prediction",
     "square_correlations",
     "stress_correlations",
     "triangular_correlations",
@@ -86,6 +106,76 @@ def airy_vector(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
     """Plain Airy vector ``A(q) = (q_y^2, q_x^2, -q_x q_y)``, shape ``qx.shape + (3,)``."""
     qx, qy = _wavevectors(qx, qy)
     return np.stack([qy * qy, qx * qx, -qx * qy], axis=-1)
+
+
+#: Names of the coefficients of ``D(q)``, in the order of :func:`quartic_coefficients`.
+QUARTIC_COEFFICIENTS = ("d40", "d31", "d22", "d13", "d04")
+
+
+def _quartic_monomials(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    return np.stack([qx**4, qx**3 * qy, qx**2 * qy**2, qx * qy**3, qy**4], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class AiryBasis:
+    """The Airy vector at a set of wavevectors, and what every prediction is built from.
+
+    Build it with :meth:`at`. ``products[..., a, b] = A_a A_b`` (the transverse basis:
+    every force-balanced correlation is a multiple of it) and ``monomials`` the five
+    monomials of ``D(q)`` in the order of :data:`QUARTIC_COEFFICIENTS`; both are computed
+    once, so that a fit evaluates its model many times at the same points cheaply.
+    """
+
+    qx: np.ndarray
+    qy: np.ndarray
+    products: np.ndarray
+    monomials: np.ndarray
+
+    @classmethod
+    def at(cls, qx: np.ndarray, qy: np.ndarray) -> "AiryBasis":
+        """The basis at wavevectors ``(qx, qy)`` (broadcastable arrays, any units)."""
+        qx, qy = _wavevectors(qx, qy)
+        A = airy_vector(qx, qy)
+        return cls(qx, qy, A[..., :, None] * A[..., None, :], _quartic_monomials(qx, qy))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Shape of the wavevector arrays (predictions have ``shape + (3, 3)``)."""
+        return self.qx.shape
+
+    @property
+    def at_zero(self) -> np.ndarray:
+        """True at ``q = 0``, the mean stress, where no model predicts anything."""
+        return (self.qx == 0) & (self.qy == 0)
+
+
+def quartic_coefficients(tensor: ElasticTensor, *, g: float = 1.0) -> np.ndarray:
+    """Coefficients ``(d40, d31, d22, d13, d04)`` of ``D(q) = A.S.A / g`` for a tensor."""
+    if not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    S = tensor.compliance("voigt") / _check_g(g)
+    return np.array([S[1, 1], -2 * S[1, 2], 2 * S[0, 1] + S[2, 2], -2 * S[0, 2], S[0, 0]])
+
+
+def quartic_prediction(coefficients: np.ndarray, basis: AiryBasis) -> np.ndarray:
+    """``A_a A_b / D(q)`` on a basis, NaN where ``D(q) <= 0`` (q = 0, or not a positive form).
+
+    NaN marks "no prediction here": a fit penalises it, :func:`quartic_correlations`
+    writes 0 there. Shape ``basis.shape + (3, 3)``.
+    """
+    D = basis.monomials @ np.asarray(coefficients, dtype=float)
+    D = np.where(D > 0, D, np.nan)
+    return basis.products / D[..., None, None]
+
+
+def quartic_correlations(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    """``C_ab(q) = A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``.
+
+    Equal to :func:`stress_correlations` for ``quartic_coefficients(tensor, g=g)``;
+    0 at ``q = 0`` and wherever ``D(q) <= 0``. Shape ``broadcast(qx, qy).shape + (3, 3)``.
+    """
+    C = quartic_prediction(coefficients, AiryBasis.at(qx, qy))
+    return np.where(np.isnan(C), 0.0, C)
 
 
 def _airy_quadratic_form(tensor: ElasticTensor, A: np.ndarray) -> np.ndarray:
