@@ -118,7 +118,7 @@ def test_failed_simulation_is_reported_with_its_log(tmp_path):
     cfg.write_text(TINY.format(n=2).replace("thermo_every = 100", "thermo_every = 100\ntimestep = 0.5"))
     out = tmp_path / "bad"
     proc = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 2
+    assert proc.returncode == 1  # a run-time failure that stops the job, not bad input
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith("stresscorr: error: no finished sample to analyse (2 failed); first error:")
     assert "log.lammps" in proc.stderr
