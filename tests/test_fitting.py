@@ -113,3 +113,22 @@ def test_scaled_model_measures_g_for_a_known_tensor():
     assert wrong.chi2 > 3 * fit.chi2
     with pytest.raises(ValueError, match="model 'scaled' needs base"):
         fit_quartic(qx, qy, y, err, mask, model="scaled")
+
+
+def test_fit_quartic_is_fit_model_by_name():
+    """The name-based wrapper makes the very same fit as the model object."""
+    from stresscorr.fitting import fit_model
+    from stresscorr.theory import get_model
+    from stresscorr.theory.models import ScaledModel
+
+    t = ElasticTensor.square(3.0, 1.5, 0.4)
+    qx, qy, mask = grid()
+    y, err = noisy(stress_correlations(t, qx, qy), 0.02, 6)
+    by_name = fit_quartic(qx, qy, y, err, mask, model="square", noise=True)
+    by_model = fit_model(get_model("square+noise"), qx, qy, y, err, mask)
+    assert by_name.model.name == "square+noise"
+    assert by_name.params == by_model.params and by_name.derived == by_model.derived
+    scaled = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(t))
+    assert scaled.params == fit_model(ScaledModel.from_tensor(t), qx, qy, y, err, mask).params
+    np.testing.assert_array_equal(model_maps(by_name.coefficients, qx, qy, noise=by_name.noise),
+                                  by_name.correlations(qx, qy))

@@ -232,10 +232,12 @@ def fit_model(
         return np.where(np.isfinite(r), r, 1e6).ravel()
 
     if model.n_params:
-        # The fit works in units of the starting sizes; bounds follow (a negative size flips them).
+        # The fit works in units of the starting sizes; bounds follow (a negative size flips
+        # them), and a start outside them is moved onto the nearest one.
         lower, upper = (b / scale for b in model.bounds)
-        sol = least_squares(residuals, p0 / scale, method="trf", x_scale="jac",
-                            bounds=(np.minimum(lower, upper), np.maximum(lower, upper)))
+        lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)
+        sol = least_squares(residuals, np.clip(p0 / scale, lower, upper), method="trf", x_scale="jac",
+                            bounds=(lower, upper))
         p, fun, jac, success, message = sol.x * scale, sol.fun, sol.jac, bool(sol.success), str(sol.message)
     else:
         p, fun, jac, success, message = np.zeros(0), residuals(np.zeros(0)), np.zeros((y.size, 0)), True, "no free parameters"

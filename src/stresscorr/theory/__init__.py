@@ -1,15 +1,21 @@
 """Elasticity theory of stress-stress correlations in 2D solids.
 
-See :mod:`stresscorr.theory.predictions` for the derivation and the conventions, and
-:mod:`stresscorr.theory.notation` for the Voigt / Mandel factors.
+See :mod:`stresscorr.theory.predictions` for the derivation and the conventions (the one
+place where the Airy vector is built), :mod:`stresscorr.theory.models` for the models a
+fit adjusts (registry ``MODELS``), and :mod:`stresscorr.theory.notation` for the Voigt /
+Mandel factors.
 """
 
+from .models import MODELS, Model, get_model
 from .notation import COMPONENT_LABELS, COMPONENTS
 from .predictions import (
+    AiryBasis,
     airy_correlator,
     airy_vector,
     angular_profiles,
     isotropic_prefactor,
+    quartic_coefficients,
+    quartic_correlations,
     square_correlations,
     stress_correlations,
     triangular_correlations,
@@ -19,11 +25,17 @@ from .tensors import ElasticTensor
 __all__ = [
     "COMPONENTS",
     "COMPONENT_LABELS",
+    "MODELS",
+    "AiryBasis",
     "ElasticTensor",
+    "Model",
     "airy_correlator",
     "airy_vector",
     "angular_profiles",
+    "get_model",
     "isotropic_prefactor",
+    "quartic_coefficients",
+    "quartic_correlations",
     "square_correlations",
     "stress_correlations",
     "triangular_correlations",
