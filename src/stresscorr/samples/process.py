@@ -58,7 +58,9 @@ def run_child(config: SimulationConfig, seed: int | None, workdir: Path, timeout
         cmd = [mpiexec, "-n", str(config.n_mpi)] + cmd
     status_file = workdir / STATUS_FILE
     status_file.unlink(missing_ok=True)
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    # The child ends itself when this process dies (runner.die_with_parent): no orphan keeps
+    # writing into a directory that a rerun is about to use.
+    env = dict(os.environ, OMP_NUM_THREADS="1", **{runner.PARENT_ENV: str(os.getpid())})
     with open(workdir / OUTPUT_FILE, "w") as out:
         try:
             proc = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, env=env,

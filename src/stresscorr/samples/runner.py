@@ -9,6 +9,12 @@ and writes ``WORKDIR/status.json`` (rank 0): ``{"ok": true, "ke": ..., "atoms": 
 reported as such. Keeping LAMMPS in a child process means a crash cannot take finished samples
 with it.
 
+The child never outlives the run that started it, whatever kills that run (``kill -9``
+included): on Linux it asks the kernel for ``SIGKILL`` when its parent dies
+(``prctl(PR_SET_PDEATHSIG)``), and everywhere a watcher thread ends it within
+:data:`WATCH_INTERVAL` seconds of the death of the process named by the environment variable
+``STRESSCORR_PARENT_PID`` (the run itself, also when ``mpiexec`` stands in between).
+
 LAMMPS from PyPI links ``libmpi.so.12`` from the mpich wheel, which lives in
 ``<sys.prefix>/lib`` where the loader does not look: :func:`load_lammps` preloads it with
 ``RTLD_GLOBAL`` before ``import lammps``.
@@ -20,12 +26,20 @@ import ctypes
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["INPUT_FILE", "LOG_FILE", "STATUS_FILE", "load_lammps", "run_input"]
+__all__ = ["INPUT_FILE", "LOG_FILE", "PARENT_ENV", "STATUS_FILE", "die_with_parent", "load_lammps", "run_input"]
+
+#: Environment variable holding the pid of the run this child belongs to.
+PARENT_ENV = "STRESSCORR_PARENT_PID"
+#: Seconds between two looks at the parent (the fallback where prctl is not available).
+WATCH_INTERVAL = 0.2
+_PR_SET_PDEATHSIG = 1
 
 INPUT_FILE = "in.lammps"
 LOG_FILE = "log.lammps"
@@ -51,6 +65,50 @@ def load_lammps() -> ModuleType:
             "pip install 'lammps[mpi]'"
         ) from exc
     return lammps
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def die_with_parent(parent_pid: int | None = None) -> None:
+    """End this process when its parent, or the run ``parent_pid``, dies.
+
+    ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux covers the direct parent at once; a daemon
+    thread checks every :data:`WATCH_INTERVAL` s that the direct parent is unchanged and
+    that ``parent_pid`` is alive (it also covers ``mpiexec`` in between, and other systems).
+    LAMMPS runs in C with the GIL released, so the thread keeps running during a ``run``.
+    """
+    ppid = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - exotic libc
+            pass
+    if not _alive(ppid) or os.getppid() != ppid or (parent_pid is not None and not _alive(parent_pid)):
+        os._exit(1)  # the parent died before the request took effect
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCH_INTERVAL)
+            if os.getppid() != ppid or (parent_pid is not None and not _alive(parent_pid)):
+                os._exit(1)
+
+    threading.Thread(target=watch, name="stresscorr-parent-watch", daemon=True).start()
+
+
+def _parent_from_env() -> int | None:
+    try:
+        return int(os.environ[PARENT_ENV])
+    except (KeyError, ValueError):
+        return None
 
 
 def run_input(workdir: str | Path) -> dict:
@@ -99,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(args) != 1:
         print("usage: python runner.py WORKDIR", file=sys.stderr)
         return 2
+    die_with_parent(_parent_from_env())
     return 0 if run_input(args[0])["ok"] else 1
 
 
