@@ -22,7 +22,7 @@ from .theory.models import Model, ScaledModel, from_config
 from .theory.notation import COMPONENTS
 from .theory.tensors import ElasticTensor
 
-__all__ = ["Comparison", "MeasuredTensorComparison", "compare_with_theory"]
+__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "compare_with_theory"]
 
 _NAMES = tuple(COMPONENTS)
 _PAIRS = tuple(COMPONENTS.values())

@@ -3,16 +3,12 @@ r"""Theory against data: fits of the Airy-ensemble prediction and goodness of fi
 What the data can determine
 ---------------------------
 The prediction ``C_ab(q) = A_a A_b / D(q)`` depends on the elastic tensor and ``g`` only
-through the quartic form ``D(q) = A(q).S.A(q) / g`` (``S`` the Voigt compliance). A
-quartic form in ``(q_x, q_y)`` has five coefficients,
-
-.. math::  D(q) = d_{40} q_x^4 + d_{31} q_x^3 q_y + d_{22} q_x^2 q_y^2 + d_{13} q_x q_y^3 + d_{04} q_y^4,
-
-with ``d_40 = S_22/g``, ``d_04 = S_11/g``, ``d_22 = (2 S_12 + S_66)/g``,
-``d_31 = -2 S_26/g``, ``d_13 = -2 S_16/g``. So a stress-correlation measurement fixes at
-most these five numbers: not ``g`` and ``S`` separately, and for a square lattice not
-``K``, ``mu_p``, ``mu_s`` separately, only ``C_A/g`` and ``C_B/g`` (their ratio
-``C_B / C_A`` is the shape parameter, the overall scale is ``g / C_A``). The models are
+through the quartic form ``D(q) = A(q).S.A(q) / g``, five coefficients
+``(d40, d31, d22, d13, d04)`` (:mod:`stresscorr.theory.predictions` writes them out). So a
+stress-correlation measurement fixes at most these five numbers: not ``g`` and ``S``
+separately, and for a square lattice not ``K``, ``mu_p``, ``mu_s`` separately, only
+``C_A/g`` and ``C_B/g`` (their ratio ``C_B / C_A`` is the shape parameter, the overall
+scale is ``g / C_A``). The models are
 objects of :mod:`stresscorr.theory.models` (registry ``MODELS``): ``isotropic``
 (``D = c |q|^4``, ``c = 1/(g Y)``), ``square`` (``D = C_A/g (q_x^4 + q_y^4) + (2 C_A +
 C_B)/g q_x^2 q_y^2``, axes along the bonds), ``general`` (all five coefficients),
