@@ -29,6 +29,7 @@ from .analysis import AnalysisResult, analyze_samples, show_progress
 from .comparison import compare_with_theory
 from .config import RunConfig
 from .elastic_cache import load_elastic, measured_elastic_tensor
+from .errors import RunError
 from .figures import FIGURES, make_figures
 from .results import digest, versions, write_json
 from .sample import Sample
@@ -104,7 +105,7 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
     ]
     if not result.paths:
         first = failed[0]["error"] if failed else "no sample selected"
-        raise RuntimeError(f"no finished sample to analyse ({len(failed)} failed); first error: {first}")
+        raise RunError(f"no finished sample to analyse ({len(failed)} failed); first error: {first}")
     return [Path(p) for p in result.paths], load_sample, failed, seeds
 
 
