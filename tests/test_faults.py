@@ -1,5 +1,7 @@
 """Faults: killed parents leave no child behind, concurrent runs on one directory are refused."""
 
+import errno
+import json
 import os
 import signal
 import subprocess
@@ -7,8 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from stresscorr.results import read_tree
 from test_end_to_end import cli, write_config
 
 pytestmark = pytest.mark.lammps
@@ -58,3 +62,101 @@ def test_no_lammps_child_outlives_a_killed_run(tmp_path, n_mpi):
     finally:
         for pid in _processes_mentioning(marker):
             os.kill(pid, signal.SIGKILL)
+
+
+# ------------------------------------------------------------------ directory lock, corrupt files, full disk
+from stresscorr.cli import main as cli_main  # noqa: E402
+from stresscorr.config import parse_config  # noqa: E402
+from stresscorr.errors import RunError  # noqa: E402
+from stresscorr.locking import LOCK_NAME, DirectoryLock  # noqa: E402
+from stresscorr.pipeline import run_pipeline  # noqa: E402
+from stresscorr.theory import ElasticTensor  # noqa: E402
+
+from synthetic import airy_samples  # noqa: E402
+
+
+def _config():
+    return parse_config({"run": {"name": "synthetic", "source": "data"}, "data": {"paths": ["x"]},
+                         "analysis": {"n_modes": 32, "q_cuts": [1.0]}, "theory": {}})
+
+
+@pytest.fixture(scope="module")
+def samples():
+    return airy_samples(ElasticTensor.isotropic(2.0, 1.0), n=3)
+
+
+def _quiet(message):
+    pass
+
+
+def test_a_second_run_on_a_locked_directory_is_refused_at_once(tmp_path, samples):
+    with DirectoryLock(tmp_path / LOCK_NAME, what=f"output directory {tmp_path}", command="stresscorr run"):
+        t0 = time.monotonic()
+        with pytest.raises(Exception, match=rf"output directory {tmp_path} is in use by another stresscorr process \(pid {os.getpid()}") as info:
+            run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
+        assert time.monotonic() - t0 < 1.0 and info.value.exit_status == 2
+        assert not (tmp_path / "results.h5").exists()
+    run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)  # free again
+    assert (tmp_path / "results.h5").exists()
+
+
+def test_concurrent_cli_run_is_refused_while_the_first_completes(tmp_path):
+    cfg = write_config(tmp_path, n=2)
+    out = tmp_path / "run"
+    first = subprocess.Popen(cli("run", str(cfg), "--out", str(out)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert _wait_for(lambda: (out / LOCK_NAME).exists() and (out / LOCK_NAME).read_text().strip(), 60)
+        second = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=60)
+        assert second.returncode == 2
+        lines = second.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"stresscorr: error: output directory {out} is in use")
+        assert f"pid {first.pid}" in lines[0]
+        stdout, stderr = first.communicate(timeout=600)
+        assert first.returncode == 0, stderr
+        assert json.loads((out / "summary.json").read_text())["n_samples"] == 2
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.communicate()
+
+
+@pytest.mark.parametrize("victim", ["results.h5", "stages.json"])
+def test_truncated_results_or_stages_are_recomputed(tmp_path, samples, victim):
+    run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
+    before = read_tree(tmp_path / "results.h5")["maps"]["mean"]
+    path = tmp_path / victim
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])  # a crash in the middle of a write
+    messages = []
+    run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=messages.append)
+    assert not any("correlations up to date" in m for m in messages)
+    np.testing.assert_array_equal(read_tree(tmp_path / "results.h5")["maps"]["mean"], before)
+
+
+def test_a_full_disk_is_one_clear_error_and_a_rerun_finishes(tmp_path, samples, monkeypatch):
+    import stresscorr.results as results
+
+    real = results.write_tree
+
+    def full(path, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(results, "write_tree", full)
+    with pytest.raises(RunError, match=r"no space left on the device while writing .*results.h5; finished samples and stages are kept"):
+        run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
+    assert not (tmp_path / "results.h5").exists()
+    assert not list(tmp_path.glob(".*.tmp"))
+    monkeypatch.setattr(results, "write_tree", real)
+    summary = run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
+    assert summary["n_samples"] == 3
+
+
+def test_an_unwritable_output_directory_is_a_run_error(tmp_path, samples, monkeypatch):
+    import stresscorr.locking as locking
+
+    def denied(self):  # what os.open raises in a directory without write permission
+        raise PermissionError(errno.EACCES, "Permission denied", str(self.path))
+
+    monkeypatch.setattr(locking.DirectoryLock, "acquire", denied)
+    with pytest.raises(RunError, match=r"^cannot write to the output directory .*/out: Permission denied$"):
+        run_pipeline(_config(), tmp_path / "out", samples=samples, progress=False, log=_quiet)

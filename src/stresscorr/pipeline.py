@@ -15,10 +15,12 @@ files it consumed.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import sys
 import time
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -31,6 +33,7 @@ from .config import RunConfig
 from .elastic_cache import load_elastic, measured_elastic_tensor
 from .errors import RunError
 from .figures import FIGURES, make_figures
+from .locking import LOCK_NAME, DirectoryLock
 from .results import digest, versions, write_json
 from .sample import Sample
 from .theory.notation import COMPONENTS
@@ -45,20 +48,46 @@ def _log_default(message: str) -> None:
 
 
 class _Stages:
-    """Per-stage digests in ``DIR/stages.json`` (a stage is reused when its digest matches)."""
+    """Per-stage records in ``DIR/stages.json``: the digest of the stage's inputs and the
+    SHA-256 of each file it wrote.
+
+    A stage is reused only when its digest matches *and* every file it recorded is still
+    there with the same checksum: a file truncated or corrupted by a crash (or by hand) makes
+    the stage run again. A truncated ``stages.json`` is read as empty (every stage reruns;
+    finished samples are verified separately and kept). When a later stage rewrites a file
+    that an earlier one recorded (the theory group added to ``results.h5``), the earlier
+    stage's checksum follows, because the rewrite keeps that stage's content.
+    """
 
     def __init__(self, out_dir: Path):
+        self.dir = out_dir
         self.path = out_dir / "stages.json"
         try:
-            self.done = json.loads(self.path.read_text())
-        except (FileNotFoundError, json.JSONDecodeError):
-            self.done = {}
+            raw = json.loads(self.path.read_text(encoding="utf-8"))
+        except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
+            raw = {}
+        # Records of older versions (a bare digest string) carry no checksums: not reused.
+        self.done = {k: v for k, v in raw.items() if isinstance(v, dict) and "digest" in v} if isinstance(raw, dict) else {}
+
+    def _name(self, path: Path) -> str:
+        return Path(path).resolve().relative_to(self.dir.resolve()).as_posix()
 
     def fresh(self, stage: str, digest: str, outputs: Sequence[Path]) -> bool:
-        return self.done.get(stage) == digest and all(p.exists() for p in outputs)
+        record = self.done.get(stage)
+        if record is None or record["digest"] != digest or not all(p.exists() for p in outputs):
+            return False
+        for name, sha in record.get("files", {}).items():
+            path = self.dir / name
+            if not path.is_file() or _file_digest([path])[0] != sha:
+                return False
+        return True
 
-    def mark(self, stage: str, digest: str) -> None:
-        self.done[stage] = digest
+    def mark(self, stage: str, digest: str, outputs: Sequence[Path] = ()) -> None:
+        files = {self._name(p): _file_digest([p])[0] for p in outputs}
+        for record in self.done.values():
+            for name in files.keys() & record.get("files", {}).keys():
+                record["files"][name] = files[name]
+        self.done[stage] = {"digest": digest, "files": files}
         write_json(self.path, self.done)
 
     def unmark(self, stage: str) -> None:
@@ -68,7 +97,8 @@ class _Stages:
             write_json(self.path, self.done)
 
     def key(self, stage: str) -> str:
-        return self.done.get(stage, "none")
+        record = self.done.get(stage)
+        return record["digest"] if record else "none"
 
 
 def _sample_digest(samples: Sequence[Sample]) -> str:
@@ -148,12 +178,48 @@ def run_pipeline(
 ) -> dict[str, Any]:
     """Run every stage; return the summary (also written to ``DIR/summary.json``).
 
-    ``samples`` bypasses the sample stage (analyse these samples instead).
+    ``samples`` bypasses the sample stage (analyse these samples instead). The run holds the
+    lock of ``DIR`` (:mod:`stresscorr.locking`) from before any other work to its end: a
+    second run on the same ``DIR`` is refused at once.
     """
+    out_dir = Path(out_dir)
+    with _locked(out_dir, "stresscorr run", log):
+        return _run_stages(config, out_dir, progress=progress, log=log, samples=samples)
+
+
+@contextmanager
+def _locked(out_dir: Path, command: str, log: Callable[[str], None]):
+    """Create ``out_dir``, hold its lock, and turn a full disk or an unwritable directory into
+    one :class:`RunError` that says what was kept."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        lock = DirectoryLock(out_dir / LOCK_NAME, what=f"output directory {out_dir}", command=command, log=log)
+        lock.acquire()
+    except PermissionError as exc:
+        raise RunError(f"cannot write to the output directory {out_dir}: {exc.strerror or exc}") from exc
+    try:
+        yield lock
+    except OSError as exc:
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise RunError(f"{out_dir}: no space left on the device while writing {exc.filename or 'a result'}; "
+                           "finished samples and stages are kept, free some space and rerun the same command") from exc
+        if exc.errno in (errno.EACCES, errno.EROFS):
+            raise RunError(f"cannot write to {exc.filename or out_dir}: {exc.strerror}") from exc
+        raise
+    finally:
+        lock.release()
+
+
+def _run_stages(
+    config: RunConfig,
+    out_dir: Path,
+    *,
+    progress: bool | None,
+    log: Callable[[str], None],
+    samples: Sequence[Sample] | None,
+) -> dict[str, Any]:
     from .results import read_tree, write_tree
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     stages = _Stages(out_dir)
     timings: dict[str, float] = {}
     failed: list[dict] = []
@@ -193,15 +259,16 @@ def run_pipeline(
     results_path = out_dir / "results.h5"
     corr_digest = digest([config.analysis, inputs_digest, versions()["stresscorr"]])
     t0 = time.perf_counter()
+    res = None
     if stages.fresh("correlations", corr_digest, [results_path]):
         log(f"stresscorr: correlations up to date, reusing {results_path}")
         res = AnalysisResult.from_tree(read_tree(results_path))
-    else:
+    if res is None:
         stages.unmark("correlations")
         res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress)
         # Saved before anything else can fail: the maps are the expensive part.
         write_tree(results_path, res.to_tree(), attrs=_provenance(config, seeds, system))
-        stages.mark("correlations", corr_digest)
+        stages.mark("correlations", corr_digest, [results_path])
     timings["correlations"] = time.perf_counter() - t0
 
     elastic = None
@@ -251,17 +318,18 @@ def finish_run(
         tree = res.to_tree()
         tree["theory"] = cmp.to_tree()
         write_tree(results_path, tree, attrs=_provenance(config, seeds, system))
-        stages.mark("theory", theory_digest)
+        stages.mark("theory", theory_digest, [results_path])
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
     fig_digest = digest([theory_digest, config.run["name"]])
     fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
     title = config.run["name"]
-    if force_figures or not stages.fresh("figures", fig_digest, [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]):
+    expected = [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]
+    if force_figures or not stages.fresh("figures", fig_digest, expected):
         stages.unmark("figures")
-        make_figures(res, cmp, fig_dir, title=title)
-        stages.mark("figures", fig_digest)
+        written = make_figures(res, cmp, fig_dir, title=title)
+        stages.mark("figures", fig_digest, written)
     else:
         log("stresscorr: figures up to date")
     timings["figures"] = time.perf_counter() - t0
@@ -323,13 +391,18 @@ def _known_keys(raw: dict[str, Any], log: Callable[[str], None]) -> dict[str, An
 
 def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _log_default) -> dict[str, Any]:
     """Redo the theory comparison, figures and report of a finished run from ``DIR/results.h5``."""
-    from .config import parse_config
-    from .results import read_tree
-
     out_dir = Path(out_dir)
     path = out_dir / "results.h5"
     if not path.exists():
         raise FileNotFoundError(f"{path}: no results; run 'stresscorr run' or 'stresscorr analyze' first")
+    with _locked(out_dir, "stresscorr report", log):
+        return _report(out_dir, path, log)
+
+
+def _report(out_dir: Path, path: Path, log: Callable[[str], None]) -> dict[str, Any]:
+    from .config import parse_config
+    from .results import read_tree
+
     tree = read_tree(path)
     try:
         config = parse_config(_known_keys(tree["config"], log), source=str(path))

@@ -11,6 +11,8 @@ share one limit so the panels can be compared by eye.
 
 from __future__ import annotations
 
+import os
+
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -63,9 +65,12 @@ def save_figure(fig: Figure, path_stem: str | Path, *, formats: Sequence[str] = 
     out = []
     for fmt in formats:
         path = stem.with_suffix("." + fmt)
-        tmp = path.with_name(path.name + ".tmp")
-        fig.savefig(tmp, dpi=dpi, format=fmt)
-        tmp.replace(path)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # unique: never shared between processes
+        try:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+            tmp.replace(path)
+        finally:
+            tmp.unlink(missing_ok=True)
         out.append(path)
     return out
 

@@ -106,9 +106,17 @@ def digest(obj: Any) -> str:
 
 def write_json(path: Path, obj: Any) -> None:
     """``obj`` as JSON in ``path``, atomically (a temporary file, then a rename); NaN as null."""
+    path = Path(path)
+    text = json.dumps(finite_or_null(obj), indent=2, default=json_default, allow_nan=False) + "\n"
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(finite_or_null(obj), indent=2, default=json_default, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary behind
 
 
 def finite_or_null(obj: Any) -> Any:
