@@ -197,7 +197,12 @@ def _int_list(value):
 
 @dataclass(frozen=True)
 class RunConfig:
-    """A validated configuration. ``simulation`` is the raw table (validated on use)."""
+    """A validated configuration.
+
+    ``simulation`` is the ``[simulation]`` table as given (what is written back to files);
+    :meth:`simulation_config` is its typed, validated form, built once and shared by every
+    stage (treat the tables as read-only once parsed).
+    """
 
     run: dict[str, Any]
     analysis: dict[str, Any]
@@ -205,6 +210,7 @@ class RunConfig:
     simulation: dict[str, Any] = field(default_factory=dict)
     data: dict[str, Any] = field(default_factory=dict)
     source: str = "<built-in>"
+    _typed_simulation: Any = field(default=None, init=False, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -217,12 +223,15 @@ class RunConfig:
 
     def simulation_config(self):
         """The :class:`~stresscorr.samples.config.SimulationConfig` of ``[simulation]``."""
-        from .samples.config import SimulationConfig
+        if self._typed_simulation is None:
+            from .samples.config import SimulationConfig
 
-        try:
-            return SimulationConfig.from_dict(self.simulation)
-        except (ValueError, TypeError) as exc:
-            raise ConfigError(f"{self.source}: [simulation] {exc}") from exc
+            try:
+                typed = SimulationConfig.from_dict(self.simulation)
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"{self.source}: [simulation] {exc}") from exc
+            object.__setattr__(self, "_typed_simulation", typed)
+        return self._typed_simulation
 
     def seeds(self) -> list[int]:
         """The sample seeds: ``[run] seeds`` or ``n_samples`` seeds spawned from ``[run] seed``."""
