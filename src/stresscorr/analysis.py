@@ -2,18 +2,22 @@
 
 :func:`analyze_samples` runs the estimator over an ensemble and returns an
 :class:`AnalysisResult`, the record every later stage (theory comparison, figures,
-report) reads; ``to_tree``/``from_tree`` map it to and from ``results.h5``.
+report) reads; ``to_tree``/``from_tree`` map it to and from ``results.h5``. Samples whose
+stress is all zero are left out of the ensemble with a warning (:mod:`stresscorr.screening`).
 """
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from .errors import InputError
 from .sample import Contacts, Sample
+from .screening import Screening, emit, zero_stress_reason
 from .theory.notation import COMPONENTS
 
 __all__ = ["AnalysisResult", "BOX_TOLERANCE", "analyze_samples", "to_map6"]
@@ -61,6 +65,8 @@ class AnalysisResult:
     #: Per-sample maps on the band modes, (n_samples, n_band, 6) in COMPONENTS order, for
     #: jackknife errors of fitted parameters.
     band_samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
+    #: What the ensemble left out and counted: :meth:`stresscorr.screening.Screening.to_dict`.
+    screening: dict[str, Any] = field(default_factory=lambda: Screening().to_dict())
 
     def to_tree(self) -> dict[str, Any]:
         return {
@@ -82,6 +88,7 @@ class AnalysisResult:
             "ring_half_width": self.ring_half_width,
             "box_stretch": self.box_stretch,
             "band_samples": self.band_samples,
+            "screening": json.dumps(self.screening),
         }
 
     @classmethod
@@ -115,6 +122,7 @@ class AnalysisResult:
             snapshot=tree.get("snapshot", {}),
             box_stretch=float(tree.get("box_stretch", 0.0)),
             band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, 6)))),
+            screening=Screening.from_dict(json.loads(tree["screening"]) if "screening" in tree else None).to_dict(),
         )
 
 
@@ -163,10 +171,24 @@ def analyze_samples(
     *,
     n_total: int | None = None,
     progress: bool | None = None,
+    log: Callable[[str], None] | None = None,
+    screening: Screening | None = None,
 ) -> AnalysisResult:
     """Run the estimator, profiles, q-cuts, force balance and g(r) over ``samples``.
 
     ``analysis`` is the ``[analysis]`` table of a :class:`~stresscorr.config.RunConfig`.
+    A sample whose stress is all zero (a frame without contacts) is left out, with one
+    warning naming every such sample: to ``log`` if given (the pipeline's), else a
+    :class:`~stresscorr.screening.DataWarning`. ``screening`` (a record of the data's
+    screening so far) receives the exclusions; the result's ``screening`` holds it.
+
+    Raises
+    ------
+    InputError
+        If every sample has all-zero stress (nothing to analyse).
+    ValueError
+        If there is no sample at all, or the samples' boxes differ by more than
+        :data:`BOX_TOLERANCE`.
     """
     from tqdm import tqdm
 
@@ -180,8 +202,16 @@ def analyze_samples(
     gr_length = None
     first = None
     count = 0
+    screening = Screening() if screening is None else screening
+    n_excluded = 0
     bar = tqdm(samples, total=n_total, desc="correlations", unit="sample", disable=not show_progress(progress), leave=False)
-    for sample in bar:
+    for position, sample in enumerate(bar):
+        reason = zero_stress_reason(sample)
+        if reason is not None:
+            # Averaged in, a sample without stress scales every C(q) down (screening docstring).
+            screening.exclude(sample, position, reason)
+            n_excluded += 1
+            continue
         if est is None:
             first = sample
             width = analysis["q_cut_width"]
@@ -222,6 +252,10 @@ def analyze_samples(
             gr_sum = np.zeros_like(pd.g)
         gr_sum = gr_sum + pd.g
         count += 1
+    if n_excluded:
+        if est is None:
+            raise InputError(f"no sample left to analyse: {screening.exclusions_text(n_excluded)}")
+        emit(screening.exclusions_text(count + n_excluded, " and are left out of the averages"), log)
     if est is None:
         raise ValueError("no samples to analyse")
     prof = est.angular_profile()
@@ -254,4 +288,5 @@ def analyze_samples(
         snapshot=snapshot,
         box_stretch=max_stretch,
         band_samples=np.stack(band_list),
+        screening=screening.to_dict(),
     )

@@ -111,7 +111,8 @@ def _add_theory_parser(sub) -> None:
 def _print_summary(summary: dict, out: Path) -> None:
     r2 = summary["theory_r2"]
     print(f"{summary['system']}: {summary['n_particles']} particles, {summary['n_samples']} samples"
-          + (f" ({summary['n_failed']} failed)" if summary.get("n_failed") else ""))
+          + (f" ({summary['n_failed']} failed)" if summary.get("n_failed") else "")
+          + (f" ({summary['n_excluded']} left out: all-zero stress, see summary.json)" if summary.get("n_excluded") else ""))
     print("R^2 vs theory (" + summary["theory_model"] + "): " + ", ".join(f"{k} {v:.3f}" for k, v in r2.items())
           + f"; mean {summary['theory_r2_mean']:.3f}")
     print(f"force-balance ratio {summary['force_balance_ratio']:.3g} (0 balanced, 0.5 random)")
@@ -179,10 +180,28 @@ def _tty() -> bool:
     return sys.stderr.isatty()
 
 
+def _check_data_flags(args: argparse.Namespace) -> None:
+    """``analyze``'s data flags, before any work: a bad value or an option the format does not
+    take is reported against the flag (not against a ``--config`` file it is merged into)."""
+    from .io._options import check_positive
+    from .io.readers import option_refusal
+
+    if args.px_to_m is None:
+        return
+    refusal = option_refusal(args.format, "px_to_m")
+    if refusal:
+        raise CLIError(f"--px-to-m does not apply to --format {args.format}: {refusal}")
+    try:
+        check_positive("--px-to-m", args.px_to_m)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .config import load_config, parse_config
     from .pipeline import run_pipeline
 
+    _check_data_flags(args)
     if args.config:
         base = load_config(args.config).to_dict()
     else:

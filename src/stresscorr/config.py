@@ -21,7 +21,8 @@ from typing import Any, Callable
 
 from .errors import InputError
 from .validation import SETTING, check_choice, check_flag, check_integer, is_integer, is_real, require, to_float
-from .io.readers import FORMATS
+from .io.readers import FORMATS, option_refusal
+from .screening import TENSILE_POLICIES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -156,6 +157,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "exclude_walls": (True, lambda v: _bool(v)),
         "wall_margin": (1.0, _float(0.0)),
         "crystal_threshold": (None, _float(0.0, optional=True)),
+        # Contacts with fn < 0: counted per frame always; kept, dropped or refused (stresscorr.screening).
+        "tensile": ("keep", _choice(*TENSILE_POLICIES)),
     },
     "analysis": {
         "n_modes": (64, _n_modes),
@@ -177,6 +180,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "elastic_amplitudes": ([1e-4], _float_list(1)),
     },
 }
+
+
+#: ``[data]`` keys that are options of the format's reader (the others apply to every format).
+_READER_OPTIONS = ("px_to_m", "frames")
 
 
 def _model_choices() -> tuple[str, ...]:
@@ -275,6 +282,10 @@ def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
     simulation = raw.get("simulation", {})
     if not isinstance(simulation, dict):
         raise ConfigError(f"{source}: [simulation] must be a table (got {simulation!r})")
+    for key in _READER_OPTIONS:
+        refusal = None if out["data"][key] is None else option_refusal(out["data"]["format"], key)
+        if refusal:  # refused here, before any work, rather than when the files are read
+            raise ConfigError(f"{source}: [data] {key} = {out['data'][key]!r}: {refusal}")
     if out["run"]["source"] == "data" and not out["data"]["paths"]:
         raise ConfigError(f"{source}: [data] paths must be given when [run] source = 'data'")
     if out["run"]["seeds"] is not None and len(out["run"]["seeds"]) != len(set(out["run"]["seeds"])):

@@ -36,6 +36,7 @@ from .figures import FIGURES, make_figures
 from .locking import LOCK_NAME, DirectoryLock
 from .results import digest, versions, write_json
 from .sample import Sample
+from .screening import Screening, screen_tensile
 from .theory.notation import COMPONENTS
 
 __all__ = ["AnalysisResult", "analyze_samples", "compare_with_theory", "run_pipeline"]
@@ -139,8 +140,12 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
     return [Path(p) for p in result.paths], load_sample, failed, seeds
 
 
-def load_data_frames(config: RunConfig) -> list[Sample]:
-    """The frames of ``[data]``, read with the format's reader."""
+def load_data_frames(
+    config: RunConfig, *, log: Callable[[str], None] | None = None, screening: Screening | None = None
+) -> list[Sample]:
+    """The frames of ``[data]``, read with the format's reader, their tensile contacts
+    screened (``[data] tensile``, :func:`stresscorr.screening.screen_tensile`: warnings to
+    ``log``, counts to ``screening``), then selected."""
     from .io.readers import load_frames
 
     d = config.data
@@ -149,7 +154,9 @@ def load_data_frames(config: RunConfig) -> list[Sample]:
         options["px_to_m"] = d["px_to_m"]
     if d["frames"] is not None:
         options["frames"] = d["frames"]
-    return _select_frames(load_frames(d["paths"], format=d["format"], **options), d)
+    frames = load_frames(d["paths"], format=d["format"], **options)
+    frames = screen_tensile(frames, d["tensile"], log=log, record=screening, where=f"{config.source}: [data] tensile")
+    return _select_frames(frames, d)
 
 
 def _select_frames(frames: list[Sample], d: dict[str, Any]) -> list[Sample]:
@@ -224,6 +231,7 @@ def _run_stages(
     timings: dict[str, float] = {}
     failed: list[dict] = []
     seeds: list[int] = []
+    screening = Screening()  # frames left out, tensile contacts (stresscorr.screening)
 
     t0 = time.perf_counter()
     elastic_seed = None
@@ -247,7 +255,7 @@ def _run_stages(
         inputs_digest = digest([config.data, _file_digest(paths)])
 
         def frames():
-            yield from load_data_frames(config)
+            yield from load_data_frames(config, log=log, screening=screening)
 
         sample_iter, n_total = frames(), None
     timings["samples"] = time.perf_counter() - t0
@@ -265,7 +273,8 @@ def _run_stages(
         res = AnalysisResult.from_tree(read_tree(results_path))
     if res is None:
         stages.unmark("correlations")
-        res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress)
+        res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress, log=log,
+                              screening=screening)
         # Saved before anything else can fail: the maps are the expensive part.
         write_tree(results_path, res.to_tree(), attrs=_provenance(config, seeds, system))
         stages.mark("correlations", corr_digest, [results_path])
@@ -342,6 +351,7 @@ def finish_run(
         "n_samples": res.n_samples,
         "n_failed": len(failed),
         "failed_samples": failed,
+        **Screening.from_dict(res.screening).to_dict(),  # n_excluded, excluded_samples, tensile...
         "force_balance_ratio": res.force_balance,
         "force_balance_stderr": res.force_balance_stderr,
         "force_balance_reference": 0.5,

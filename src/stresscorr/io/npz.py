@@ -204,4 +204,6 @@ class NpzReader(FrameReader):
         return tuple(range(len(self.files)))
 
     def _build(self, index: int) -> Sample:
-        return load_sample(self.files[index])
+        sample = load_sample(self.files[index])
+        # the file names the frame in messages (stresscorr.screening.sample_label)
+        return sample.replace(metadata=dict(sample.metadata, sample_file=self.files[index]))

@@ -22,7 +22,7 @@ from ..sample import Sample
 from . import pegs, generic, lammps_dump, npz  # noqa: F401  (registers the readers, in this order)
 from .base import FORMATS, FrameReader
 
-__all__ = ["FORMATS", "load_frames", "open_frames"]
+__all__ = ["FORMATS", "load_frames", "open_frames", "option_refusal"]
 
 
 def open_frames(
@@ -48,12 +48,27 @@ def open_frames(
             f"format {format!r} takes {want} file(s) ({reader.path_usage}), "
             f"got {len(paths)}: {[os.fspath(p) for p in paths]}"
         )
-    allowed = reader.option_names()
-    unknown = [name for name in options if name not in allowed]
-    if unknown:
-        takes = f"its options are {', '.join(allowed)}" if allowed else "it takes no options"
-        raise ValueError(f"format {format!r} does not take the option {unknown[0]!r} ({takes})")
+    for name in options:
+        refusal = option_refusal(format, name)
+        if refusal:
+            raise ValueError(refusal)
     return reader(*paths, **options)
+
+
+def option_refusal(format: str, option: str) -> str | None:
+    """Why ``format`` refuses ``option`` (``None`` if it takes it): the one wording of the
+    refusal, which the configuration and the command line quote after their own key or flag.
+
+    >>> option_refusal("generic", "px_to_m")
+    "format 'generic' does not take the option 'px_to_m' (its options are stress, duplicate_rtol)"
+    """
+    if not isinstance(format, str) or format not in FORMATS:
+        raise ValueError(f"unknown format {format!r}; valid formats: {', '.join(repr(f) for f in FORMATS)}")
+    allowed = FORMATS[format].option_names()
+    if option in allowed:
+        return None
+    takes = f"its options are {', '.join(allowed)}" if allowed else "it takes no options"
+    return f"format {format!r} does not take the option {option!r} ({takes})"
 
 
 def load_frames(
