@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 __all__ = [
     "PANEL_ORDER",
     "plot_angular_profiles",
+    "plot_convergence",
     "plot_correlation_maps",
     "plot_pair_distribution",
     "plot_qcuts",
@@ -339,6 +340,69 @@ def plot_theory(tensor, *, g: float = 1.0, qmax: float = 1.0, n_grid: int = 101,
         ax.set_ylabel(r"$C / \max C_{xxxx}$")
     maps = {name: np.where((qx == 0) & (qy == 0), np.nan, C[..., i, j]) for name, (i, j) in COMPONENTS.items()}
     plot_correlation_maps(qx, qy, maps, scale=peak, xlabel=r"$q_x$", ylabel=r"$q_y$", figure=sub_bottom)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+@_styled
+def plot_convergence(
+    traces: Sequence[Mapping],
+    *,
+    tolerances: Mapping[str, float] | None = None,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Convergence of each sample: (a) relative rms stress change between checkpoints, (b)
+    kinetic energy per particle, against the step counted from the start of the relaxation.
+
+    ``traces`` are the samples' ``metadata["convergence"]``
+    (:func:`stresscorr.samples.convergence.read_trace`): per stage (``relax``, ``nve``) the
+    ``steps`` used and the ``checkpoints``. The NVE stage starts where the relaxation stopped
+    (its change is that of the running time average when the stress is averaged); a dotted
+    vertical line marks each sample's switch. ``tolerances`` (``relax_stress_tolerance``,
+    ``average_tolerance``, ``relax_kinetic_tolerance``) are drawn as dashed horizontal lines.
+    """
+    fig = _figure(FULL_WIDTH, 2.7)
+    ax_s, ax_k = fig.subplots(1, 2)
+    tolerances = dict(tolerances or {})
+    for k, trace in enumerate(traces):
+        color = f"C{k % 10}"
+        offset = 0
+        label = labels[k] if labels is not None else f"sample {k}"
+        for stage, marker in (("relax", "o"), ("nve", "s")):
+            if stage not in trace:
+                continue
+            cp = trace[stage]["checkpoints"]
+            step = offset + np.asarray(cp["step"], float)
+            change = np.asarray(cp["stress_change"], float)
+            ke = np.asarray(cp["ke"], float)
+            keep = np.isfinite(change) & (change > 0)
+            ax_s.plot(step[keep], change[keep], marker=marker, ms=2.2, lw=0.8, color=color,
+                      ls="-" if stage == "relax" else "--", label=label if stage == "relax" or "relax" not in trace else None)
+            pos = ke > 0
+            ax_k.plot(step[pos], ke[pos], marker=marker, ms=2.2, lw=0.8, color=color,
+                      ls="-" if stage == "relax" else "--")
+            if stage == "relax":
+                offset += int(trace[stage]["steps"])
+                for ax in (ax_s, ax_k):
+                    ax.axvline(offset, color=color, lw=0.5, ls=":")
+    for key, text in (("relax_stress_tolerance", "relaxation tolerance"), ("average_tolerance", "average tolerance")):
+        if tolerances.get(key):
+            ax_s.axhline(tolerances[key], color="0.4", lw=0.7, ls=(0, (4, 2)) if key.startswith("relax") else (0, (1, 1.5)))
+            ax_s.annotate(text, (1.0, tolerances[key]), xycoords=("axes fraction", "data"), ha="right",
+                          va="bottom", fontsize=6, color="0.3")
+    if tolerances.get("relax_kinetic_tolerance"):
+        ax_k.axhline(tolerances["relax_kinetic_tolerance"], color="0.4", lw=0.7, ls=(0, (4, 2)))
+    for ax in (ax_s, ax_k):
+        ax.set_yscale("log")
+        ax.set_xlabel("step (relaxation, then NVE: dashed)")
+    ax_s.set_ylabel(r"rms $\Delta\sigma$ / rms $\delta\sigma$ between checkpoints")
+    ax_k.set_ylabel("kinetic energy per particle")
+    ax_s.set_title("(a) stress change")
+    ax_k.set_title("(b) kinetic energy")
+    if 0 < len(traces) <= 10:
+        ax_s.legend(frameon=False, ncols=2)
     if title:
         fig.suptitle(title)
     return fig

@@ -130,7 +130,8 @@ class SimulationConfig:
         Viscous damping coefficient of the preparation (force ``-gamma v``).
     average_steps : int
         Time-average the per-particle stress over the last ``average_steps`` steps (0 = the
-        final instantaneous stress).
+        final instantaneous stress). With ``stop_when_converged`` any value > 0 averages over the
+        whole NVE stage, whose length the convergence rule sets.
     average_every : int
         Sampling interval of the time average (must divide ``average_steps``).
     area_method : {"lattice", "voronoi"}
@@ -146,6 +147,30 @@ class SimulationConfig:
         Kinetic energy per particle above which the run is stopped as unstable.
     n_mpi : int
         MPI ranks for one sample (``mpiexec`` from the mpich wheel); 1 runs without mpiexec.
+    stop_when_converged : bool
+        Convergence-controlled stages (docs/simulation.md, "Stopping when converged"): the
+        damped relaxation stops at the first checkpoint where the kinetic energy per particle,
+        the largest unbalanced force and the relative rms stress change since the previous
+        checkpoint are all below their tolerances; the NVE stage stops when the running time
+        average of the stress has converged in the same sense. ``relax_steps`` and ``n_steps``
+        are then maxima. False (default) is the fixed protocol, bit-identical to earlier versions.
+    converge_every : int
+        Steps between two checkpoints (both stages). A multiple of ``average_every`` and even:
+        the granular contact model carries a period-2 force oscillation (docs/simulation.md)
+        that checkpoints an odd number of steps apart would see as a change.
+    relax_kinetic_tolerance : float
+        Relaxation: kinetic energy (translational) per particle below which it may stop.
+    relax_force_tolerance : float
+        Relaxation: largest unbalanced force (two-step average, see docs) in units of the
+        force scale ``|P| d`` (``P`` the virial pressure, ``d`` the diameter).
+    relax_stress_tolerance : float
+        Relaxation: relative rms change of the per-particle stress between two checkpoints,
+        ``rms(S - S_prev) / rms(S - mean S)``.
+    average_tolerance : float
+        NVE stage (``average_steps > 0``): the same relative rms change, of the running time
+        average of the stress between two checkpoints. The average covers the whole NVE stage,
+        which stops no earlier than ``2 converge_every`` steps: with ``stop_when_converged`` the
+        rule sets the length of the average and ``average_steps > 0`` only turns it on.
     """
 
     system: str = "triangular"
@@ -184,6 +209,12 @@ class SimulationConfig:
     thermo_every: int = 1000
     max_kinetic_energy: float = 1.0
     n_mpi: int = 1
+    stop_when_converged: bool = False
+    converge_every: int = 500
+    relax_kinetic_tolerance: float = 1e-6
+    relax_force_tolerance: float = 3e-3
+    relax_stress_tolerance: float = 2e-3
+    average_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, str) or self.system not in _systems.SYSTEMS:
@@ -240,6 +271,15 @@ class SimulationConfig:
         need(self.average_steps <= self.n_steps, "average_steps", f"<= n_steps = {self.n_steps}")
         need(self.average_steps % self.average_every == 0, "average_steps",
              f"a multiple of average_every = {self.average_every}")
+        need(self.converge_every > 0 and self.converge_every % 2 == 0, "converge_every", "even and > 0")
+        for key in ("relax_kinetic_tolerance", "relax_force_tolerance", "relax_stress_tolerance",
+                    "average_tolerance"):
+            need(getattr(self, key) >= 0, key, ">= 0")
+        if self.stop_when_converged and self.average_steps > 0:
+            need(self.converge_every % self.average_every == 0, "converge_every",
+                 f"a multiple of average_every = {self.average_every} with stop_when_converged")
+            need(self.n_steps % self.converge_every == 0, "n_steps",
+                 f"a multiple of converge_every = {self.converge_every} with stop_when_converged")
         need(self.area_method in AREA_RULES, "area_method", f"one of {list(AREA_RULES)}")
         need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
         system = self.system_strategy

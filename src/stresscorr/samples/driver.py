@@ -33,11 +33,13 @@ from ..io.errors import DataFormatError
 from ..io.lammps_dump import granular_contacts, read_dump_frame
 from ..sample import Contacts, Sample
 from .config import SimulationConfig
+from .convergence import read_trace, steps_used
 from .errors import SimulationError
 from .lammps_input import (
     CONTACTS_FILE,
     DATA_FILE,
     FINAL_FILE,
+    TRACE_FILE,
     build_lammps_input,
     lammps_seed,
     write_data_file,
@@ -182,7 +184,11 @@ def run_sample(
         contacts (when ``config.contacts``), and metadata: ``seed``, ``lammps_seed``,
         ``system``, ``config`` (dict), ``pressure`` (``-(sxx + syy)/2`` of the area-weighted
         mean stress), ``stress_source``, ``wall_s``, ``lammps_wall_s``, ``n_atom_steps``,
-        ``stresscorr_version``, ``lammps_version`` (e.g. 20250722), ``workdir``.
+        ``stresscorr_version``, ``lammps_version`` (e.g. 20250722), ``workdir``,
+        ``relax_steps_used`` and ``n_steps_used`` (the steps the two stages ran: the fixed
+        counts, or where a convergence-controlled run stopped) and, with
+        ``stop_when_converged``, ``convergence`` (:func:`~stresscorr.samples.convergence.read_trace`:
+        per stage the steps, whether the rule held, the checkpoints).
 
     Raises
     ------
@@ -219,25 +225,39 @@ def run_sample(
             contacts = read_contacts(workdir / CONTACTS_FILE, final["ids"], final["diameters"])
         except (OSError, ValueError, SimulationError) as exc:
             raise bad_output(exc) from exc
+    trace = None
+    if config.stop_when_converged:
+        try:
+            trace = read_trace(workdir / TRACE_FILE, config)
+        except ValueError as exc:
+            raise bad_output(exc) from exc
+    relax_used, nve_used = steps_used(config, trace)
     mean = np.average(final["stress"], axis=0, weights=final["areas"])
-    n_steps = config.n_steps + config.relax_steps
+    n_steps = relax_used + nve_used
+    if not config.average_steps:
+        source = "instantaneous, last step"
+    elif config.stop_when_converged:
+        source = f"time average over the whole NVE stage ({nve_used} steps, converged)"
+    else:
+        source = f"time average over the last {config.average_steps} steps"
     metadata = {
         "seed": int(seed),
         "lammps_seed": lammps_seed(seed),
         "system": config.system,
         "config": config.to_dict(),
         "pressure": float(-(mean[0] + mean[1]) / 2),
-        "stress_source": (
-            f"time average over the last {config.average_steps} steps"
-            if config.average_steps else "instantaneous, last step"
-        ),
+        "stress_source": source,
         "lammps_wall_s": float(status["wall_s"]),
         "wall_s": time.perf_counter() - t0,
         "n_atom_steps": int(packing.n_particles * n_steps),
         "stresscorr_version": __version__,
         "lammps_version": status.get("lammps_version"),
         "workdir": str(workdir),
+        "relax_steps_used": int(relax_used),
+        "n_steps_used": int(nve_used),
     }
+    if trace is not None:
+        metadata["convergence"] = trace
     return Sample(
         final["positions"], final["stress"], final["box"], areas=final["areas"],
         radii=0.5 * final["diameters"], contacts=contacts, periodic=config.system_strategy.periodic,

@@ -50,6 +50,7 @@ __all__ = [
     "run_ensemble",
     "run_one",
     "sample_path",
+    "sample_runs",
 ]
 
 _EXECUTORS = ("local", "dask")
@@ -384,3 +385,40 @@ def load_ensemble(out_dir: str | Path, select: str | Iterable[int] | None = None
     n = len(json.loads(manifest.read_text())["seeds"])
     return [load_sample(sample_path(out_dir, k)) for k in parse_selection(select, n)
             if sample_path(out_dir, k).exists()]
+
+
+def sample_runs(out_dir: str | Path, seeds: Sequence[int] | None = None) -> list[dict[str, Any]]:
+    """How each finished sample of ``out_dir`` was run: the steps its stages used.
+
+    Reads only the JSON header of each ``samples/sample_XXXX.npz`` (no arrays). One record per
+    sample, in index order, whose seed is in ``seeds`` (all when None): ``index``, ``seed``,
+    ``relax_steps_used``, ``n_steps_used`` (the fixed counts for samples written before these
+    keys existed), ``relax_converged`` and ``nve_converged`` (None for the fixed protocol), and
+    ``convergence``, the checkpoint trace of a convergence-controlled sample
+    (:func:`~stresscorr.samples.convergence.read_trace`; absent otherwise). Unreadable files are
+    skipped.
+    """
+    wanted = None if seeds is None else {int(s) for s in seeds}
+    records = []
+    for path in sorted((Path(out_dir) / "samples").glob("sample_*.npz")):
+        try:
+            with np.load(path, allow_pickle=False) as npz:  # stresscorr.io.npz: a JSON 'header'
+                meta = json.loads(str(npz["header"]))["metadata"]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if wanted is not None and meta.get("seed") not in wanted:
+            continue
+        config = meta.get("config", {})
+        trace = meta.get("convergence")
+        record = {
+            "index": meta.get("index", int(path.stem.split("_")[-1])),
+            "seed": meta.get("seed"),
+            "relax_steps_used": meta.get("relax_steps_used", config.get("relax_steps")),
+            "n_steps_used": meta.get("n_steps_used", config.get("n_steps")),
+            "relax_converged": None if trace is None or "relax" not in trace else trace["relax"]["converged"],
+            "nve_converged": None if trace is None else trace["nve"]["converged"],
+        }
+        if trace is not None:
+            record["convergence"] = trace
+        records.append(record)
+    return records

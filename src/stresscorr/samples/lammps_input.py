@@ -51,7 +51,11 @@ __all__ = [
     "CONTACTS_FILE",
     "DATA_FILE",
     "FINAL_FILE",
+    "TRACE_COLUMNS",
+    "TRACE_FILE",
     "build_lammps_input",
+    "converged_average_commands",
+    "converged_relax_commands",
     "lammps_number",
     "lammps_seed",
     "relax_commands",
@@ -62,6 +66,13 @@ __all__ = [
 DATA_FILE = "sample.data"
 FINAL_FILE = "final.dump"
 CONTACTS_FILE = "contacts.dump"
+#: Checkpoints of a convergence-controlled run (``stop_when_converged``), one line each.
+TRACE_FILE = "convergence.txt"
+#: Columns of a checkpoint line of :data:`TRACE_FILE` after the stage name (``relax`` or
+#: ``nve``): step within the stage, translational and rotational kinetic energy per particle,
+#: largest unbalanced force over ``|P| d`` (two-step average), relative rms stress change since
+#: the previous checkpoint (of the running time average in the averaged NVE stage), pressure.
+TRACE_COLUMNS = ("step", "ke", "erot", "max_force", "stress_change", "pressure")
 
 #: Columns of ``final.dump`` that are always there, in order.
 ATOM_COLUMNS = ("id", "type", "diameter", "x", "y", "vx", "vy", "sxx", "syy", "sxy")
@@ -113,6 +124,7 @@ def build_lammps_input(
     data_file: str = DATA_FILE,
     final_file: str = FINAL_FILE,
     contacts_file: str = CONTACTS_FILE,
+    trace_file: str = TRACE_FILE,
 ) -> list[str]:
     """The LAMMPS commands of one sample (see the module docstring for the protocol).
 
@@ -121,8 +133,9 @@ def build_lammps_input(
     config : SimulationConfig
     seed : int
         The sample seed; the velocity seed is :func:`lammps_seed` of it.
-    data_file, final_file, contacts_file : str
-        File names, relative to the directory LAMMPS runs in.
+    data_file, final_file, contacts_file, trace_file : str
+        File names, relative to the directory LAMMPS runs in (``trace_file``: the checkpoints
+        of a convergence-controlled run, :data:`TRACE_COLUMNS`).
 
     Returns
     -------
@@ -134,14 +147,22 @@ def build_lammps_input(
     c = config
     cmds = [f"# stresscorr sample: {c.system}, seed {int(seed)}"]
     cmds += setup_commands(c, data_file=data_file)
-    cmds += relax_commands(c)
+    if c.stop_when_converged:
+        cmds += converged_relax_commands(c, trace_file=trace_file)
+    else:
+        cmds += relax_commands(c)
     cmds += [
         f"velocity all create {lammps_number(c.temperature)} {lammps_seed(seed)} "
         "dist gaussian mom yes rot yes",
         "reset_timestep 0",
     ]
     columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
-    if c.average_steps > 0:
+    if c.stop_when_converged:
+        # the running time average is the store/state fix 'avgstress' (same dump columns)
+        cmds += converged_average_commands(c, trace_file=trace_file, first=c.relax_steps == 0)
+        if c.average_steps > 0:
+            columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
+    elif c.average_steps > 0:
         n_repeat = c.average_steps // c.average_every
         cmds.append(
             f"fix avgstress all ave/atom {lammps_number(c.average_every)} {lammps_number(n_repeat)} "
@@ -157,6 +178,8 @@ def build_lammps_input(
             "compute cforce all pair/local force p1 p2 p10 p11",
         ]
     cmds.append(f"run {lammps_number(c.n_steps)}")
+    if c.stop_when_converged:
+        cmds.append(_stage_end("nve", trace_file))
     cmds.append(f"write_dump all custom {final_file} {columns} modify sort id format float %.17g")
     if c.contacts:
         cmds.append(
@@ -234,3 +257,134 @@ def relax_commands(config: SimulationConfig) -> list[str]:
         "unfix relax",
     ]
 
+
+
+# ------------------------------------------------------------------ convergence-controlled stages
+def _checkpoint_commands(c: SimulationConfig, tag: str, stress: tuple[str, str, str], prev: tuple[str, str, str]) -> list[str]:
+    """Variables of one stage's checkpoint (prefix ``tag``): kinetic energies per particle, the
+    largest unbalanced force over ``|P| d``, the relative rms change ``rms(s - prev) /
+    rms(s - mean s)`` of the per-particle quantity ``stress`` (three atom-style references) since
+    ``prev``, and the virial pressure. Everything is evaluated in the run (on checkpoint steps),
+    so nothing needs to be current between runs."""
+    m = lammps_number(c.converge_every)
+    sx, sy, sz = stress
+    px, py, pz = prev
+    return [
+        # forces averaged over two consecutive steps: the contact model carries a period-2
+        # oscillation of forces and torques (rolling resistance) that does not move the discs
+        f"fix {tag}f2 all ave/atom 1 2 {m} fx fy",
+        f"variable {tag}fm atom sqrt(f_{tag}f2[1]^2+f_{tag}f2[2]^2)",
+        f"compute {tag}fmax all reduce max v_{tag}fm",
+        f"compute {tag}mean all reduce ave {sx} {sy} {sz}",
+        f"variable {tag}mx equal c_{tag}mean[1]",
+        f"variable {tag}my equal c_{tag}mean[2]",
+        f"variable {tag}mz equal c_{tag}mean[3]",
+        f"variable {tag}dsq atom ({sx}-{px})^2+({sy}-{py})^2+({sz}-{pz})^2",
+        f"variable {tag}ssq atom ({sx}-v_{tag}mx)^2+({sy}-v_{tag}my)^2+({sz}-v_{tag}mz)^2",
+        f"compute {tag}sums all reduce sum v_{tag}dsq v_{tag}ssq",
+        f"compute {tag}erot all erotate/sphere",
+        f"variable {tag}step equal step",
+        f"variable {tag}ke equal ke/atoms",
+        f"variable {tag}erot equal c_{tag}erot/atoms",
+        # virial pressure of the stage's stress (stress x area summed over the box area)
+        f"variable {tag}p equal -0.5*(v_{tag}mx+v_{tag}my)*atoms/(lx*ly)",
+        f"variable {tag}force equal c_{tag}fmax/(abs(v_{tag}p)*{lammps_number(c.diameter)}+1e-300)",
+        f"variable {tag}change equal sqrt(c_{tag}sums[1]/(c_{tag}sums[2]+1e-300))",
+    ]
+
+
+def _trace_fix(tag: str, c: SimulationConfig, trace_file: str, first: bool) -> str:
+    fields = " ".join(f"${{{tag}{name}}}" for name in ("step", "ke", "erot", "force", "change", "p"))
+    mode = f"file {trace_file}" if first else f"append {trace_file}"
+    stage = "relax" if tag == "r" else "nve"
+    title = " ".join(("# stage",) + TRACE_COLUMNS)
+    return (f'fix {tag}trace all print {lammps_number(c.converge_every)} "{stage} {fields}" {mode} '
+            f'screen no title "{title}"')
+
+
+def _stage_end(stage: str, trace_file: str) -> str:
+    """A trace line with the step the stage ended on (the steps it used)."""
+    return f'print "# {stage} end $(step)" append {trace_file} screen no'
+
+
+def converged_relax_commands(config: SimulationConfig, *, trace_file: str = TRACE_FILE) -> list[str]:
+    """The damped preparation, stopped when converged (empty when ``relax_steps`` is 0).
+
+    One ``run relax_steps`` (a maximum) with ``fix viscous``; every ``converge_every`` steps
+    ``fix print`` appends a checkpoint line to ``trace_file`` and ``fix halt ... error continue``
+    ends the run when the kinetic energy per particle, the largest unbalanced force and the
+    relative rms stress change since the previous checkpoint (``fix store/state``, updated after
+    the check) are all below their tolerances. One run, no chunks: a new ``run`` re-does the
+    setup, which kicks a granular packing (docs/simulation.md), so up to the step it stops on the
+    trajectory is bit-identical to the fixed protocol's.
+    """
+    c = config
+    if c.relax_steps == 0:
+        return []
+    m = lammps_number(c.converge_every)
+    cmds = [f"fix relax all viscous {lammps_number(c.relax_gamma)}"]
+    cmds += _checkpoint_commands(c, "r", ("c_stress[1]", "c_stress[2]", "c_stress[4]"),
+                                 ("f_rprev[1]", "f_rprev[2]", "f_rprev[3]"))
+    cmds += [
+        f"variable rdone equal (v_rke<{lammps_number(c.relax_kinetic_tolerance)})"
+        f"&&(v_rforce<{lammps_number(c.relax_force_tolerance)})"
+        f"&&(v_rchange<{lammps_number(c.relax_stress_tolerance)})&&(step>0)",
+        # end-of-step order: the trace and the check see the previous checkpoint's stress,
+        # store/state then keeps this one
+        _trace_fix("r", c, trace_file, first=True),
+        f"fix rhalt all halt {m} v_rdone == 1 error continue message yes",
+        f"fix rprev all store/state {m} c_stress[1] c_stress[2] c_stress[4]",
+        f"run {lammps_number(c.relax_steps)}",
+        _stage_end("relax", trace_file),
+        "unfix rhalt",
+        "unfix rtrace",
+        "unfix rprev",
+        "unfix rf2",
+        "unfix relax",
+    ]
+    return cmds
+
+
+def converged_average_commands(config: SimulationConfig, *, trace_file: str = TRACE_FILE,
+                               first: bool = False) -> list[str]:
+    """Checkpoints of the NVE stage (before its ``run n_steps``, a maximum) and, when
+    ``average_steps > 0``, its running time average of the stress and the stop rule.
+
+    The average covers the whole NVE stage: ``fix ave/atom`` gives block averages of
+    ``converge_every`` steps (sampled every ``average_every``), and ``fix store/state``
+    ``avgstress`` keeps their running mean (it reads its own previous value). ``fix halt`` stops
+    the run at the first checkpoint from ``2 converge_every`` on where the running average changed
+    by less than ``average_tolerance`` (relative rms): the rule, not ``average_steps``, sets the
+    length of the average (``average_steps > 0`` only turns it on). With
+    ``average_steps = 0`` (the final instantaneous stress) the stage is only traced and runs
+    ``n_steps``: a snapshot has no converged average (see docs/simulation.md for the thermal
+    protocol's rule).
+    """
+    c = config
+    m = lammps_number(c.converge_every)
+    if c.average_steps == 0:
+        cmds = _checkpoint_commands(c, "a", ("c_stress[1]", "c_stress[2]", "c_stress[4]"),
+                                    ("f_aprev[1]", "f_aprev[2]", "f_aprev[3]"))
+        return cmds + [_trace_fix("a", c, trace_file, first),
+                       f"fix aprev all store/state {m} c_stress[1] c_stress[2] c_stress[4]"]
+    n_repeat = c.converge_every // c.average_every
+    min_steps = 2 * c.converge_every  # two blocks: the first comparison of two averages
+    cmds = [
+        f"fix blk all ave/atom {lammps_number(c.average_every)} {lammps_number(n_repeat)} {m} "
+        "c_stress[1] c_stress[2] c_stress[4]",
+        f"variable nblk equal round(step/{m})+(step==0)",
+        "variable axx atom f_avgstress[1]+(f_blk[1]-f_avgstress[1])/v_nblk",
+        "variable ayy atom f_avgstress[2]+(f_blk[2]-f_avgstress[2])/v_nblk",
+        "variable axy atom f_avgstress[3]+(f_blk[3]-f_avgstress[3])/v_nblk",
+    ]
+    cmds += _checkpoint_commands(c, "a", ("v_axx", "v_ayy", "v_axy"),
+                                 ("f_avgstress[1]", "f_avgstress[2]", "f_avgstress[3]"))
+    cmds += [
+        f"variable adone equal (v_achange<{lammps_number(c.average_tolerance)})"
+        f"&&(step>={lammps_number(min_steps)})",
+        _trace_fix("a", c, trace_file, first),
+        f"fix ahalt all halt {m} v_adone == 1 error continue message yes",
+        # after the check: the running mean including this block
+        f"fix avgstress all store/state {m} v_axx v_ayy v_axy",
+    ]
+    return cmds

@@ -1,0 +1,267 @@
+"""Convergence-controlled samples (``stop_when_converged``): the input as data, the trace reader,
+and tiny LAMMPS runs (the fixed protocol unchanged, the checks not perturbing the trajectory)."""
+
+import hashlib
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stresscorr.config import list_presets, load_preset
+from stresscorr.samples.config import SimulationConfig
+from stresscorr.samples.convergence import read_trace, steps_used
+from stresscorr.samples.lammps_input import TRACE_COLUMNS, TRACE_FILE, build_lammps_input, lammps_number
+
+REFERENCE = json.loads((Path(__file__).parent / "data" / "fixed_protocol_reference.json").read_text())
+TINY = dict(n_x=16, n_y=16, relax_steps=2000, n_steps=1000, average_steps=200, converge_every=100, thermo_every=500)
+ZERO = dict(relax_kinetic_tolerance=0.0, relax_force_tolerance=0.0, relax_stress_tolerance=0.0, average_tolerance=0.0)
+
+
+# ------------------------------------------------------------------ the input
+@pytest.mark.parametrize("name", sorted(REFERENCE["configs"]))
+def test_fixed_protocol_input_is_unchanged(name):
+    """stop_when_converged = false writes the input of the version before the feature, line for line."""
+    config = SimulationConfig(**REFERENCE["configs"][name])
+    assert config.stop_when_converged is False
+    assert build_lammps_input(config, REFERENCE["seed"]) == REFERENCE["inputs"][name]
+
+
+def test_converged_input_is_one_run_per_stage_with_halt():
+    cmds = build_lammps_input(SimulationConfig(**TINY, stop_when_converged=True), 7)
+    runs = [c for c in cmds if c.startswith("run ")]
+    assert runs == ["run 2000", "run 1000"]  # the maxima, one run each: no chunks, no loop
+    assert not any(c.startswith(("jump", "label", "next")) for c in cmds)
+    index = {c.split()[1]: k for k, c in enumerate(cmds) if c.startswith("fix ")}
+    # end-of-step order: trace and check see the previous checkpoint, store/state comes last
+    assert index["rtrace"] < index["rhalt"] < index["rprev"] < cmds.index("run 2000")
+    assert index["blk"] < index["atrace"] < index["ahalt"] < index["avgstress"] < cmds.index("run 1000")
+    assert "fix rhalt all halt 100 v_rdone == 1 error continue message yes" in cmds
+    assert "fix avgstress all store/state 100 v_axx v_ayy v_axy" in cmds
+    assert "fix blk all ave/atom 10 10 100 c_stress[1] c_stress[2] c_stress[4]" in cmds
+    (dump,) = [c for c in cmds if c.startswith("write_dump all custom")]
+    assert "f_avgstress[1] f_avgstress[2] f_avgstress[3]" in dump
+    c = SimulationConfig(**TINY)
+    tol = [lammps_number(getattr(c, k)) for k in ("relax_kinetic_tolerance", "relax_force_tolerance",
+                                                  "relax_stress_tolerance")]
+    assert (f"variable rdone equal (v_rke<{tol[0]})&&(v_rforce<{tol[1]})&&(v_rchange<{tol[2]})&&(step>0)"
+            in cmds)
+    (adone,) = [c for c in cmds if c.startswith("variable adone")]
+    assert adone.endswith("&&(step>=200)")  # 2 converge_every: two blocks to compare
+    # the trace: relax truncates the file, nve appends; each stage prints its end step
+    assert any(c.startswith("fix rtrace all print 100 ") and f"file {TRACE_FILE}" in c for c in cmds)
+    assert any(c.startswith("fix atrace all print 100 ") and f"append {TRACE_FILE}" in c for c in cmds)
+    assert f'print "# relax end $(step)" append {TRACE_FILE} screen no' in cmds
+    assert cmds.index(f'print "# nve end $(step)" append {TRACE_FILE} screen no') == cmds.index("run 1000") + 1
+
+
+def test_tolerances_are_substituted():
+    c = SimulationConfig(**TINY, stop_when_converged=True, relax_kinetic_tolerance=2e-7,
+                         relax_force_tolerance=0.004, relax_stress_tolerance=0.003, average_tolerance=0.002)
+    text = "\n".join(build_lammps_input(c, 7))
+    assert "(v_rke<2e-07)&&(v_rforce<0.004)&&(v_rchange<0.003)" in text
+    assert "(v_achange<0.002)" in text
+
+
+def test_converged_without_average_or_relaxation():
+    cmds = build_lammps_input(SimulationConfig(**{**TINY, "average_steps": 0, "relax_steps": 0},
+                                               stop_when_converged=True), 7)
+    assert [c for c in cmds if c.startswith("run ")] == ["run 1000"]
+    assert not any("viscous" in c or "ahalt" in c or "avgstress" in c for c in cmds)
+    # the NVE stage is traced (first: it creates the file) and runs n_steps: a snapshot has no average
+    assert any(c.startswith("fix atrace all print") and f"file {TRACE_FILE}" in c for c in cmds)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"converge_every": 55}, r"^converge_every must be even and > 0 \(got 55\)$"),
+    ({"converge_every": 0}, r"^converge_every must be even and > 0"),
+    ({"converge_every": 150, "stop_when_converged": True},
+     r"^n_steps must be a multiple of converge_every = 150 with stop_when_converged \(got 1000\)$"),
+    ({"converge_every": 104, "stop_when_converged": True},
+     r"^converge_every must be a multiple of average_every = 10 with stop_when_converged \(got 104\)$"),
+    ({"average_tolerance": -1.0}, r"^average_tolerance must be >= 0"),
+    ({"relax_force_tolerance": -1e-3}, r"^relax_force_tolerance must be >= 0"),
+    ({"stop_when_converged": 1}, r"^stop_when_converged must be true or false \(got 1\)$"),
+])
+def test_config_rules(changes, message):
+    with pytest.raises((ValueError, TypeError), match=message):
+        SimulationConfig(**{**TINY, **changes})
+
+
+def test_the_fixed_protocol_needs_no_convergence_rules():
+    # an n_steps that is no multiple of converge_every is fine without stop_when_converged
+    assert SimulationConfig(**{**TINY, "n_steps": 1010}).n_steps == 1010
+
+
+def test_simulation_presets_stop_when_converged():
+    for name in list_presets():
+        config = load_preset(name)
+        if config.run["source"] == "simulation":
+            assert config.simulation.get("stop_when_converged") is True, name
+            config.simulation_config()  # valid
+
+
+# ------------------------------------------------------------------ the trace
+TRACE = """# stage step ke erot max_force stress_change pressure
+relax 0 0 0 0 2.1 170.7
+relax 500 1e-4 1e-5 0.05 0.5 168.6
+relax 1000 5e-9 5e-9 3e-4 6e-4 168.59
+# relax end 1000
+# stage step ke erot max_force stress_change pressure
+nve 0 0.001 1e-8 0 0 0
+nve 500 3e-4 7e-5 0.1 2.4 168.59
+nve 1000 2.8e-4 5e-5 0.07 6e-4 168.59
+# nve end 1000
+"""
+
+
+def test_read_trace(tmp_path):
+    path = tmp_path / TRACE_FILE
+    path.write_text(TRACE)
+    c = SimulationConfig(**{**TINY, "relax_steps": 3000, "n_steps": 2000, "average_steps": 500, "converge_every": 500},
+                         stop_when_converged=True)
+    t = read_trace(path, c)
+    assert list(t) == ["relax", "nve"]
+    assert (t["relax"]["steps"], t["relax"]["max_steps"], t["relax"]["converged"]) == (1000, 3000, True)
+    assert (t["nve"]["steps"], t["nve"]["converged"]) == (1000, True)
+    assert list(t["relax"]["checkpoints"]) == list(TRACE_COLUMNS)
+    assert t["relax"]["checkpoints"]["step"] == [0, 500, 1000]
+    assert math.isnan(t["relax"]["checkpoints"]["stress_change"][0])
+    assert t["relax"]["checkpoints"]["stress_change"][1:] == [0.5, 6e-4]
+    assert steps_used(c, t) == (1000, 1000) and steps_used(c, None) == (3000, 2000)
+    json.dumps(t)  # goes into the sample's metadata
+
+
+def test_read_trace_at_the_maxima(tmp_path):
+    """A stage that ran to its maximum converged only if the rule holds at its last checkpoint."""
+    path = tmp_path / TRACE_FILE
+    path.write_text(TRACE)
+    c = SimulationConfig(**{**TINY, "relax_steps": 1000, "n_steps": 1000, "average_steps": 500, "converge_every": 500},
+                         stop_when_converged=True, relax_stress_tolerance=1e-4, average_tolerance=1e-4)
+    t = read_trace(path, c)
+    assert (t["relax"]["converged"], t["nve"]["converged"]) == (False, False)
+    c0 = c.replace(average_steps=0)
+    assert read_trace(path, c0)["nve"]["converged"] is None  # a snapshot has no rule
+
+
+@pytest.mark.parametrize("text, message", [
+    (TRACE.replace("# nve end 1000\n", ""), "no end line of the nve stage"),
+    (TRACE.replace("relax 500 1e-4", "relax 500 x"), "not a checkpoint line"),
+    (TRACE.replace("nve 500 3e-4 7e-5 0.1 2.4 168.59", "nve 500 3e-4"), "not a checkpoint line"),
+])
+def test_read_trace_errors(tmp_path, text, message):
+    path = tmp_path / TRACE_FILE
+    path.write_text(text)
+    c = SimulationConfig(**TINY, stop_when_converged=True)
+    with pytest.raises(ValueError, match=message):
+        read_trace(path, c)
+    with pytest.raises(ValueError, match="cannot read"):
+        read_trace(tmp_path / "missing.txt", c)
+
+
+# ------------------------------------------------------------------ LAMMPS
+def _digest(sample) -> str:
+    h = hashlib.sha256()
+    for a in (sample.positions, sample.stress, sample.areas):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.lammps
+def test_fixed_protocol_samples_are_bit_identical(tmp_path):
+    """The samples of the fixed protocol are those of the version before the feature (same LAMMPS)."""
+    from stresscorr.samples import run_sample
+
+    for name, ref in REFERENCE["samples"].items():
+        s = run_sample(SimulationConfig(**REFERENCE["configs"][name]), REFERENCE["seed"], tmp_path / name)
+        if s.metadata["lammps_version"] != REFERENCE["lammps_version"]:
+            pytest.skip(f"reference made with LAMMPS {REFERENCE['lammps_version']}, this is {s.metadata['lammps_version']}")
+        assert _digest(s) == ref["sha256"], name
+        steps = REFERENCE["configs"][name]
+        assert (s.metadata["relax_steps_used"], s.metadata["n_steps_used"]) == (steps["relax_steps"], steps["n_steps"])
+        assert "convergence" not in s.metadata
+
+
+@pytest.mark.lammps
+def test_checks_do_not_perturb_the_trajectory(tmp_path):
+    """With every tolerance 0 the checks run but never stop: positions are bit-identical to the
+    fixed protocol's, and the running average equals the fixed average over the whole NVE stage."""
+    from stresscorr.samples import run_sample
+
+    base = {**TINY, "average_steps": TINY["n_steps"]}
+    fixed = run_sample(SimulationConfig(**base), 7, tmp_path / "fixed")
+    checked = run_sample(SimulationConfig(**base, stop_when_converged=True, **ZERO), 7, tmp_path / "checked")
+    assert np.array_equal(fixed.positions, checked.positions)
+    np.testing.assert_allclose(checked.stress, fixed.stress, rtol=0, atol=1e-12 * np.abs(fixed.stress).max())
+    trace = checked.metadata["convergence"]
+    assert (trace["relax"]["steps"], trace["nve"]["steps"]) == (2000, 1000)
+    assert trace["relax"]["checkpoints"]["step"] == list(range(0, 2001, 100))
+    assert trace["nve"]["checkpoints"]["step"] == list(range(0, 1001, 100))
+    assert not trace["relax"]["converged"] and not trace["nve"]["converged"]
+    assert checked.metadata["n_atom_steps"] == fixed.metadata["n_atom_steps"] == 256 * 3000
+
+
+@pytest.mark.lammps
+def test_converged_sample_stops_early_and_reruns_bare(tmp_path):
+    from stresscorr.samples import run_sample
+
+    config = SimulationConfig(**TINY, stop_when_converged=True)
+    s = run_sample(config, 7, tmp_path / "run")
+    m = s.metadata
+    relax, nve = m["convergence"]["relax"], m["convergence"]["nve"]
+    assert relax["converged"] and relax["steps"] < 2000 and m["relax_steps_used"] == relax["steps"]
+    assert nve["converged"] and 200 <= nve["steps"] <= 1000 and m["n_steps_used"] == nve["steps"]
+    assert m["n_atom_steps"] == 256 * (relax["steps"] + nve["steps"])
+    assert m["stress_source"] == f"time average over the whole NVE stage ({nve['steps']} steps, converged)"
+    cp = relax["checkpoints"]
+    assert cp["ke"][-1] < config.relax_kinetic_tolerance and cp["stress_change"][-1] < config.relax_stress_tolerance
+    assert 150 < m["pressure"] < 220
+    # the input alone reproduces the sample: lmp -in in.lammps stops on the same steps, same stress
+    lmp = Path(sys.prefix) / "bin" / "lmp"
+    if not lmp.exists():
+        pytest.skip("no lmp executable")
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for name in ("in.lammps", "sample.data"):
+        shutil.copy(tmp_path / "run" / name, bare / name)
+    subprocess.run([str(lmp), "-in", "in.lammps", "-log", "log.lammps", "-screen", "none", "-nocite"],
+                   cwd=bare, check=True, stdout=subprocess.DEVNULL)
+    assert _without_nan(read_trace(bare / TRACE_FILE, config)) == _without_nan(m["convergence"])
+    assert (bare / "final.dump").read_text() == (tmp_path / "run" / "final.dump").read_text()
+
+
+def _without_nan(value):
+    """NaN (the step-0 stress change) as None, so that two traces compare equal."""
+    if isinstance(value, dict):
+        return {k: _without_nan(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_without_nan(v) for v in value]
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
+# ------------------------------------------------------------------ the figure
+def test_plot_convergence(tmp_path):
+    from stresscorr.plotting import plot_convergence, save_figure
+
+    path = tmp_path / TRACE_FILE
+    path.write_text(TRACE)
+    c = SimulationConfig(**{**TINY, "relax_steps": 3000, "n_steps": 2000, "average_steps": 500, "converge_every": 500},
+                         stop_when_converged=True)
+    t = read_trace(path, c)
+    no_relax = {"nve": t["nve"]}
+    fig = plot_convergence([t, t, no_relax], tolerances={"relax_stress_tolerance": 1e-3, "average_tolerance": 1e-3,
+                                                         "relax_kinetic_tolerance": 1e-6}, title="three samples")
+    ax_s, ax_k = fig.axes
+    assert ax_s.get_yscale() == ax_k.get_yscale() == "log"
+    # relax, switch and nve for two samples, nve only for the third, and the tolerances
+    assert len(ax_s.lines) == 2 * 3 + 1 + 2 and len(ax_k.lines) == 2 * 3 + 1 + 1
+    relax_line = ax_s.lines[0]
+    np.testing.assert_array_equal(relax_line.get_xdata(), [500, 1000])  # step 0 compares with nothing
+    nve_line = ax_s.lines[2]  # after the switch line
+    np.testing.assert_array_equal(nve_line.get_xdata(), [1500, 2000])  # after the relaxation's 1000 steps
+    written = save_figure(fig, tmp_path / "convergence")
+    assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 1000 for p in written)
