@@ -114,6 +114,14 @@ def write_report(
             for f in s.get("failed_samples", [])
         )
         parts.append(f"<p class='bad'>{s['n_failed']} sample(s) failed and are not in the averages:</p><ul>{items}</ul>")
+    if s.get("n_excluded"):  # stresscorr.screening: samples without stress, tensile contacts
+        labels = "; ".join(f"{e.get('label')}: {e.get('reason')}" for e in s.get("excluded_samples", []))
+        parts.append(f"<p class='mid'>{s['n_excluded']} sample(s) left out of the averages: {html.escape(labels)}</p>")
+    if s.get("n_tensile_contacts"):
+        parts.append(f"<p class='mid'>{s['n_tensile_contacts']} tensile contact(s) (f<sub>n</sub> &lt; 0) in "
+                     f"{len(s.get('tensile_contacts', {}))} frame(s), "
+                     f"{ {'keep': 'kept', 'drop': 'dropped'}.get(s.get('tensile'), html.escape(str(s.get('tensile'))))} "
+                     "(<code>[data] tensile</code>; per frame in summary.json).</p>")
     params = cmp.elastic_parameters
     if params:
         prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
