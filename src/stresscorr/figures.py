@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -25,11 +26,16 @@ FIGURES = {
     "profiles": ("angular_profiles.png", "Angular profiles over the low-|q| band (points: ensemble mean with standard errors) against elasticity theory (lines)."),
     "qcuts": ("qcuts.png", "(a) C_xyxy(q) with the rings of the cuts; (b) C_xyxy(theta) at fixed |q| a against theory (dashed)."),
     "theory_maps": ("theory_maps.png", "The fitted prediction of elasticity theory on the same q grid."),
+    "convergence": ("convergence.png", "Convergence of each sample (stop_when_converged): (a) relative rms change of the per-particle stress between checkpoints (of its running time average in the NVE stage, dashed), (b) kinetic energy per particle, against the step; dotted: where the relaxation stopped; horizontal dashes: the tolerances."),
 }
 
 
-def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: str) -> list[Path]:
-    from .plotting import plot_angular_profiles, plot_correlation_maps, plot_pair_distribution, plot_qcuts, save_figure
+def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: str,
+                 convergence: Sequence[Mapping] = (), tolerances: Mapping[str, float] | None = None) -> list[Path]:
+    """Draw the figures of :data:`FIGURES`; ``convergence`` are the samples' convergence traces
+    (``metadata["convergence"]``; no convergence figure without them), ``tolerances`` the
+    simulation's tolerance keys."""
+    from .plotting import plot_angular_profiles, plot_convergence, plot_correlation_maps, plot_pair_distribution, plot_qcuts, save_figure
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -81,4 +87,7 @@ def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: 
     tmaps = {n: cmp.theory_map[..., a, b] for n, (a, b) in COMPONENTS.items()}
     fig = plot_correlation_maps(qx_a, qy_a, tmaps, title=f"{title}: elasticity theory ({cmp.model.label}, fitted)", qmax=qmax, scale=scale)
     written += save_figure(fig, fig_dir / "theory_maps")
+    if convergence:
+        fig = plot_convergence(convergence, tolerances=tolerances, title=f"{title}: convergence of the {len(convergence)} samples")
+        written += save_figure(fig, fig_dir / "convergence")
     return written

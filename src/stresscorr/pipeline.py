@@ -329,15 +329,22 @@ def finish_run(
         write_tree(results_path, tree, attrs=_provenance(config, seeds, system))
         stages.mark("theory", theory_digest, [results_path])
 
+    # How each simulated sample ran (steps used, convergence traces), from its file's header.
+    from .samples.ensemble import sample_runs
+
+    runs = sample_runs(out_dir, seeds) if seeds and config.run["source"] == "simulation" else []
+    traces = [r.pop("convergence") for r in runs if "convergence" in r]
+
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
-    fig_digest = digest([theory_digest, config.run["name"]])
+    fig_digest = digest([theory_digest, config.run["name"], len(traces)])
     fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
     title = config.run["name"]
-    expected = [p for p in fig_paths if p.name != "qcuts.png" or res.qcuts]
+    expected = [p for p in fig_paths if (p.name != "qcuts.png" or res.qcuts) and (p.name != "convergence.png" or traces)]
     if force_figures or not stages.fresh("figures", fig_digest, expected):
         stages.unmark("figures")
-        written = make_figures(res, cmp, fig_dir, title=title)
+        written = make_figures(res, cmp, fig_dir, title=title, convergence=traces,
+                               tolerances=config.simulation_config().to_dict() if traces else None)
         stages.mark("figures", fig_digest, written)
     else:
         log("stresscorr: figures up to date")
@@ -368,6 +375,7 @@ def finish_run(
         "versions": dict(versions()),
         "config": config.to_dict(),
         "seeds": seeds,
+        "sample_steps": runs,
         "timings": timings,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }

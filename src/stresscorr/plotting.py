@@ -390,8 +390,9 @@ def plot_convergence(
     for key, text in (("relax_stress_tolerance", "relaxation tolerance"), ("average_tolerance", "average tolerance")):
         if tolerances.get(key):
             ax_s.axhline(tolerances[key], color="0.4", lw=0.7, ls=(0, (4, 2)) if key.startswith("relax") else (0, (1, 1.5)))
-            ax_s.annotate(text, (1.0, tolerances[key]), xycoords=("axes fraction", "data"), ha="right",
-                          va="bottom", fontsize=6, color="0.3")
+            left = key.startswith("relax")  # the relaxation's on the left, the average's on the right
+            ax_s.annotate(text, (0.01 if left else 0.99, tolerances[key]), xycoords=("axes fraction", "data"),
+                          ha="left" if left else "right", va="top" if left else "bottom", fontsize=6, color="0.3")
     if tolerances.get("relax_kinetic_tolerance"):
         ax_k.axhline(tolerances["relax_kinetic_tolerance"], color="0.4", lw=0.7, ls=(0, (4, 2)))
     for ax in (ax_s, ax_k):

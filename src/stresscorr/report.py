@@ -166,6 +166,11 @@ def write_report(
     if s.get("force_balance_reference") is not None:
         parts.append(f"<p class='small'>Reference value for random, unbalanced stresses: {_fmt(s['force_balance_reference'])}.</p>")
 
+    runs = s.get("sample_steps") or []
+    if runs:
+        parts.append("<h2>Simulation steps</h2>")
+        parts.append(_steps_paragraph(runs, s.get("config", {}).get("simulation", {})))
+
     parts.append("<h2>Figures</h2>")
     for key, (name, caption) in figures.items():
         path = run_dir / "figures" / name
@@ -189,3 +194,25 @@ def write_report(
     tmp.write_text("\n".join(parts), encoding="utf-8")
     tmp.replace(out)
     return out
+
+
+def _steps_paragraph(runs: list[Mapping[str, Any]], simulation: Mapping[str, Any]) -> str:
+    """Steps the samples' two stages used (``summary.json`` ``sample_steps``)."""
+    def span(key: str) -> str:
+        values = [r[key] for r in runs if r.get(key) is not None]
+        if not values:
+            return "?"
+        lo, hi = min(values), max(values)
+        return f"{lo:,}" if lo == hi else f"{lo:,}&ndash;{hi:,} (mean {sum(values) / len(values):,.0f})"
+
+    text = (f"Damped relaxation {span('relax_steps_used')} steps, NVE stage {span('n_steps_used')} steps per sample "
+            f"({len(runs)} samples).")
+    if simulation.get("stop_when_converged"):
+        stopped = {stage: sum(bool(r.get(f"{stage}_converged")) for r in runs) for stage in ("relax", "nve")}
+        text += (f" Each stage stopped when converged (<code>stop_when_converged = true</code>; at most "
+                 f"{_fmt(simulation.get('relax_steps', '?'))} and {_fmt(simulation.get('n_steps', '?'))} steps): "
+                 f"the relaxation's rule held for {stopped['relax']}, the NVE average's for {stopped['nve']} of "
+                 f"{len(runs)} samples; the convergence figure shows each sample's checkpoints.")
+    else:
+        text += " Fixed protocol (<code>stop_when_converged = false</code>)."
+    return f"<p>{text}</p>"

@@ -265,3 +265,33 @@ def test_plot_convergence(tmp_path):
     np.testing.assert_array_equal(nve_line.get_xdata(), [1500, 2000])  # after the relaxation's 1000 steps
     written = save_figure(fig, tmp_path / "convergence")
     assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 1000 for p in written)
+
+
+# ------------------------------------------------------------------ the pipeline
+@pytest.mark.lammps
+def test_pipeline_records_steps_and_draws_the_convergence_figure(tmp_path):
+    from stresscorr.config import parse_config
+    from stresscorr.pipeline import report_from_directory, run_pipeline
+
+    raw = {
+        "run": {"name": "tiny-converged", "n_samples": 3, "seed": 7, "workers": 1},
+        "simulation": {"system": "triangular", "n_x": 12, "n_y": 12, "relax_steps": 2000, "n_steps": 1000,
+                       "average_steps": 200, "converge_every": 100, "thermo_every": 500,
+                       "stop_when_converged": True},
+        "analysis": {"n_modes": 24, "q_band": [0.0, 1.6], "n_theta": 12, "q_cuts": [1.0], "gr_rmax": 2.5},
+    }
+    out = tmp_path / "run"
+    summary = run_pipeline(parse_config(raw), out, progress=False, log=lambda m: None)
+    steps = summary["sample_steps"]
+    assert [r["index"] for r in steps] == [0, 1, 2] and [r["seed"] for r in steps] == summary["seeds"]
+    for r in steps:
+        assert 0 < r["relax_steps_used"] < 2000 and 200 <= r["n_steps_used"] <= 1000
+        assert r["relax_converged"] is True and r["nve_converged"] is True
+        assert "convergence" not in r  # the traces stay in the sample files and the figure
+    assert json.loads((out / "summary.json").read_text())["sample_steps"] == steps
+    assert (out / "figures" / "convergence.png").stat().st_size > 5000
+    report = (out / "report.html").read_text()
+    assert "<figure id='convergence'>" in report and "stop_when_converged = true" in report
+    # the report regenerated from the directory keeps both
+    again = report_from_directory(out, log=lambda m: None)
+    assert again["sample_steps"] == steps and (out / "figures" / "convergence.png").exists()
