@@ -21,3 +21,36 @@ def airy_samples(tensor, L=48, n=4, g=1.0, seed=0, jitter=0.0):
         pos = np.stack([x.ravel(), y.ravel()], axis=1) + jitter * rng.normal(size=(L * L, 2))
         out.append(Sample(np.mod(pos, L), stress.reshape(-1, 3), (L, L)))
     return out
+
+
+def pegs_lattice(directory, frames=(1, 2, 3), n=8, *, tensile=None, empty=(), seed=0):
+    """PeGS files of an n x n square lattice of touching disks (radius 10 px), one per frame.
+
+    Centres are jittered by up to 1 px (so that every stress component fluctuates); nearest
+    neighbours are in contact once, with ``fn`` uniform in [1, 2) and a small random ``ft``. ``tensile`` maps a
+    frame to the number of its contacts made tensile (``fn`` negated, the first ones listed);
+    frames in ``empty`` list no contacts. Returns the two paths.
+    """
+    rng = np.random.default_rng(seed)
+    tensile = dict(tensile or {})
+    pos, adj = [], []
+    for f in frames:
+        ids = np.arange(1, n * n + 1).reshape(n, n)
+        xy = 20.0 * np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), axis=-1) + 10.0
+        xy += rng.uniform(-1, 1, size=xy.shape)
+        for a in range(n):
+            for b in range(n):
+                pos.append(f"{f},{ids[a, b]},{float(xy[a, b, 0])!r},{float(xy[a, b, 1])!r},10,0")
+        if f in empty:
+            continue
+        pairs = [(ids[a, b], ids[a + 1, b]) for a in range(n - 1) for b in range(n)]
+        pairs += [(ids[a, b], ids[a, b + 1]) for a in range(n) for b in range(n - 1)]
+        fn = 1.0 + rng.random(len(pairs))
+        ft = 0.1 * rng.normal(size=len(pairs))
+        fn[: tensile.get(f, 0)] *= -1
+        adj += [f"{f},{i},{j},{float(t)!r},{float(v)!r}" for (i, j), t, v in zip(pairs, ft, fn)]
+    p, a = directory / "particle_positions.txt", directory / "Adjacency_list.txt"
+    p.write_text("\n".join(pos) + "\n")
+    a.write_text("\n".join(adj) + "\n")
+    return p, a
+

@@ -89,3 +89,117 @@ def test_analyze_real_photoelastic_annulus(tmp_path, capsys):
     # contact force), and the diagnostic says so: far from 0, below the random value 0.5.
     assert 0.2 < summary["force_balance_ratio"] < 0.5
     assert (out / "figures" / "angular_profiles.png").exists()
+
+
+# ------------------------------------------------------------------ faults of the data (stresscorr.screening)
+from synthetic import pegs_lattice  # noqa: E402
+
+SMALL = "[analysis]\nn_modes = 16\nq_band = [0.0, 1.6]\nq_cuts = [1.0]\ngr_rmax = 2.5\n"
+FRAMES_OF = "particle_positions.txt + Adjacency_list_fmin1e-02.txt"
+
+
+@pytest.mark.skipif(not DATA.exists(), reason=f"real photoelastic data not found at {DATA}")
+def test_analyze_contact_list_cut_at_a_force_threshold(tmp_path, capsys):
+    """Only frames 10 and 18 of the cut list have contacts: 2 samples, the 18 others named as left out."""
+    out = tmp_path / "cut"
+    argv = ["analyze", str(DATA / "particle_positions.txt"), str(DATA / "Adjacency_list_fmin1e-02.txt"),
+            "--format", "pegs", "--px-to-m", "2.7e-4", "--out", str(out)]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [
+        "stresscorr: warning: 18 of 20 frames have no contacts (all-zero stress) and are left out of the averages: "
+        f"frames 1-9, 11-17, 19, 20 of {FRAMES_OF}"
+    ]
+    assert "2 samples (18 left out: all-zero stress, see summary.json)" in captured.out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_samples"] == 2 and summary["n_excluded"] == 18
+    left_out = [f for f in range(1, 21) if f not in (10, 18)]
+    assert summary["excluded_samples"] == [{"label": f"frame {f} of {FRAMES_OF}", "reason": "no contacts (all-zero stress)"}
+                                           for f in left_out]
+    assert summary["tensile"] == "keep" and summary["n_tensile_contacts"] == 0
+    assert "18 sample(s) left out of the averages" in (out / "report.html").read_text()
+    # A rerun reuses the correlations and still reports what they left out.
+    assert main(argv) == 0
+    assert json.loads((out / "summary.json").read_text())["excluded_samples"] == summary["excluded_samples"]
+
+
+def test_analyze_counts_tensile_contacts_per_frame(tmp_path, capsys):
+    p, a = pegs_lattice(tmp_path, frames=(1, 2, 3), n=10, tensile={1: 7, 3: 2})
+    cfg = tmp_path / "a.toml"
+    cfg.write_text(SMALL)
+    out = tmp_path / "out"
+    assert main(["analyze", str(p), str(a), "--format", "pegs", "--config", str(cfg), "--out", str(out)]) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "stresscorr: warning: 9 tensile contact(s) (fn < 0) in 2 of 3 frames: frames 1 (7), 3 (2) of "
+        "particle_positions.txt + Adjacency_list.txt; kept ([data] tensile = 'keep'; 'drop' removes them, "
+        "'error' refuses the data)"
+    ]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_samples"] == 3 and summary["tensile"] == "keep" and summary["n_tensile_contacts"] == 9
+    assert summary["tensile_contacts"] == {"frame 1 of particle_positions.txt + Adjacency_list.txt": 7,
+                                           "frame 3 of particle_positions.txt + Adjacency_list.txt": 2}
+    assert "9 tensile contact(s)" in (out / "report.html").read_text()
+
+    cfg.write_text(SMALL + "[data]\ntensile = 'error'\n")
+    assert main(["analyze", str(p), str(a), "--format", "pegs", "--config", str(cfg), "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("stresscorr: error: 9 tensile contact(s) (fn < 0) in 2 of 3 frames")
+    assert err.rstrip().endswith(f"{cfg}: [data] tensile = 'error' refuses them (set it to 'keep' or 'drop')")
+
+    cfg.write_text(SMALL + "[data]\ntensile = 'drop'\n")
+    assert main(["analyze", str(p), str(a), "--format", "pegs", "--config", str(cfg), "--out", str(tmp_path / "d")]) == 0
+    assert "; dropped ([data] tensile = 'drop'" in capsys.readouterr().err
+    dropped = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert dropped["tensile"] == "drop" and dropped["n_tensile_contacts"] == 9
+    assert dropped["theory_r2"] != summary["theory_r2"]  # the stresses changed
+
+
+def test_analyze_refuses_data_without_any_stress(tmp_path, capsys):
+    p, a = pegs_lattice(tmp_path, frames=(1, 2), n=6, empty=(1, 2))
+    assert main(["analyze", str(p), str(a), "--format", "pegs", "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err == (
+        "stresscorr: error: no sample left to analyse: 2 of 2 frames have no contacts (all-zero stress): "
+        "frames 1, 2 of particle_positions.txt + Adjacency_list.txt\n")
+
+
+@pytest.mark.parametrize(
+    "flags, config, message",
+    [
+        (["--format", "generic", "--px-to-m", "2.7e-4"], None,
+         "--px-to-m does not apply to --format generic: format 'generic' does not take the option 'px_to_m' "
+         "(its options are stress, duplicate_rtol)"),
+        (["--format", "npz", "--px-to-m", "1"], None,
+         "--px-to-m does not apply to --format npz: format 'npz' does not take the option 'px_to_m' (it takes no options)"),
+        (["--format", "pegs", "--px-to-m", "0"], "[data]\npx_to_m = 1\n", "--px-to-m must be a finite number > 0, got 0.0"),
+        (["--format", "pegs", "--px-to-m", "nan"], None, "--px-to-m must be a finite number > 0, got nan"),
+        (["--format", "generic"], "[data]\npx_to_m = 2.7e-4\n",
+         "a.toml: [data] px_to_m = 0.00027: format 'generic' does not take the option 'px_to_m' "
+         "(its options are stress, duplicate_rtol)"),
+        (["--format", "npz"], "[data]\nframes = [1]\n",
+         "a.toml: [data] frames = [1]: format 'npz' does not take the option 'frames' (it takes no options)"),
+        (["--format", "pegs"], "[data]\ntensile = 'maybe'\n",
+         "a.toml: [data] tensile must be one of 'keep', 'drop', 'error' (got 'maybe')"),
+    ],
+    ids=["px-to-m generic", "px-to-m npz", "px-to-m 0 with a config", "px-to-m nan", "config px_to_m generic",
+         "config frames npz", "config tensile"],
+)
+def test_data_options_are_refused_before_any_work(tmp_path, monkeypatch, capsys, flags, config, message):
+    """One line naming the option where it was given (the flag, or the file and key) and the format; exit 2."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.csv").write_text("id,x,y,sxx,syy,sxy\n1,0,0,1,1,0\n2,1,1,1,1,0\n")
+    argv = ["analyze", "x.csv", *flags, "--out", "out"] + (["--config", "a.toml"] if config else [])
+    if config:
+        (tmp_path / "a.toml").write_text(config)
+    assert main(argv) == 2
+    assert capsys.readouterr().err == f"stresscorr: error: {message}\n"
+    assert not (tmp_path / "out").exists()  # nothing done
+
+
+def test_run_refuses_a_data_option_of_another_format(tmp_path, capsys):
+    cfg = tmp_path / "runs.toml"
+    cfg.write_text("[run]\nsource = 'data'\n[data]\nformat = 'lammps-dump'\npaths = ['d.atoms']\npx_to_m = 2\n")
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err == ("stresscorr: error: runs.toml: [data] px_to_m = 2.0: format 'lammps-dump' does not "
+                                       "take the option 'px_to_m' (its options are stress_columns, area, "
+                                       "contact_columns, duplicate_rtol)\n")
+    assert not (tmp_path / "o").exists()

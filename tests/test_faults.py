@@ -160,3 +160,60 @@ def test_an_unwritable_output_directory_is_a_run_error(tmp_path, samples, monkey
     monkeypatch.setattr(locking.DirectoryLock, "acquire", denied)
     with pytest.raises(RunError, match=r"^cannot write to the output directory .*/out: Permission denied$"):
         run_pipeline(_config(), tmp_path / "out", samples=samples, progress=False, log=_quiet)
+
+
+# ------------------------------------------------------------------ a child killed mid-sample
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to list processes")
+def test_a_child_killed_mid_sample_fails_that_sample_only_and_a_rerun_redoes_it(tmp_path):
+    """kill -9 of one sample's LAMMPS child (what the OOM killer does): the sample is recorded failed with
+    its seed and log, the ensemble goes on, the run exits 0, and a rerun redoes just that sample."""
+    cfg = write_config(tmp_path, n=2)
+    cfg.write_text(cfg.read_text().replace("relax_steps = 300", "relax_steps = 20000"))  # seconds: time to kill it
+    out = tmp_path / "run"
+    proc = subprocess.Popen(cli("run", str(cfg), "--out", str(out)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    victim = str(out / "samples" / "sample_0000")  # the runner's command line names its sample directory
+    try:
+        assert _wait_for(lambda: _processes_mentioning(victim), 120), "sample 0 never started"
+        for pid in _processes_mentioning(victim):
+            os.kill(pid, signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, stderr
+    assert "1 of 2 samples failed (see summary.json); analysing 1" in stderr
+    assert "1 failed" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_samples"] == 1 and summary["n_failed"] == 1
+    (failed,) = summary["failed_samples"]
+    assert failed["index"] == 0 and failed["seed"] == summary["seeds"][0] and failed["kind"] == "crashed"
+    assert "exited with code -9" in failed["error"]
+    assert failed["log"].endswith("sample_0000/log.lammps")
+    assert not (out / "samples" / "sample_0000.npz").exists() and (out / "samples" / "sample_0001.npz").exists()
+
+    rerun = subprocess.run(cli("run", str(cfg), "--out", str(out)), capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert "skipping 1 finished sample(s)" in rerun.stderr
+    again = json.loads((out / "summary.json").read_text())
+    assert again["n_samples"] == 2 and again["n_failed"] == 0 and again["failed_samples"] == []
+    assert (out / "samples" / "sample_0000.npz").exists()
+
+
+# ------------------------------------------------------------------ samples without stress in a run
+def test_a_run_leaves_out_samples_without_stress_and_says_so(tmp_path, samples):
+    zero = samples[1].replace(stress=np.zeros_like(samples[1].stress), metadata={"index": 1, "seed": 11})
+    messages = []
+    summary = run_pipeline(_config(), tmp_path, samples=[samples[0], zero, samples[2]], progress=False, log=messages.append)
+    assert "stresscorr: warning: 1 of 3 samples has all-zero stress and is left out of the averages: sample 1 (seed 11)" in messages
+    assert summary["n_samples"] == 2 and summary["n_excluded"] == 1
+    assert summary["excluded_samples"] == [{"label": "sample 1 (seed 11)", "reason": "all-zero stress"}]
+    assert summary["tensile"] is None  # given samples: not screened for tensile contacts
+    # reused correlations keep the record (results.h5), and so does 'stresscorr report'
+    messages.clear()
+    again = run_pipeline(_config(), tmp_path, samples=[samples[0], zero, samples[2]], progress=False, log=messages.append)
+    assert any("correlations up to date" in m for m in messages)
+    assert again["excluded_samples"] == summary["excluded_samples"]
+    from stresscorr.pipeline import report_from_directory
+
+    assert report_from_directory(tmp_path, log=_quiet)["excluded_samples"] == summary["excluded_samples"]

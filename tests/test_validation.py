@@ -19,7 +19,10 @@ from stresscorr.io.errors import DataFileNotFoundError, DataFormatError
 from stresscorr.io.npz import SampleFileError, load_sample, save_sample
 from stresscorr.io.readers import load_frames, open_frames
 from stresscorr.samples.config import SimulationConfig
-from stresscorr.stress import contacts_from_forces
+from stresscorr.analysis import analyze_samples
+from stresscorr.errors import InputError
+from stresscorr.screening import screen_tensile
+from stresscorr.stress import contacts_from_forces, stress_from_contacts
 from stresscorr.theory import ElasticTensor, stress_correlations
 
 P = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.3]])
@@ -272,6 +275,30 @@ def test_reader_arguments(call, exc, message):
     check(call, exc, message)
 
 
+# ---------------------------------------------------------------- data without stress, tensile contacts
+def _analysis():
+    return parse_config({"analysis": {"n_modes": 8, "q_band": [0.0, 1.0], "q_cuts": []}}).analysis
+
+
+def _with_contact(fn):
+    c = contacts_from_forces([0], [1], [fn], [0.0], P, [0.2, 0.2, 0.2])
+    return sample(contacts=c, stress=stress_from_contacts(3, c, np.full(3, 1 / 3)), areas=np.full(3, 1 / 3))
+
+
+SCREENING_CASES = [
+    ("every sample without stress", lambda: analyze_samples([sample(), sample()], _analysis(), progress=False), InputError, r"^no sample left to analyse: 2 of 2 samples have all-zero stress: samples 0, 1$"),
+    ("no sample at all", lambda: analyze_samples([], _analysis(), progress=False), ValueError, r"^no samples to analyse$"),
+    ("tensile = 'error'", lambda: screen_tensile([_with_contact(1.0), _with_contact(-1.0)], "error", where="runs.toml: [data] tensile"), InputError, r"^1 tensile contact\(s\) \(fn < 0\) in 1 of 2 samples: sample 1 \(1\); runs.toml: \[data\] tensile = 'error' refuses them \(set it to 'keep' or 'drop'\)$"),
+    ("unknown tensile policy", lambda: screen_tensile([_with_contact(1.0)], "ignore"), ValueError, r"^tensile must be one of 'keep', 'drop', 'error', got 'ignore'$"),
+    ("reader option of another format", lambda: open_frames("x.csv", format="generic", px_to_m=2.7e-4), ValueError, r"^format 'generic' does not take the option 'px_to_m' \(its options are stress, duplicate_rtol\)$"),
+]
+
+
+@pytest.mark.parametrize("call, exc, message", [c[1:] for c in SCREENING_CASES], ids=[c[0] for c in SCREENING_CASES])
+def test_screening(call, exc, message):
+    check(call, exc, message)
+
+
 # ---------------------------------------------------------------- sample files (.npz), domains, contact forces
 def npz_with_header(tmp_path, header):
     path = tmp_path / "s.npz"
@@ -368,6 +395,10 @@ CONFIG_CASES = [
     pytest.param({"analysis": {"q_cuts": [float("nan")]}}, r"^runs.toml: \[analysis\] q_cuts must contain only finite numbers \(got \[nan\]\)$", id="q_cuts NaN"),
     pytest.param({"run": {"seeds": []}}, r"^runs.toml: \[run\] seeds must be a non-empty list of integers in \[0, 9223372036854775807\] \(got \[\]\)$", id="seeds empty"),
     pytest.param({"data": {"frames": []}}, r"^runs.toml: \[data\] frames must be a non-empty list of integers \(got \[\]\)$", id="frames empty"),
+    # options a format does not take, refused before any file is read
+    pytest.param({"data": {"format": "generic", "px_to_m": 2.7e-4}}, r"^runs.toml: \[data\] px_to_m = 0.00027: format 'generic' does not take the option 'px_to_m' \(its options are stress, duplicate_rtol\)$", id="px_to_m of a format without pixels"),
+    pytest.param({"data": {"format": "npz", "frames": [1]}}, r"^runs.toml: \[data\] frames = \[1\]: format 'npz' does not take the option 'frames' \(it takes no options\)$", id="frames of npz"),
+    pytest.param({"data": {"tensile": "ignore"}}, r"^runs.toml: \[data\] tensile must be one of 'keep', 'drop', 'error' \(got 'ignore'\)$", id="unknown tensile policy"),
 ]
 
 

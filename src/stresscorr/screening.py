@@ -129,10 +129,12 @@ def describe_samples(parts: Sequence[tuple[str, Any, str, str]], counts: Sequenc
             out.append(", ".join(parts[k][2] + ("" if counts is None else f" ({counts[k]})") for k in members))
             continue
         plural = noun + ("s" if len(members) > 1 else "")
-        if counts is None:
-            numbers = _ranges([parts[k][1] for k in members])
+        if counts is not None:
+            numbers = ", ".join(f"{parts[k][1]}{parts[k][3]} ({counts[k]})" for k in members)
+        elif any(parts[k][3] for k in members):  # seeds: each sample with its own
+            numbers = ", ".join(f"{parts[k][1]}{parts[k][3]}" for k in members)
         else:
-            numbers = ", ".join(f"{parts[k][1]} ({counts[k]})" for k in members)
+            numbers = _ranges([parts[k][1] for k in members])
         out.append(f"{plural} {numbers}" + (f" of {where}" if where else ""))
     return "; ".join(out)
 
@@ -218,7 +220,12 @@ class Screening:
         for reason in dict.fromkeys(r for _, r in self._parts):
             parts = [p for p, r in self._parts if r == reason]
             nouns = parts[0][0] + "s"
-            out.append(f"{len(parts)} of {n_seen} {nouns} {_ZERO_STRESS.get(reason, reason)}{outcome}: "
+            what = _ZERO_STRESS.get(reason, reason)
+            if len(parts) == 1:
+                what, outcome_ = what.replace("have ", "has ", 1), outcome.replace(" are ", " is ")
+            else:
+                outcome_ = outcome
+            out.append(f"{len(parts)} of {n_seen} {nouns} {what}{outcome_}: "
                        f"{describe_samples(parts)}")
         return "; ".join(out)
 

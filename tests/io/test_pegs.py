@@ -217,3 +217,27 @@ class TestRealAnnulus:
         assert len(inner.metadata["ids"]) == inner.n_particles
         deeper = select_interior(s, margin=2 * float(np.median(s.radii)))
         assert 0.6 * inner.n_particles < deeper.n_particles < inner.n_particles
+
+
+def test_real_contact_list_cut_at_a_force_threshold():
+    """README: only frames 10 and 18 of Adjacency_list_fmin1e-02.txt have contacts; the reader reads the
+    other 18 as frames without contacts (zero stress), which the analysis leaves out (tests/test_screening.py)."""
+    if not DATA.is_dir():
+        pytest.skip(f"real data folder {DATA} is absent")
+    from stresscorr.screening import normal_forces, zero_stress_reason
+
+    reader = PegsReader(DATA / "particle_positions.txt", DATA / "Adjacency_list_fmin1e-02.txt", px_to_m=RIGIDLIBRARY_PX_TO_M)
+    frames = list(reader)
+    with_contacts = [s.metadata["frame"] for s in frames if len(s.contacts)]
+    assert with_contacts == [10, 18]
+    assert [s.metadata["frame"] for s in frames if zero_stress_reason(s)] == [f for f in range(1, 21) if f not in (10, 18)]
+    assert all(zero_stress_reason(s) == "no contacts (all-zero stress)" for s in frames if not len(s.contacts))
+    # 1860 and 900 rows, every contact listed twice; no tensile force in this set either
+    assert [len(frames[9].contacts), len(frames[17].contacts)] == [930, 450]
+    assert all(np.all(normal_forces(s.contacts) > 0) for s in frames)
+
+
+def test_real_full_contact_list_has_no_tensile_contact(annulus):
+    from stresscorr.screening import normal_forces
+
+    assert all(np.all(normal_forces(s.contacts) > 0) for s in annulus)
