@@ -1,9 +1,10 @@
-"""Elasticity theory of stress-stress correlations in 2D solids.
+"""Elasticity theory of stress-stress correlations in 2D and 3D solids.
 
 See :mod:`stresscorr.theory.predictions` for the derivation and the conventions (the one
-place where the Airy vector is built), :mod:`stresscorr.theory.models` for the models a
-fit adjusts (registry ``MODELS``), and :mod:`stresscorr.theory.notation` for the Voigt /
-Mandel factors.
+place where the Airy vector is built, and the 3D restriction to divergence-free stresses),
+:mod:`stresscorr.theory.ensembles` for the thermal and frozen ensembles in any dimension,
+:mod:`stresscorr.theory.models` for the models a fit adjusts (registry ``MODELS``), and
+:mod:`stresscorr.theory.notation` for the Voigt / Mandel factors.
 """
 
 from .models import MODELS, Model, get_model
@@ -14,13 +15,17 @@ from .predictions import (
     airy_vector,
     angular_profiles,
     isotropic_prefactor,
+    isotropic_stress_correlations,
     quartic_coefficients,
     quartic_correlations,
     square_correlations,
     stress_correlations,
+    transverse_projector,
+    transverse_stress_correlations,
     triangular_correlations,
 )
 from .tensors import ElasticTensor
+from .tensors3d import ElasticTensor3D
 
 __all__ = [
     "COMPONENTS",
@@ -28,15 +33,19 @@ __all__ = [
     "MODELS",
     "AiryBasis",
     "ElasticTensor",
+    "ElasticTensor3D",
     "Model",
     "airy_correlator",
     "airy_vector",
     "angular_profiles",
     "get_model",
     "isotropic_prefactor",
+    "isotropic_stress_correlations",
     "quartic_coefficients",
     "quartic_correlations",
     "square_correlations",
     "stress_correlations",
+    "transverse_projector",
+    "transverse_stress_correlations",
     "triangular_correlations",
 ]

@@ -8,7 +8,8 @@ xz, xy)``), strains as engineering vectors ``e`` (shear entries ``2 u_ij``), so 
 s.S.s / 2`` with ``S = V^-1``. In Fourier space the symmetric gradient of a displacement
 ``u(q)`` is ``e(q) = i B(q) u(q)`` and the divergence of a stress is ``i B(q)^T s(q)``, with
 the same ``d(d+1)/2 x d`` matrix ``B`` (2D rows: ``xx: (q_x, 0)``, ``yy: (0, q_y)``,
-``xy: (q_y, q_x)``; built by :func:`gradient_operator`).
+``xy: (q_y, q_x)``; 3D rows ``xx: (q_x, 0, 0)`` ... ``yz: (0, q_z, q_y)``, ``xz: (q_z, 0, q_x)``,
+``xy: (q_y, q_x, 0)``; built by :func:`gradient_operator`).
 
 Take the local Gaussian ensemble of stresses with weight ``exp(-F/g)``,
 ``F = 1/(2 A) sum_q s(q)^*.S.s(q)``: at every ``q`` its covariance is the white
@@ -26,9 +27,12 @@ The covariance splits accordingly, exactly, at every ``q``:
 
 *Frozen / stress-only (Edwards)*: the Gaussian conditioned on force balance ``B^T s = 0``
 is the second term (the conditional covariance of a Gaussian). In 2D it is the Airy form
-``g A A^T / (A.S.A)`` of :func:`~stresscorr.theory.predictions.stress_correlations`; the
-expression above is its dimension-free statement, and :func:`frozen_stress_correlations`
-evaluates it (tests check the two agree). It is transverse, ``B^T C^frozen = 0``.
+``g A A^T / (A.S.A)`` of :func:`~stresscorr.theory.predictions.stress_correlations`; in
+3D it is the restriction of the Gaussian to the divergence-free stresses that
+:func:`~stresscorr.theory.predictions.stress_correlations` evaluates with the projector
+``P = 1 - q q^T / |q|^2``. The expression above is their dimension-free statement, and
+:func:`frozen_stress_correlations` evaluates it (tests check they agree). It is
+transverse, ``B^T C^frozen = 0``.
 
 *Thermal (Boltzmann, harmonic)*: a solid at temperature ``T`` whose displacement modes
 carry ``exp(-F/k_B T)`` with ``F = 1/(2A) sum_q u^*.D(q).u``, ``D = B^T V B`` the acoustic
@@ -40,9 +44,22 @@ not scale with ``|q|`` either: both ensembles are homogeneous of degree 0 in ``q
 
 So *thermal + frozen = g V*: the stresses a thermal solid fluctuates through and those a
 frozen, force-balanced one can hold are complementary halves of one local Gaussian
-(for an isotropic solid at ``theta = 0``: ``C^thermal_xxxx = k_B T (K + mu)``, the
-longitudinal modulus, and ``C^frozen_xxxx = 0``). The ensemble changes not only the
-prefactor but the whole angular shape.
+(for an isotropic 2D solid at ``theta = 0``: ``C^thermal_xxxx = k_B T (K + mu)``, the
+longitudinal modulus, and ``C^frozen_xxxx = 0``; in 3D along ``q_x``,
+``C^thermal_xxxx = k_B T (K + 4 mu / 3)``). The ensemble changes not only the prefactor
+but the whole angular shape.
+
+Isotropic thermal solid, any dimension (a test checks it): with ``qh = q / |q|``,
+``P = 1 - qh qh^T`` and the Lame ``lambda = K - 2 mu / d``, the longitudinal wave carries
+``sigma = (lambda 1 + 2 mu qh qh^T) u_L |q|`` and the transverse waves
+``sigma = mu (qh u_T^T + u_T qh^T) |q|``, so
+
+.. math::
+
+   C^{thermal}_{ijkl} = \frac{k_B T}{\lambda + 2\mu} L_{ij} L_{kl}
+      + k_B T\, \mu\, (\hat q_i \hat q_k P_{jl} + \hat q_i \hat q_l P_{jk}
+                        + \hat q_j \hat q_k P_{il} + \hat q_j \hat q_l P_{ik}),
+   \qquad L = \lambda 1 + 2 \mu \hat q \hat q^T .
 
 What the formulas assume (see ``docs/theory.md``): continuum elasticity (``q a << 1``),
 harmonic phonons (``k_B T`` small against the contact energies), and a stiffness ``V``
@@ -56,8 +73,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .predictions import _check_g, _wavevectors
+from .notation import notation
+from .predictions import _check_g, _check_tensor, _components, _wavevector_components
 from .tensors import ElasticTensor
+from .tensors3d import ElasticTensor3D
 
 __all__ = [
     "frozen_stress_correlations",
@@ -66,18 +85,24 @@ __all__ = [
     "thermal_stress_correlations",
 ]
 
+Tensor = ElasticTensor | ElasticTensor3D
 
-def gradient_operator(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """``B(q)``, shape ``qx.shape + (3, 2)``: engineering strain ``e = i B u``, divergence ``i B^T s``.
 
-    Rows in the order ``(xx, yy, xy)``; columns ``(u_x, u_y)``.
+def gradient_operator(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None) -> np.ndarray:
+    """``B(q)``, shape ``broadcast(q).shape + (n, d)``: engineering strain ``e = i B u``, divergence ``i B^T s``.
+
+    Rows in the plain component order of the dimension, ``(xx, yy, xy)`` in 2D and
+    ``(xx, yy, zz, yz, xz, xy)`` in 3D; columns ``(u_x, u_y[, u_z])``. Row ``(i, i)`` has
+    ``q_i`` in column ``i``; row ``(i, j)``, ``i < j``, has ``q_j`` in column ``i`` and ``q_i``
+    in column ``j`` (``2 u_ij = i (q_i u_j + q_j u_i)``).
     """
-    qx, qy = _wavevectors(qx, qy)
-    zero = np.zeros_like(qx)
-    return np.stack(
-        [np.stack([qx, zero], axis=-1), np.stack([zero, qy], axis=-1), np.stack([qy, qx], axis=-1)],
-        axis=-2,
-    )
+    q = _wavevector_components(_components(qx, qy, qz))
+    nt = notation(len(q))
+    out = np.zeros(q[0].shape + (nt.n_components, len(q)))
+    for a, (i, j) in enumerate(nt.pairs):
+        out[..., a, i] = q[j]
+        out[..., a, j] = q[i]
+    return out
 
 
 def _thermal_projection(V: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -94,40 +119,52 @@ def _thermal_projection(V: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
-def _voigt(tensor: ElasticTensor) -> np.ndarray:
-    if not isinstance(tensor, ElasticTensor):
-        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
-    return tensor.voigt
+def _voigt(tensor: Tensor) -> np.ndarray:
+    return _check_tensor(tensor).voigt
 
 
-def thermal_stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, kT: float) -> np.ndarray:
-    """Harmonic thermal ``C_ab(q) = k_B T [V B (B^T V B)^-1 B^T V]_ab``, shape ``qx.shape + (3, 3)``.
+def _operator(tensor: Tensor, qx, qy, qz) -> np.ndarray:
+    q = _components(qx, qy, qz)
+    if len(q) != tensor.dim:
+        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
+    return gradient_operator(*q)
+
+
+def thermal_stress_correlations(
+    tensor: Tensor, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, kT: float
+) -> np.ndarray:
+    """Harmonic thermal ``C_ab(q) = k_B T [V B (B^T V B)^-1 B^T V]_ab``, shape ``broadcast(q).shape + (n, n)``.
 
     The stress correlations of an elastic solid at temperature ``T`` (equipartition of
-    its displacement modes), in the plain components ``(xx, yy, xy)`` and the estimator's
-    normalisation ``<s_a(q) s_b(q)^*> / A``; zero at ``q = 0``. ``tensor`` is the phonon
-    stiffness (module docstring).
+    its displacement modes), in the plain components of the tensor's dimension
+    (``(xx, yy, xy)``; 3D: ``(xx, yy, zz, yz, xz, xy)``, give ``qz``) and the estimator's
+    normalisation ``<s_a(q) s_b(q)^*> / V_box``; zero at ``q = 0``. ``tensor`` is the
+    phonon stiffness (module docstring).
     """
     kT = _check_g(kT)
-    return kT * _thermal_projection(_voigt(tensor), gradient_operator(qx, qy))
+    V = _voigt(tensor)
+    return kT * _thermal_projection(V, _operator(tensor, qx, qy, qz))
 
 
-def frozen_stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
+def frozen_stress_correlations(
+    tensor: Tensor, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, g: float = 1.0
+) -> np.ndarray:
     """Stress-only (force-balanced) ``C = g [V - V B (B^T V B)^-1 B^T V]``, by conditioning.
 
-    Equal to :func:`~stresscorr.theory.predictions.stress_correlations` (the Airy form) up
-    to rounding; this form needs no Airy function and holds in any dimension. Zero at
-    ``q = 0`` (the mean stress is not a fluctuation).
+    Equal to :func:`~stresscorr.theory.predictions.stress_correlations` (the Airy form in
+    2D, the restriction to divergence-free stresses in 3D) up to rounding; this form
+    needs no Airy function and holds in any dimension. Zero at ``q = 0`` (the mean stress
+    is not a fluctuation).
     """
     g = _check_g(g)
     V = _voigt(tensor)
-    B = gradient_operator(qx, qy)
+    B = _operator(tensor, qx, qy, qz)
     out = g * (V - _thermal_projection(V, B))
     at_zero = ~np.any(B != 0, axis=(-2, -1))
     out[at_zero] = 0.0
     return out
 
 
-def local_stress_covariance(tensor: ElasticTensor, *, g: float = 1.0) -> np.ndarray:
+def local_stress_covariance(tensor: Tensor, *, g: float = 1.0) -> np.ndarray:
     """``g V``: the white covariance that the thermal and frozen parts add up to at every q."""
     return _check_g(g) * _voigt(tensor)

@@ -6,13 +6,13 @@ factors. As in jax-md's ``elasticity`` module, the conventions are a value per
 dimension: :func:`notation` returns a frozen :class:`Notation` (component order, index
 pairs, Mandel weights, component and correlation names); the module constants
 (:data:`COMPONENTS`, :data:`PAIRS`, :data:`MANDEL_WEIGHTS`, :data:`COMPONENT_LABELS`)
-are those of ``notation(2)``, the dimension the package analyses today.
+are those of ``notation(2)``, kept as the 2D names they always were.
 
 Component order
     2D: stress-like vectors are always ordered ``(xx, yy, xy)``; the ``(3, 3)``
     correlation matrices of the package use this order for both index pairs, with the
     *plain* components (no weights): ``C[..., 0, 2]`` is ``<sigma_xx sigma_xy>``.
-    3D (definitions only, no 3D physics yet): Voigt order ``(xx, yy, zz, yz, xz, xy)``.
+    3D: Voigt order ``(xx, yy, zz, yz, xz, xy)``, plain components likewise.
 Correlation components
     The independent entries of the symmetric ``(n, n)`` correlation matrix, named by
     their two component names: first the diagonal, then the upper triangle row by
@@ -64,11 +64,13 @@ __all__ = [
     "MANDEL_WEIGHTS",
     "PAIRS",
     "Notation",
+    "axis_rotation",
     "mandel_to_tensor",
     "mandel_to_voigt",
     "notation",
     "rotation_matrix",
     "stress_rotation_matrix",
+    "stress_transformation",
     "symmetric_part",
     "tensor_to_mandel",
     "tensor_to_voigt",
@@ -272,3 +274,37 @@ def stress_rotation_matrix(angle: float) -> np.ndarray:
             [s * c, -s * c, c * c - s * s],
         ]
     )
+
+
+def stress_transformation(rotation: np.ndarray) -> np.ndarray:
+    """Matrix ``T`` with ``s' = T s`` for plain stress vectors, for any ``d x d`` matrix ``R``.
+
+    It represents ``sigma' = R sigma R^T`` on the plain components of the notation of
+    ``d`` dimensions (``(xx, yy, xy)`` in 2D, Voigt order in 3D):
+    ``T[a, b] = R[i, k] R[j, l] + R[i, l] R[j, k]`` for ``a = (i, j)``, ``b = (k, l)``,
+    ``k < l``, and ``R[i, k] R[j, k]`` for ``k = l``. A correlation matrix transforms as
+    ``C' = T C T^T``; in 2D, for a rotation by ``angle``, ``T`` is
+    :func:`stress_rotation_matrix`.
+    """
+    R = real_array(rotation, "rotation matrix")
+    if R.ndim != 2 or R.shape[0] != R.shape[1] or R.shape[0] not in DIMENSIONS:
+        raise ValueError(f"rotation matrix must have shape (2, 2) or (3, 3), got {R.shape}")
+    nt = notation(R.shape[0])
+    n = nt.n_components
+    out = np.empty((n, n))
+    for a, (i, j) in enumerate(nt.pairs):
+        for b, (k, l) in enumerate(nt.pairs):
+            out[a, b] = R[i, k] * R[j, l] + (R[i, l] * R[j, k] if k != l else 0.0)
+    return out
+
+
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The 3x3 rotation by ``angle`` radians about ``axis`` (right-handed; Rodrigues' formula)."""
+    a = real_array(axis, "axis", (3,))
+    norm = float(np.sqrt(a @ a))
+    if not np.isfinite(norm) or norm == 0.0:
+        raise ValueError(f"axis must be a finite non-zero 3-vector, got {a.tolist()}")
+    x, y, z = a / norm
+    angle = real_number(angle, "angle")
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)

@@ -48,6 +48,49 @@ with five coefficients,
 (:func:`quartic_correlations`). This module is the one place where the Airy vector and
 the quartic monomials are built: :class:`AiryBasis` holds both at a set of wavevectors,
 and every model of :mod:`stresscorr.theory.models` evaluates its prediction on one.
+
+Three dimensions: the restriction to divergence-free stresses
+-------------------------------------------------------------
+In 3D the force-balanced stresses at a wavevector ``q != 0``, ``q_i sigma_ij(q) = 0``, are
+the symmetric tensors of the plane perpendicular to ``q``: ``sigma = P X P`` with
+``P = 1 - q q^T / |q|^2`` and any symmetric ``X``, a 3-dimensional space (6 components less
+3 conditions), against 1 in 2D. So there is no single scalar Airy function: Beltrami's
+stress function ``Phi`` (``sigma = curl curl^T Phi``, six functions with a 3-dimensional
+gauge freedom) plays its part, and any three of its components (Maxwell's, Morera's)
+degenerate on some directions of ``q``: the transverse stresses form a non-trivial bundle
+over the sphere of directions, with no smooth basis. The prediction is therefore written
+without a basis. In the orthonormal (Mandel) components, ``Pi(q)``, the matrix of
+``X -> P X P``, is the orthogonal projector onto the transverse stresses, and the Gaussian
+``exp(-s.S.s / 2g)`` restricted to its range has the covariance
+
+.. math::  C^{Mandel}(q) = g\, \Pi\, (\Pi S \Pi + c\,(1 - \Pi))^{-1}\, \Pi ,
+
+the inverse of the restricted energy on the range of ``Pi`` (the term ``c (1 - Pi)``, with
+``c`` any positive number, here the mean eigenvalue of ``S``, only makes the matrix
+invertible on the complement and drops out). It is the conditional covariance
+``g [V - V B (B^T V B)^-1 B^T V]`` of :mod:`stresscorr.theory.ensembles` written on the
+other side (tests check the two agree), transverse by construction, homogeneous of
+degree 0 in ``q`` and 0 at ``q = 0``. :func:`transverse_stress_correlations` evaluates it in
+any dimension (in 2D it is the Airy form above, which tests check); for a 3D tensor
+:func:`stress_correlations` returns it in the plain Voigt components
+``(xx, yy, zz, yz, xz, xy)``.
+
+Isotropic solid, any dimension: restricted to the plane perpendicular to ``q`` the
+compliance acts on ``tau = P sigma P`` as ``(tau - lambda / (d lambda + 2 mu) tr(tau) 1) / 2 mu``
+(from ``u = (sigma - lambda / (d lambda + 2 mu) tr(sigma) 1) / 2 mu``), and inverting that
+on symmetric tensors of the ``(d - 1)``-dimensional plane gives
+(:func:`isotropic_stress_correlations`)
+
+.. math::
+
+   C_{ijkl}(q) = 2 g \mu \Bigl[\tfrac12 (P_{ik} P_{jl} + P_{il} P_{jk})
+                 + \frac{\lambda}{\lambda + 2\mu} P_{ij} P_{kl}\Bigr],
+   \qquad \lambda = K - 2 \mu / d .
+
+In 3D, for ``q`` along ``z``, this is the plane-stress covariance: ``C_xxxx = g E / (1 - nu^2)``,
+``C_xxyy = g E nu / (1 - nu^2)``, ``C_xyxy = g mu``, every component with a ``z`` index 0.
+In 2D ``P = t t^T`` (``t`` the unit vector perpendicular to ``q``) and it reduces to
+``g Y P_ij P_kl``, ``Y = 4 K mu / (K + mu)``: the Airy form.
 """
 
 from __future__ import annotations
@@ -56,8 +99,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .notation import COMPONENTS, real_array
-from .tensors import ElasticTensor, _check_positive
+from .notation import COMPONENTS, notation, real_array
+from .tensors import ElasticTensor, _check_positive, _Stiffness
+from .tensors3d import ElasticTensor3D
 
 __all__ = [
     "QUARTIC_COEFFICIENTS",
@@ -66,11 +110,14 @@ __all__ = [
     "airy_vector",
     "angular_profiles",
     "isotropic_prefactor",
+    "isotropic_stress_correlations",
     "quartic_coefficients",
     "quartic_correlations",
     "quartic_prediction",
     "square_correlations",
     "stress_correlations",
+    "transverse_projector",
+    "transverse_stress_correlations",
     "triangular_correlations",
 ]
 
@@ -197,27 +244,49 @@ def airy_correlator(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g:
     return out
 
 
-def stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
-    """Predicted ``C_ab(q) = g A_a A_b / (A.S.A)`` for the plain components (xx, yy, xy).
+def stress_correlations(
+    tensor: ElasticTensor | ElasticTensor3D,
+    qx: np.ndarray,
+    qy: np.ndarray,
+    qz: np.ndarray | None = None,
+    *,
+    g: float = 1.0,
+) -> np.ndarray:
+    """Predicted stress-only correlations ``C_ab(q)``, plain components, for a 2D or 3D tensor.
+
+    2D: ``C_ab = g A_a A_b / (A.S.A)`` (the Airy form), components ``(xx, yy, xy)``.
+    3D: the Gaussian restricted to divergence-free stresses (module docstring,
+    :func:`transverse_stress_correlations`), components in the Voigt order
+    ``(xx, yy, zz, yz, xz, xy)``.
 
     Parameters
     ----------
-    tensor : ElasticTensor
-        The solid's stiffness.
+    tensor : ElasticTensor or ElasticTensor3D
+        The solid's stiffness; its dimension decides how many wavevector components it takes.
     qx, qy : array_like
         Wavevector components (any broadcastable shapes, any units).
+    qz : array_like, optional
+        The third component, for (and only for) a 3D tensor.
     g : float, keyword-only
-        Ensemble prefactor: ``k_B T`` or the Edwards angoricity (stress units x area).
+        Ensemble prefactor: ``k_B T`` or the Edwards angoricity (stress units x area in 2D,
+        x volume in 3D).
 
     Returns
     -------
-    ndarray, shape ``broadcast(qx, qy).shape + (3, 3)``
-        Symmetric in the last two axes; zero at ``q = 0``. Normalised as
-        ``<s_a(q) s_b(q)^*> / A_box`` with ``s(q) = sum_p a_p sigma_p e^{-i q.r_p}``.
+    ndarray, shape ``broadcast(qx, qy[, qz]).shape + (n, n)``
+        ``n = 3`` in 2D, 6 in 3D. Symmetric in the last two axes; zero at ``q = 0``.
+        Normalised as ``<s_a(q) s_b(q)^*> / V_box`` with ``s(q) = sum_p v_p sigma_p
+        e^{-i q.r_p}`` (``v_p`` the particle's area or volume).
     """
     g = _check_g(g)
+    if isinstance(tensor, ElasticTensor3D):
+        if qz is None:
+            raise TypeError("a 3D tensor needs three wavevector components: stress_correlations(tensor, qx, qy, qz)")
+        return transverse_stress_correlations(tensor, qx, qy, qz, g=g)
     if not isinstance(tensor, ElasticTensor):
         raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    if qz is not None:
+        raise TypeError("a 2D tensor takes two wavevector components (qx, qy), got qz as well")
     A = airy_vector(qx, qy)
     denom = _airy_quadratic_form(tensor, A)
     scale = np.zeros(denom.shape)
@@ -225,6 +294,125 @@ def stress_correlations(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *
     scale[nonzero] = g / denom[nonzero]
     # A_a A_b first: exactly symmetric in (a, b) (scale * A_a * A_b would round differently)
     return scale[..., None, None] * (A[..., :, None] * A[..., None, :])
+
+
+_AXIS_NAMES = ("qx", "qy", "qz")
+
+
+def _wavevector_components(q: tuple) -> tuple[np.ndarray, ...]:
+    """``(qx, qy[, qz])`` as broadcast, finite float arrays (the messages of :func:`_wavevectors` in 2D)."""
+    names = _AXIS_NAMES[: len(q)]
+    listed = " and ".join(names) if len(names) == 2 else f"{', '.join(names[:-1])} and {names[-1]}"
+    q = tuple(real_array(c, name) for c, name in zip(q, names))
+    try:
+        q = tuple(np.broadcast_arrays(*q))
+    except ValueError as exc:
+        shapes = [str(c.shape) for c in q]
+        shown = " and ".join(shapes) if len(shapes) == 2 else f"{', '.join(shapes[:-1])} and {shapes[-1]}"
+        raise ValueError(f"{listed} must broadcast together, got shapes {shown}") from exc
+    for name, c in zip(names, q):
+        if not np.all(np.isfinite(c)):
+            bad = tuple(int(k) for k in np.argwhere(~np.isfinite(c))[0])
+            where = f"{name}[{', '.join(map(str, bad))}]" if bad else name
+            raise ValueError(f"{listed} must be finite; {where} = {float(c[bad])!r}")
+    return q
+
+
+def _components(qx, qy, qz) -> tuple:
+    return (qx, qy) if qz is None else (qx, qy, qz)
+
+
+def transverse_projector(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None) -> np.ndarray:
+    """``P(q) = 1 - q q^T / |q|^2``, shape ``broadcast(q).shape + (d, d)``; 0 at ``q = 0`` (by convention).
+
+    ``P X P`` is divergence free (``q_i (P X P)_ij = 0``) for every symmetric ``X``.
+    """
+    q = _wavevector_components(_components(qx, qy, qz))
+    vec = np.stack(q, axis=-1)
+    q2 = np.sum(vec * vec, axis=-1)
+    out = np.zeros(q2.shape + (len(q), len(q)))
+    ok = q2 > 0
+    out[ok] = np.eye(len(q)) - vec[ok][:, :, None] * vec[ok][:, None, :] / q2[ok][:, None, None]
+    return out
+
+
+def _stress_operator(P: np.ndarray, dim: int) -> np.ndarray:
+    """Plain-component matrix ``(..., n, n)`` of ``sigma -> P sigma P^T`` (``stress_transformation`` for arrays)."""
+    nt = notation(dim)
+    n = nt.n_components
+    out = np.empty(P.shape[:-2] + (n, n))
+    for a, (i, j) in enumerate(nt.pairs):
+        for b, (k, l) in enumerate(nt.pairs):
+            out[..., a, b] = P[..., i, k] * P[..., j, l] + (P[..., i, l] * P[..., j, k] if k != l else 0.0)
+    return out
+
+
+def _check_tensor(tensor: object) -> _Stiffness:
+    if not isinstance(tensor, (ElasticTensor, ElasticTensor3D)):
+        raise TypeError(f"tensor must be an ElasticTensor or ElasticTensor3D, got {type(tensor).__name__}")
+    return tensor
+
+
+def transverse_stress_correlations(
+    tensor: ElasticTensor | ElasticTensor3D,
+    qx: np.ndarray,
+    qy: np.ndarray,
+    qz: np.ndarray | None = None,
+    *,
+    g: float = 1.0,
+) -> np.ndarray:
+    """The stress-only Gaussian restricted to divergence-free stresses, any dimension.
+
+    ``C = g W^-1 Pi (Pi S Pi + c (1 - Pi))^-1 Pi W^-1`` (module docstring) in the plain
+    components of the tensor's dimension, shape ``broadcast(q).shape + (n, n)``; 0 at
+    ``q = 0``. For a 2D tensor it equals the Airy form of :func:`stress_correlations`
+    (to rounding); for a 3D tensor :func:`stress_correlations` is this function.
+    """
+    g = _check_g(g)
+    tensor = _check_tensor(tensor)
+    q = _components(qx, qy, qz)
+    if len(q) != tensor.dim:
+        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
+    dim = tensor.dim
+    w = notation(dim).mandel_weights
+    # Pi in the orthonormal (Mandel) basis: W T(P) W^-1, symmetric since P is
+    Pi = w[:, None] * _stress_operator(transverse_projector(*q), dim) / w[None, :]
+    Pi = 0.5 * (Pi + np.swapaxes(Pi, -1, -2))
+    S = tensor.compliance("mandel")
+    c = float(np.trace(S)) / S.shape[0]
+    eye = np.eye(S.shape[0])
+    Q = np.einsum("...ij,jk,...kl->...il", Pi, S, Pi) + c * (eye - Pi)
+    C = g * np.einsum("...ij,...jk->...ik", Pi, np.linalg.solve(Q, Pi))
+    C = 0.5 * (C + np.swapaxes(C, -1, -2))  # symmetric to the last bit
+    return C / (w[:, None] * w[None, :])
+
+
+def isotropic_stress_correlations(
+    K: float, mu: float, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, g: float = 1.0
+) -> np.ndarray:
+    """Closed form for an isotropic solid in ``d = 2`` or 3 dimensions (module docstring).
+
+    ``C_ijkl = 2 g mu [(P_ik P_jl + P_il P_jk) / 2 + lambda / (lambda + 2 mu) P_ij P_kl]``,
+    ``lambda = K - 2 mu / d``, ``P = 1 - q q^T / |q|^2``; plain components of the notation of
+    ``d`` dimensions, shape ``broadcast(q).shape + (n, n)``; 0 at ``q = 0``. ``K`` and ``mu``
+    are the moduli of that dimension (area moduli in 2D).
+    """
+    g = _check_g(g)
+    K = _check_positive("K", K)
+    mu = _check_positive("mu", mu)
+    q = _components(qx, qy, qz)
+    dim = len(q)
+    lam = K - 2.0 * mu / dim
+    P = transverse_projector(*q)
+    nt = notation(dim)
+    n = nt.n_components
+    out = np.empty(P.shape[:-2] + (n, n))
+    for a, (i, j) in enumerate(nt.pairs):
+        for b, (k, l) in enumerate(nt.pairs):
+            out[..., a, b] = 0.5 * (P[..., i, k] * P[..., j, l] + P[..., i, l] * P[..., j, k]) + (
+                lam / (lam + 2.0 * mu)
+            ) * P[..., i, j] * P[..., k, l]
+    return 2.0 * g * mu * out
 
 
 def angular_profiles(tensor: ElasticTensor, theta: np.ndarray, *, g: float = 1.0) -> dict[str, np.ndarray]:

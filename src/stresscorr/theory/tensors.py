@@ -20,6 +20,7 @@ so that the free energy density of a square lattice reads
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -43,8 +44,126 @@ def _check_positive(name: str, value: float) -> float:
     return value
 
 
-@dataclass(frozen=True, eq=False)
-class ElasticTensor:
+def _validated_mandel(matrix: np.ndarray, dim: int) -> np.ndarray:
+    """A read-only copy of a Mandel matrix of ``dim`` dimensions: finite, symmetric, positive definite.
+
+    The one validation of every elastic tensor (2D and 3D); ``ValueError`` says what fails.
+    """
+    n = _nt.notation(dim).n_components
+    m = np.array(_nt.real_array(matrix, "Mandel matrix", (n, n)), copy=True)
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"elastic tensor has non-finite entries: {m.tolist()}")
+    scale = np.max(np.abs(m))
+    if scale == 0.0:
+        raise ValueError("elastic tensor is identically zero; it is not positive definite")
+    asym = np.max(np.abs(m - m.T))
+    if asym > _SYMMETRY_RTOL * scale:
+        raise ValueError(
+            "elastic tensor is not symmetric (major symmetry E_ijkl = E_klij violated: "
+            f"max |M - M^T| = {asym:.3g} for entries of size {scale:.3g})"
+        )
+    m = 0.5 * (m + m.T)
+    eigenvalues = np.linalg.eigvalsh(m)
+    if eigenvalues[0] <= 1e-12 * scale:
+        raise ValueError(
+            "elastic tensor is not positive definite (Mandel eigenvalues "
+            f"{np.array2string(eigenvalues, precision=4)}): the solid would be "
+            "mechanically unstable"
+        )
+    m.flags.writeable = False
+    return m
+
+
+def _check_notation(notation: object) -> str:
+    if not isinstance(notation, str) or notation not in _NOTATIONS:
+        raise ValueError(
+            f"unknown notation {notation!r}; choose one of {', '.join(map(repr, _NOTATIONS))}"
+        )
+    return notation
+
+
+def _mandel_from(matrix: np.ndarray, notation: str, dim: int) -> np.ndarray:
+    """The Mandel matrix of ``matrix`` given in ``notation`` (``"mandel"``, ``"voigt"``, ``"tensor"``)."""
+    _check_notation(notation)
+    n = _nt.notation(dim).n_components
+    if notation == "mandel":
+        return _nt.real_array(matrix, "a 'mandel' matrix", (n, n))
+    if notation == "voigt":
+        return _nt.voigt_to_mandel(_nt.real_array(matrix, "a 'voigt' matrix", (n, n)), dim=dim)
+    t = _nt.real_array(matrix, "a 'tensor'", (dim,) * 4)
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"elastic tensor has non-finite entries: {_nt.tensor_to_mandel(t, dim=dim).tolist()}")
+    _check_tensor_symmetries(t)
+    return _nt.tensor_to_mandel(t, dim=dim)
+
+
+class _Stiffness:
+    """What every elastic tensor does, in any dimension: its notations, compliance, equality.
+
+    A subclass is a frozen dataclass with the field ``mandel`` and a class attribute
+    ``dim``; conventions are those of :mod:`stresscorr.theory.notation` for that ``dim``.
+    """
+
+    dim: int
+    mandel: np.ndarray
+
+    @property
+    def voigt(self) -> np.ndarray:
+        """Voigt stiffness, shear entries ``mu`` (a new array)."""
+        return _nt.mandel_to_voigt(self.mandel, dim=self.dim)
+
+    @property
+    def tensor(self) -> np.ndarray:
+        """Full ``(d, d, d, d)`` stiffness tensor (a new array)."""
+        return _nt.mandel_to_tensor(self.mandel, dim=self.dim)
+
+    def to(self, notation: str) -> np.ndarray:
+        """The stiffness in ``"mandel"``, ``"voigt"`` or ``"tensor"`` notation."""
+        _check_notation(notation)
+        return np.array(self.mandel) if notation == "mandel" else getattr(self, notation)
+
+    def compliance(self, notation: str = "voigt") -> np.ndarray:
+        """Compliance ``S = E^-1``.
+
+        ``"voigt"``: the inverse of the Voigt stiffness; ``s^T S s = 2 f`` for the plain
+        stress vector ``s`` (2D ``(sigma_xx, sigma_yy, sigma_xy)``, 3D Voigt order).
+        ``"mandel"``: the inverse of the Mandel matrix. ``"tensor"``: ``S_ijkl`` with
+        ``u_ij = S_ijkl sigma_kl``.
+        """
+        s_mandel = np.linalg.inv(self.mandel)
+        if notation == "mandel":
+            return s_mandel
+        if notation == "voigt":
+            return np.linalg.inv(self.voigt)
+        if notation == "tensor":
+            return _nt.mandel_to_tensor(s_mandel, dim=self.dim)
+        _check_notation(notation)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return bool(np.array_equal(self.mandel, other.mandel))
+
+    def __hash__(self) -> int:
+        return hash(self.mandel.tobytes())
+
+
+def _check_rotation(rotation: np.ndarray, dim: int) -> np.ndarray:
+    """``rotation`` as a proper ``dim x dim`` rotation matrix (orthogonal to 1e-9, det +1)."""
+    R = _nt.real_array(rotation, "rotation matrix R", (dim, dim))
+    if not np.all(np.isfinite(R)):
+        raise ValueError(f"rotation matrix R has non-finite entries: {R.tolist()}")
+    err = float(np.max(np.abs(R @ R.T - np.eye(dim))))
+    if err > 1e-9:
+        raise ValueError(f"R must be a rotation matrix: R R^T differs from the identity by {err:.3g} (tolerance 1e-9)")
+    if np.linalg.det(R) < 0:
+        raise ValueError("R must be a proper rotation (det R = +1), got det R = -1: a reflection")
+    return R
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class ElasticTensor(_Stiffness):
     """A 2D elastic (stiffness) tensor, validated and immutable.
 
     Build one with a named constructor (:meth:`isotropic`, :meth:`square`,
@@ -60,29 +179,11 @@ class ElasticTensor:
 
     mandel: np.ndarray = field(repr=False)
 
+    #: The dimension (a class constant; :class:`~stresscorr.theory.ElasticTensor3D` has 3).
+    dim: ClassVar[int] = 2
+
     def __post_init__(self) -> None:
-        m = np.array(_nt.real_array(self.mandel, "Mandel matrix", (3, 3)), copy=True)
-        if not np.all(np.isfinite(m)):
-            raise ValueError(f"elastic tensor has non-finite entries: {m.tolist()}")
-        scale = np.max(np.abs(m))
-        if scale == 0.0:
-            raise ValueError("elastic tensor is identically zero; it is not positive definite")
-        asym = np.max(np.abs(m - m.T))
-        if asym > _SYMMETRY_RTOL * scale:
-            raise ValueError(
-                "elastic tensor is not symmetric (major symmetry E_ijkl = E_klij violated: "
-                f"max |M - M^T| = {asym:.3g} for entries of size {scale:.3g})"
-            )
-        m = 0.5 * (m + m.T)
-        eigenvalues = np.linalg.eigvalsh(m)
-        if eigenvalues[0] <= 1e-12 * scale:
-            raise ValueError(
-                "elastic tensor is not positive definite (Mandel eigenvalues "
-                f"{np.array2string(eigenvalues, precision=4)}): the solid would be "
-                "mechanically unstable"
-            )
-        m.flags.writeable = False
-        object.__setattr__(self, "mandel", m)
+        object.__setattr__(self, "mandel", _validated_mandel(self.mandel, self.dim))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -93,21 +194,7 @@ class ElasticTensor:
         ``2 mu``, the paper's tilde-E); ``"voigt"`` is 3x3 acting on engineering
         shear strain (shear entry ``mu``); ``"tensor"`` is the (2, 2, 2, 2) array.
         """
-        if not isinstance(notation, str) or notation not in _NOTATIONS:
-            raise ValueError(
-                f"unknown notation {notation!r}; choose one of {', '.join(map(repr, _NOTATIONS))}"
-            )
-        if notation == "mandel":
-            m = _nt.real_array(matrix, "a 'mandel' matrix", (3, 3))
-        elif notation == "voigt":
-            m = _nt.voigt_to_mandel(_nt.real_array(matrix, "a 'voigt' matrix", (3, 3)))
-        else:
-            t = _nt.real_array(matrix, "a 'tensor'", (2, 2, 2, 2))
-            if not np.all(np.isfinite(t)):
-                raise ValueError(f"elastic tensor has non-finite entries: {_nt.tensor_to_mandel(t).tolist()}")
-            _check_tensor_symmetries(t)
-            m = _nt.tensor_to_mandel(t)
-        return cls(m)
+        return cls(_mandel_from(matrix, notation, 2))
 
     @classmethod
     def isotropic(cls, K: float, mu: float) -> "ElasticTensor":
@@ -175,43 +262,7 @@ class ElasticTensor:
             raise ValueError(f"a 2D Poisson ratio must lie in (-1, 1), got {poisson!r}")
         return cls.isotropic(young / (2.0 * (1.0 - poisson)), young / (2.0 * (1.0 + poisson)))
 
-    # ------------------------------------------------------------------ conversions
-    @property
-    def voigt(self) -> np.ndarray:
-        """Voigt stiffness, shear entry ``mu`` (a new array)."""
-        return _nt.mandel_to_voigt(self.mandel)
-
-    @property
-    def tensor(self) -> np.ndarray:
-        """Full (2, 2, 2, 2) stiffness tensor (a new array)."""
-        return _nt.mandel_to_tensor(self.mandel)
-
-    def to(self, notation: str) -> np.ndarray:
-        """The stiffness in ``"mandel"``, ``"voigt"`` or ``"tensor"`` notation."""
-        if notation not in _NOTATIONS:
-            raise ValueError(
-                f"unknown notation {notation!r}; choose one of {', '.join(map(repr, _NOTATIONS))}"
-            )
-        return np.array(self.mandel) if notation == "mandel" else getattr(self, notation)
-
-    def compliance(self, notation: str = "voigt") -> np.ndarray:
-        """Compliance ``S = E^-1``.
-
-        ``"voigt"``: the inverse of the Voigt stiffness; ``s^T S s = 2 f`` for the plain
-        stress vector ``s = (sigma_xx, sigma_yy, sigma_xy)``. ``"mandel"``: the inverse
-        of the Mandel matrix. ``"tensor"``: ``S_ijkl`` with ``u_ij = S_ijkl sigma_kl``.
-        """
-        s_mandel = np.linalg.inv(self.mandel)
-        if notation == "mandel":
-            return s_mandel
-        if notation == "voigt":
-            return np.linalg.inv(self.voigt)
-        if notation == "tensor":
-            return _nt.mandel_to_tensor(s_mandel)
-        raise ValueError(
-            f"unknown notation {notation!r}; choose one of {', '.join(map(repr, _NOTATIONS))}"
-        )
-
+    # ------------------------------------------------------------------ rotation
     def rotated(self, angle: float) -> "ElasticTensor":
         """The material rotated counter-clockwise by ``angle`` radians.
 
@@ -274,14 +325,6 @@ class ElasticTensor:
                 "use shear_moduli for a square lattice"
             )
         return self.shear_moduli[0]
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, ElasticTensor):
-            return NotImplemented
-        return bool(np.array_equal(self.mandel, other.mandel))
-
-    def __hash__(self) -> int:
-        return hash(self.mandel.tobytes())
 
     def __repr__(self) -> str:
         v = np.array2string(self.voigt, precision=6, separator=", ")
