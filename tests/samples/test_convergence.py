@@ -295,3 +295,25 @@ def test_pipeline_records_steps_and_draws_the_convergence_figure(tmp_path):
     # the report regenerated from the directory keeps both
     again = report_from_directory(out, log=lambda m: None)
     assert again["sample_steps"] == steps and (out / "figures" / "convergence.png").exists()
+
+
+def test_stopping_rules_are_looked_up_by_the_system(monkeypatch):
+    """The hook of other protocols: a system names its rules; a new rule is one registry entry."""
+    from stresscorr.samples import lammps_input, systems
+
+    tri = systems.SYSTEMS["triangular"]
+    assert tri.stopping_rules == ("damped", "frozen-average")
+    calls = []
+
+    def snapshots(config, *, trace_file, first):
+        calls.append((trace_file, first))
+        return ["# decorrelated snapshots"]
+
+    monkeypatch.setitem(lammps_input.SAMPLING_RULES, "snapshots", snapshots)
+    monkeypatch.setattr(type(tri), "stopping_rules", ("damped", "snapshots"))
+    cmds = build_lammps_input(SimulationConfig(**TINY, stop_when_converged=True), 7)
+    assert "# decorrelated snapshots" in cmds and calls == [(TRACE_FILE, False)]
+    assert not any(c.startswith("fix ahalt") for c in cmds)
+    monkeypatch.setattr(type(tri), "stopping_rules", ("damped", "unknown"))
+    with pytest.raises(ValueError, match=r"names stopping rules \('damped', 'unknown'\); known"):
+        build_lammps_input(SimulationConfig(**TINY, stop_when_converged=True), 7)

@@ -36,6 +36,7 @@ xx, yy, xy.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,8 @@ __all__ = [
     "CONTACTS_FILE",
     "DATA_FILE",
     "FINAL_FILE",
+    "RELAX_RULES",
+    "SAMPLING_RULES",
     "TRACE_COLUMNS",
     "TRACE_FILE",
     "build_lammps_input",
@@ -148,7 +151,8 @@ def build_lammps_input(
     cmds = [f"# stresscorr sample: {c.system}, seed {int(seed)}"]
     cmds += setup_commands(c, data_file=data_file)
     if c.stop_when_converged:
-        cmds += converged_relax_commands(c, trace_file=trace_file)
+        relax_rule, sampling_rule = _stopping_rules(c)
+        cmds += relax_rule(c, trace_file=trace_file)
     else:
         cmds += relax_commands(c)
     cmds += [
@@ -159,7 +163,7 @@ def build_lammps_input(
     columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
     if c.stop_when_converged:
         # the running time average is the store/state fix 'avgstress' (same dump columns)
-        cmds += converged_average_commands(c, trace_file=trace_file, first=c.relax_steps == 0)
+        cmds += sampling_rule(c, trace_file=trace_file, first=c.relax_steps == 0)
         if c.average_steps > 0:
             columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
     elif c.average_steps > 0:
@@ -388,3 +392,26 @@ def converged_average_commands(config: SimulationConfig, *, trace_file: str = TR
         f"fix avgstress all store/state {m} v_axx v_ayy v_axy",
     ]
     return cmds
+
+
+#: Stopping rules of the relaxation, by name: ``rule(config, *, trace_file) -> commands`` (empty
+#: when ``relax_steps`` is 0). A system names its rule in ``System.stopping_rules``.
+RELAX_RULES: dict[str, Callable[..., list[str]]] = {"damped": converged_relax_commands}
+#: Stopping rules of the sampling (NVE) stage, by name: ``rule(config, *, trace_file, first) ->
+#: commands`` placed before its ``run n_steps``; ``first`` when no relaxation wrote the trace
+#: before. ``"frozen-average"``: converge the running time average of a quenched sample. A thermal
+#: protocol adds its rule here (decorrelated snapshots; docs/simulation.md, "Other protocols").
+#: Contract: write the stage's checkpoints to ``trace_file`` (:data:`TRACE_COLUMNS`, stage ``nve``);
+#: with ``average_steps > 0`` leave the recorded stress in the per-atom fix ``avgstress`` (three
+#: columns, current at the last step), which the dump writes and the driver reads.
+SAMPLING_RULES: dict[str, Callable[..., list[str]]] = {"frozen-average": converged_average_commands}
+
+
+def _stopping_rules(c: SimulationConfig) -> tuple[Callable[..., list[str]], Callable[..., list[str]]]:
+    relax, sampling = c.system_strategy.stopping_rules
+    if relax not in RELAX_RULES or sampling not in SAMPLING_RULES:
+        raise ValueError(
+            f"system {c.system!r} names stopping rules {(relax, sampling)}; known: relaxation "
+            f"{sorted(RELAX_RULES)}, sampling {sorted(SAMPLING_RULES)}"
+        )
+    return RELAX_RULES[relax], SAMPLING_RULES[sampling]

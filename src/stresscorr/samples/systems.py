@@ -14,6 +14,11 @@ the driver) asks the system of its config and never tests the system's name:
 ``boundary``, ``periodic``  LAMMPS' ``boundary`` and the sample's ``periodic`` flag
 :meth:`System.commands`     LAMMPS commands of the system after the contact model (walls...)
 ``area_methods``            the per-particle area rules (:data:`AREA_RULES`) it allows
+``stopping_rules``          with ``stop_when_converged``: the names of the rules that end the
+                            relaxation and the sampling (NVE) stage, looked up in
+                            :data:`~stresscorr.samples.lammps_input.RELAX_RULES` and
+                            :data:`~stresscorr.samples.lammps_input.SAMPLING_RULES` (the hook for
+                            walled and thermal protocols, docs/simulation.md)
 ==========================  ======================================================================
 
 The per-particle area that turns LAMMPS' stress x area into a stress is an :class:`AreaRule`:
@@ -129,6 +134,11 @@ class System:
     periodic: ClassVar[bool] = True
     #: True for crystals on fixed lattice sites (``n_x``, ``n_y``, ``spacing`` apply).
     is_lattice: ClassVar[bool] = False
+    #: ``(relaxation rule, sampling rule)`` of ``stop_when_converged``: keys of
+    #: ``lammps_input.RELAX_RULES`` and ``lammps_input.SAMPLING_RULES``. Quenched samples converge
+    #: a damped relaxation and a running time average; a thermal protocol needs decorrelated
+    #: snapshots instead (docs/simulation.md, "Other protocols").
+    stopping_rules: ClassVar[tuple[str, str]] = ("damped", "frozen-average")
 
     def check(self, config: SimulationConfig, need: Need) -> None:
         """Raise ``ValueError`` (through ``need``) for values this system cannot run."""
