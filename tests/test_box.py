@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from stresscorr import Box, Sample
-from stresscorr.correlation import FourierTransform, StressCorrelation, wavevectors
+from stresscorr.correlation import FourierTransform, StressCorrelation, direct_sum, wavevectors
 from stresscorr.domains import Disc, Rectangle, bond_orientational_order, subset
 
 RNG = np.random.default_rng(20261213)
@@ -129,12 +129,31 @@ def test_sample_box_must_agree_with_origin_and_periodic():
         Sample(P + 1.0, S, cell, periodic=True)
 
 
-def test_sample_refuses_a_3d_box_for_now():
-    with pytest.raises(ValueError, match=r"^a Sample is 2D: got a 3D box Box\(lengths=\(1.0, 1.0, 1.0\)"):
-        Sample(np.zeros((1, 3)), np.zeros((1, 6)), Box((1.0, 1.0, 1.0)))
-    # lengths of an unsupported dimension: the box check names the shape it expects
-    with pytest.raises(ValueError, match=r"^box must have shape \(2,\), got \(3,\)$"):
+def test_a_3d_sample_on_a_3d_box():
+    pos = RNG.uniform(0.0, 2.0, (5, 3))
+    s = Sample(pos, RNG.normal(size=(5, 6)), (2.0, 2.0, 4.0))
+    assert s.dim == 3 and s.cell == Box((2.0, 2.0, 4.0)) and s.origin == (0.0, 0.0, 0.0)
+    assert s.box_area == 16.0 and s.spacing == pytest.approx((16.0 / 5) ** (1 / 3))
+    np.testing.assert_array_equal(s.volumes, np.full(5, 16.0 / 5))
+    assert s.volumes is s.areas
+    v = RNG.uniform(1.0, 2.0, 5)
+    by_volumes, by_areas = Sample(pos, s.stress, s.cell, volumes=v), Sample(pos, s.stress, s.cell, areas=v)
+    np.testing.assert_array_equal(by_volumes.areas, by_areas.volumes)
+    assert by_volumes.replace(stress=2 * s.stress).volumes is not None
+    np.testing.assert_array_equal(by_volumes.replace(areas=2 * v).volumes, 2 * v)
+    np.testing.assert_array_equal(by_areas.replace(volumes=3 * v).areas, 3 * v)
+    with pytest.raises(ValueError, match=r"^give areas or volumes, not both"):
+        Sample(pos, s.stress, s.cell, areas=v, volumes=2 * v)
+    with pytest.raises(ValueError, match=r"^volumes must be > 0"):
+        Sample(pos, s.stress, s.cell, volumes=-v)
+    # the shapes follow from the box: (N, 3) positions and (N, 6) Voigt stresses
+    with pytest.raises(ValueError, match=r"^stress must have shape \(5, 6\)"):
+        Sample(pos, RNG.normal(size=(5, 3)), (2.0, 2.0, 4.0))
+    with pytest.raises(ValueError, match=r"^positions must have shape \(N, 3\)"):
         Sample(P, S, (1.0, 1.0, 1.0))
+    # lengths of an unsupported dimension: the box check names the shapes it expects
+    with pytest.raises(ValueError, match=r"^box must have shape \(2,\), got \(4,\)$"):
+        Sample(P, S, (1.0, 1.0, 1.0, 1.0))
 
 
 def test_replace_with_a_box_brings_its_origin():
@@ -171,14 +190,23 @@ def test_fourier_adapter_takes_a_box():
     np.testing.assert_array_equal(ft(r, w, cell, (2.0, -1.0)), ft(r, w, cell))  # a repeated, equal origin
     with pytest.raises(ValueError, match=r"^origin \(0.0, 0.0\) differs from the origin of the Box given, \(2.0, -1.0\)"):
         ft(r, w, cell, (0.0, 0.0))
-    with pytest.raises(ValueError, match=r"^the Fourier adapter transforms 2D boxes, got a 3D box$"):
-        ft(np.zeros((1, 3)), np.zeros((1, 3)), Box((1.0, 1.0, 1.0)))
+    # a 3D box: the same adapter, finufft's type 1 in 3D
+    r3 = RNG.uniform(0.0, 2.0, (30, 3)) + [1.0, 0.0, -1.0]
+    w3 = RNG.normal(size=(30, 6))
+    cell3 = Box((2.0, 2.0, 2.0), origin=(1.0, 0.0, -1.0))
+    ft3 = FourierTransform(5, n_trans=6, eps=1e-12, finufft_opts={"nthreads": 1})
+    f3 = ft3(r3, w3, cell3)
+    assert f3.shape == (6, 5, 5, 5)
+    np.testing.assert_allclose(f3, direct_sum(r3, w3, *wavevectors(cell3, 5)), rtol=1e-10, atol=1e-10)
+    with pytest.raises(ValueError, match=r"^box must be three finite lengths > 0, got \(1.0, 1.0, -1.0\)$"):
+        ft3(r3, w3, (1.0, 1.0, -1.0))
     for got, want in zip(wavevectors(cell, 7), wavevectors((3.0, 3.0), 7)):
         np.testing.assert_array_equal(got, want)
 
 
 def test_estimator_reports_the_box():
     s = Sample(P, S, Box((2.0, 2.0)))
+    assert StressCorrelation(6).dim is None  # the dimension is the first sample's
     est = StressCorrelation(6, band=None, finufft_opts={"nthreads": 1}).compute(s)
     assert est.box == (2.0, 2.0) and est.cell == s.cell and est.dim == 2
     qx, qy = est.wavevectors

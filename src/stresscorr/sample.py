@@ -2,20 +2,23 @@
 
 Conventions owned here
     * Stress is **tension positive** (the mechanics sign; LAMMPS' ``stress/atom`` sign),
-      in stress units of a 2D solid (force per length), *not* stress x area.
-    * Components are ordered ``(xx, yy, xy)`` (:mod:`stresscorr.theory.notation`, which
-      keys the order on the dimension).
-    * The geometry is a :class:`~stresscorr.box.Box`: lengths ``(Lx, Ly)``, lower-left
-      corner ``origin`` (default (0, 0)), ``periodic``; positions lie in
-      ``[origin, origin + box)``. ``periodic=True`` (default) means a periodic box;
-      ``periodic=False`` a bounded domain (an experiment), for which the box is the
-      bounding rectangle used to define the Fourier grid.
-    * ``areas`` are per-particle areas with ``sum(areas) ~ box area`` in a dense
-      periodic packing (Voronoi cells); the default is ``box area / N``.
+      in the stress units of the dimension (2D: force per length; 3D: force per area),
+      *not* stress x area (or x volume).
+    * Components are the plain ones of :mod:`stresscorr.theory.notation`, which keys the
+      order on the dimension: ``(xx, yy, xy)`` in 2D, the Voigt order
+      ``(xx, yy, zz, yz, xz, xy)`` in 3D.
+    * The geometry is a :class:`~stresscorr.box.Box`: lengths ``(Lx, Ly)`` or
+      ``(Lx, Ly, Lz)``, lower corner ``origin`` (default the zero vector), ``periodic``;
+      positions lie in ``[origin, origin + box)``. ``periodic=True`` (default) means a
+      periodic box; ``periodic=False`` a bounded domain (an experiment), for which the box
+      is the bounding box used to define the Fourier grid.
+    * ``areas`` (2D) or ``volumes`` (3D; the same field under its 3D name) are the
+      per-particle measures, with ``sum ~`` the box's area or volume in a dense periodic
+      packing (Voronoi cells); the default is ``box volume / N``.
     * The dimension of a sample is the dimension of its box; the shapes of positions
       ``(N, d)``, stresses ``(N, n)`` (``n`` components of the notation) and contact
       vectors ``(M, d)`` follow from it. :data:`DIMENSIONS` lists those the package
-      analyses (2D only, for now).
+      analyses.
 """
 
 from __future__ import annotations
@@ -32,9 +35,9 @@ from .validation import check_flag, check_type, float_array, index_array, requir
 
 __all__ = ["DIMENSIONS", "Contacts", "Sample"]
 
-#: The dimensions of the samples the package analyses (the estimator, the theory and the
-#: readers are 2D); a 3D sample needs 3 here and the 3D pieces behind it.
-DIMENSIONS: tuple[int, ...] = (2,)
+#: The dimensions of the samples the package analyses (the theory and the estimator take
+#: both; the readers, the pipeline and the figures are 2D for now).
+DIMENSIONS: tuple[int, ...] = (2, 3)
 
 
 class _FromBox:
@@ -133,26 +136,30 @@ class Sample:
 
     Parameters
     ----------
-    positions : array_like, shape (N, 2)
+    positions : array_like, shape (N, 2) or (N, 3)
         ``(N, d)`` for a box of dimension ``d``.
-    stress : array_like, shape (N, 3)
-        Per-particle stress ``(xx, yy, xy)``, tension positive, in stress units.
-    box : (float, float) or Box
-        ``(Lx, Ly)``, both > 0; or a :class:`~stresscorr.box.Box`, which carries the
-        origin and the periodicity too (then ``origin`` and ``periodic`` may be left
-        out, and if given must agree with it).
+    stress : array_like, shape (N, 3) or (N, 6)
+        Per-particle stress, plain components ``(xx, yy, xy)`` in 2D and
+        ``(xx, yy, zz, yz, xz, xy)`` in 3D, tension positive, in stress units.
+    box : (float, float), (float, float, float) or Box
+        ``(Lx, Ly)`` or ``(Lx, Ly, Lz)``, all > 0; or a :class:`~stresscorr.box.Box`,
+        which carries the origin and the periodicity too (then ``origin`` and
+        ``periodic`` may be left out, and if given must agree with it).
     areas : array_like, shape (N,), optional
-        Per-particle areas (> 0); default ``Lx Ly / N``.
+        Per-particle areas (> 0; volumes in 3D); default ``box volume / N``.
     radii : array_like, shape (N,), optional
         Particle radii (> 0).
     contacts : Contacts, optional
         Contact forces, for bond-resolved stresses and checks.
     periodic : bool
         Periodic box (default) or bounded domain.
-    origin : (float, float)
-        Lower-left corner of the box (default ``(0, 0)``).
+    origin : (float, float) or (float, float, float)
+        Lower corner of the box (default the zero vector).
     metadata : dict
         Free-form provenance (seed, file, frame ...).
+    volumes : array_like, shape (N,), optional
+        The per-particle measure under its 3D name: give ``areas`` or ``volumes``, not
+        both; either way ``sample.areas`` and ``sample.volumes`` are the same array.
 
     Attributes
     ----------
@@ -165,6 +172,8 @@ class Sample:
         Fourier adapter and the domains take. ``sample.cell.lengths == sample.box``.
     dim : int
         The dimension, ``cell.dim``.
+    volumes : ndarray
+        The same array as ``areas`` (the per-particle measure of the dimension).
     """
 
     positions: np.ndarray
@@ -176,6 +185,7 @@ class Sample:
     periodic: bool = _FROM_BOX
     origin: tuple[float, float] = _FROM_BOX
     metadata: dict = field(default_factory=dict)
+    volumes: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         dim = _dimension(self.box)
@@ -212,15 +222,22 @@ class Sample:
                 f"{cell.extent_text()} (origin + box); first: index {k} at {tuple(positions[k].tolist())}"
                 + ("; wrap periodic coordinates into the box first" if cell.periodic else "")
             )
-        if self.areas is None:
+        given, name = self.areas, "areas"
+        if self.volumes is not None:
+            if self.areas is not None and self.volumes is not self.areas:
+                raise ValueError(
+                    "give areas or volumes, not both: they are the same per-particle measure (volumes is its 3D name)"
+                )
+            given, name = self.volumes, "volumes"
+        if given is None:
             areas = np.full(n, cell.volume / n)
         else:
-            areas = float_array("areas", self.areas, (n,), per_particle)
-            require_all(areas > 0, "areas", areas, must="be > 0")
+            areas = float_array(name, given, (n,), per_particle)
+            require_all(areas > 0, name, areas, must="be > 0")
             with np.errstate(over="ignore"):
                 total = float(np.sum(areas))
             if not np.isfinite(total):
-                raise ValueError(f"areas are too large for float64: their sum overflows (largest {float(areas.max())!r})")
+                raise ValueError(f"{name} are too large for float64: their sum overflows (largest {float(areas.max())!r})")
         radii = None
         if self.radii is not None:
             radii = float_array("radii", self.radii, (n,), per_particle)
@@ -241,7 +258,9 @@ class Sample:
         object.__setattr__(self, "stress", _readonly(stress))
         object.__setattr__(self, "box", cell.lengths)
         object.__setattr__(self, "origin", cell.origin)
-        object.__setattr__(self, "areas", _readonly(areas))
+        areas = _readonly(areas)
+        object.__setattr__(self, "areas", areas)
+        object.__setattr__(self, "volumes", areas)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "periodic", cell.periodic)
         object.__setattr__(self, "metadata", dict(self.metadata))
@@ -293,6 +312,9 @@ class Sample:
         if isinstance(changes.get("box"), Box):
             changes.setdefault("origin", _FROM_BOX)
             changes.setdefault("periodic", _FROM_BOX)
+        if "areas" in changes or "volumes" in changes:  # one measure, two names: the one given wins
+            changes.setdefault("areas", None)
+            changes.setdefault("volumes", None)
         return dataclasses.replace(self, **changes)
 
     def select(self, keep: np.ndarray, *, reason: str = "") -> "Sample":

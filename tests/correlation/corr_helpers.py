@@ -101,3 +101,79 @@ def force_balanced_network(nx: int, ny: int, rng: np.random.Generator, *, jitter
         np.add.at(virial, end, w)
     area = box[0] * box[1] / n_part
     return Sample(pos, virial / area, box, contacts=contacts)
+
+
+# ---------------------------------------------------------------------------- 3D
+def grid_positions_3d(n: int, box: tuple[float, float, float]) -> np.ndarray:
+    """``n^3`` grid points ``(Lx i / n, Ly j / n, Lz k / n)``, flattened in ``indexing='ij'`` order."""
+    axes = [np.arange(n) * length / n for length in box]
+    return np.stack([c.ravel() for c in np.meshgrid(*axes, indexing="ij")], axis=1)
+
+
+def fft_wavevectors_3d(n: int, box: tuple[float, float, float]) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """``(qx, qy, qz)`` in numpy's FFT order, each ``(n, n, n)``, and a mask of the Nyquist modes (even n)."""
+    k = np.fft.fftfreq(n) * n
+    q = tuple(np.meshgrid(*(2 * np.pi * k / length for length in box), indexing="ij"))
+    ks = np.meshgrid(k, k, k, indexing="ij")
+    nyquist = np.zeros((n, n, n), dtype=bool)
+    for kk in ks:
+        nyquist |= np.abs(kk) == n / 2
+    return q, nyquist
+
+
+def field_sample_3d(amplitude: np.ndarray, n: int, box: tuple[float, float, float], rng: np.random.Generator) -> Sample:
+    """Gaussian 3D field on the grid: ``s(q) = A(q) eta(q)``, ``eta`` the DFTs of six unit white fields.
+
+    ``amplitude`` is ``(n, n, n, 6, 6)`` in FFT order, real and even in q, zero at the Nyquist
+    modes and at q = 0. With particles exactly on the grid and volumes V/N the estimator's
+    transform is this DFT times V/N, so ``C(q) = (V / N) A A^T`` exactly in expectation.
+    """
+    eta = np.fft.fftn(rng.standard_normal((6, n, n, n)), axes=(1, 2, 3))
+    s_hat = np.einsum("...ab,b...->a...", amplitude, eta)
+    sigma = np.fft.ifftn(s_hat, axes=(1, 2, 3)).real
+    return Sample(grid_positions_3d(n, box), sigma.reshape(6, -1).T, box)
+
+
+def symmetric_sqrt(C: np.ndarray) -> np.ndarray:
+    """The symmetric positive square root of positive semi-definite matrices ``(..., k, k)``."""
+    w, U = np.linalg.eigh(C)
+    return np.einsum("...ik,...k,...jk->...ij", U, np.sqrt(np.clip(w, 0.0, None)), U)
+
+
+def theory_amplitude_3d(tensor, n: int, box: tuple[float, float, float], g: float = 1.0) -> np.ndarray:
+    """Amplitude whose grid field has ``C = theory.stress_correlations(tensor, g=g)`` (Nyquist modes 0)."""
+    from stresscorr.theory import stress_correlations
+
+    q, nyq = fft_wavevectors_3d(n, box)
+    C = stress_correlations(tensor, *q, g=g)
+    volume = float(np.prod(box))
+    A = symmetric_sqrt(C * (n**3 / volume))
+    A[nyq] = 0.0
+    return A
+
+
+LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    LEVI_CIVITA[_i, _j, _k], LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
+
+
+def beltrami_amplitude(n: int, box: tuple[float, float, float]) -> np.ndarray:
+    """``G(q) / |q|^2`` with ``G`` Beltrami's operator ``sigma_ij = -eps_ikl eps_jmn q_k q_m Phi_ln``.
+
+    Plain Voigt components both sides (``Phi`` given by its six plain components), FFT order,
+    Nyquist modes and q = 0 zero. Built from the Levi-Civita symbol alone: divergence free
+    for every ``Phi`` (``q_i eps_ikl q_k = 0``), independently of the theory module.
+    """
+    q, nyq = fft_wavevectors_3d(n, box)
+    vec = np.stack(q, axis=-1)
+    pairs = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+    # Phi_ln from its plain components: both (l, n) and (n, l) carry the component
+    unit = np.zeros((6, 3, 3))
+    for b, (l, m) in enumerate(pairs):
+        unit[b, l, m] = unit[b, m, l] = 1.0
+    sigma = -np.einsum("ikl,jmn,...k,...m,bln->...bij", LEVI_CIVITA, LEVI_CIVITA, vec, vec, unit)
+    G = np.stack([sigma[..., i, j] for i, j in pairs], axis=-2)  # (..., 6 out, 6 in)
+    q2 = np.sum(vec * vec, axis=-1)
+    G[q2 > 0] /= q2[q2 > 0][:, None, None]
+    G[nyq] = 0.0
+    return G

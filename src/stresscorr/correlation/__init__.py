@@ -1,16 +1,29 @@
-"""Estimators of stress-stress correlations from particle data.
+"""Estimators of stress-stress correlations from particle data, in 2D and 3D.
 
-:class:`StressCorrelation` is the compute object (maps, angular profiles, q-cuts,
-force-balance diagnostic); :mod:`.fourier` owns the Fourier convention; :mod:`.bonds`
-the bond-resolved stress; :mod:`.windows` the tapers for bounded samples;
-:mod:`.statistics` the streaming ensemble statistics; :mod:`.structure` the pair
-distribution function.
+:class:`StressCorrelation` is the compute object (maps, angular profiles, q-cuts, 3D
+planar cuts, force-balance diagnostic); :mod:`.fourier` owns the Fourier convention;
+:mod:`.modes` which grid modes a stored map keeps; :mod:`.profiles` the angular
+reductions (circle, sphere, planes); :mod:`.bonds` the bond-resolved stress;
+:mod:`.windows` the tapers for bounded samples; :mod:`.statistics` the streaming ensemble
+statistics; :mod:`.structure` the pair distribution function.
 """
 
 from .bonds import bond_points, bond_segments, bond_transform_direct
 from .estimator import NotComputedError, StressCorrelation
 from .fourier import FourierTransform, direct_sum, mode_numbers, wavevectors
-from .profiles import AngularBinning, AngularProfile, ForceBalance, force_balance_spectrum, force_balance_sums
+from .modes import ModeLayout, mode_layout
+from .profiles import (
+    AngularBinning,
+    AngularProfile,
+    ForceBalance,
+    PlanarBinning,
+    SphericalBinning,
+    SphericalProfile,
+    force_balance_spectrum,
+    force_balance_sums,
+    force_balance_terms,
+    plane_axes,
+)
 from .statistics import RunningStats
 from .structure import PairDistribution, pair_distribution
 from .windows import WINDOWS, window_weights
@@ -21,9 +34,13 @@ __all__ = [
     "AngularProfile",
     "ForceBalance",
     "FourierTransform",
+    "ModeLayout",
     "NotComputedError",
     "PairDistribution",
+    "PlanarBinning",
     "RunningStats",
+    "SphericalBinning",
+    "SphericalProfile",
     "StressCorrelation",
     "bond_points",
     "bond_segments",
@@ -31,8 +48,11 @@ __all__ = [
     "direct_sum",
     "force_balance_spectrum",
     "force_balance_sums",
+    "force_balance_terms",
+    "mode_layout",
     "mode_numbers",
     "pair_distribution",
+    "plane_axes",
     "wavevectors",
     "window_weights",
 ]

@@ -13,11 +13,13 @@ Transform
     the sign of the theory module (``theory.stress_correlations``) and of the paper.
 Box and dimension
     Every function takes the box as a :class:`~stresscorr.box.Box` (or, as before, the
-    lengths ``(Lx, Ly)`` with a separate origin); the dimension is the box's. The grid,
-    the array order and the finufft mapping below are written for ``d`` axes and shown
-    for 2D; the adapter transforms 2D boxes only (:data:`DIMENSIONS`): 3D is finufft's
-    type 1 in 3D on the same conventions, and a triclinic cell changes the wavevectors
-    (the reciprocal lattice of the box's edges) and the scaling of the points.
+    lengths ``(Lx, Ly)`` or ``(Lx, Ly, Lz)`` with a separate origin); the dimension is the
+    box's (:data:`DIMENSIONS`: 2 and 3). The grid, the array order and the finufft mapping
+    below are written for ``d`` axes and shown for 2D; 3D is finufft's type 1 in 3D on the
+    same conventions (``q = 2 pi (n / Lx, m / Ly, l / Lz)``, arrays ``(M, M, M)`` in
+    ``indexing='ij'`` order, ``q = 0`` at ``[M//2, M//2, M//2]``). A triclinic cell changes
+    the wavevectors (the reciprocal lattice of the box's edges) and the scaling of the
+    points.
 Wavevector grid
     ``q = 2 pi (n / Lx, m / Ly)`` with integers ``n, m`` in ``[-M/2, M/2)``, i.e.
     ``-M//2 <= n <= (M - 1)//2`` (for odd ``M`` the grid is symmetric, for even ``M``
@@ -60,10 +62,23 @@ from ..validation import check_integer, is_integer, refusal, require, to_float
 MIN_MODES = 2
 #: Largest ``M``: the estimator's running statistics alone take ``96 M^2`` bytes (26 GB here).
 MAX_MODES = 16384
+#: Largest ``M`` of a 3D grid: its finufft fine grid alone takes ``128 M^3`` bytes (137 GB).
+MAX_MODES_3D = 1024
 #: The dimensions of the boxes the adapter transforms.
-DIMENSIONS: tuple[int, ...] = (2,)
+DIMENSIONS: tuple[int, ...] = (2, 3)
 
-__all__ = ["DIMENSIONS", "MAX_MODES", "MIN_MODES", "FourierTransform", "check_n_modes", "direct_sum", "mode_numbers", "wavevectors"]
+__all__ = [
+    "DIMENSIONS",
+    "MAX_MODES",
+    "MAX_MODES_3D",
+    "MIN_MODES",
+    "FourierTransform",
+    "check_grid",
+    "check_n_modes",
+    "direct_sum",
+    "mode_numbers",
+    "wavevectors",
+]
 
 
 def check_n_modes(
@@ -92,6 +107,15 @@ def check_n_modes(
             f"(an (M, M) grid of statistics would take {96 * int(n_modes) ** 2 / 2**30:.0f} GiB)"
         )
     return int(n_modes)
+
+
+def check_grid(n_modes: int, dim: int) -> None:
+    """Refuse a grid of ``n_modes`` per axis too large for a ``dim``-dimensional box (3D: ``M <= MAX_MODES_3D``)."""
+    if dim == 3 and n_modes > MAX_MODES_3D:
+        raise ValueError(
+            f"n_modes must be <= {MAX_MODES_3D} for a 3D box, got {n_modes} "
+            f"(finufft's fine grid alone would take {128 * n_modes**3 / 2**30:.0f} GiB)"
+        )
 
 
 #: The previous private name of :func:`check_n_modes`.
@@ -131,8 +155,8 @@ def _check_finufft_opts(opts: Any) -> dict:
 def _as_box(box: Any, origin: Any = None) -> Box:
     """``box`` as a :class:`Box` the adapter can transform: a Box, or lengths with ``origin``.
 
-    Lengths are checked as before (``box must be two finite lengths > 0``); a Box given
-    with an ``origin`` that differs from its own is refused.
+    Lengths are checked as before (``box must be two finite lengths > 0``, or three); a
+    Box given with an ``origin`` that differs from its own is refused.
     """
     if isinstance(box, Box):
         if origin is not None and tuple(float(v) for v in origin) != box.origin:
@@ -140,8 +164,9 @@ def _as_box(box: Any, origin: Any = None) -> Box:
         cell = box
     else:
         arr = np.asarray(box, dtype=float)
-        if arr.shape != (DIMENSIONS[0],) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-            raise ValueError(f"box must be two finite lengths > 0, got {box!r}")
+        if arr.shape not in ((2,), (3,)) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            count = "three" if arr.shape == (3,) else "two"
+            raise ValueError(f"box must be {count} finite lengths > 0, got {box!r}")
         if origin is None:
             origin = (0.0,) * arr.shape[0]
         cell = Box(tuple(float(v) for v in arr), origin=tuple(float(v) for v in origin))
@@ -156,10 +181,11 @@ def mode_numbers(n_modes: int) -> np.ndarray:
     return np.arange(-(m // 2), (m + 1) // 2)
 
 
-def wavevectors(box: Box | tuple[float, float], n_modes: int) -> tuple[np.ndarray, ...]:
+def wavevectors(box: Box | tuple[float, ...], n_modes: int) -> tuple[np.ndarray, ...]:
     """The ``(M, M)`` wavevector grids ``qx, qy = 2 pi (n / Lx, m / Ly)`` (``indexing='ij'``).
 
-    One ``(M,) * d`` grid per axis of the box (a :class:`Box` or its lengths), as a tuple.
+    One ``(M,) * d`` grid per axis of the box (a :class:`Box` or its lengths), as a tuple:
+    ``(qx, qy, qz)``, each ``(M, M, M)``, for a 3D box.
     """
     lengths = _as_box(box).lengths
     n = mode_numbers(n_modes)
@@ -187,9 +213,9 @@ def direct_sum(positions: np.ndarray, weights: np.ndarray, *q: np.ndarray, chunk
 
     Parameters
     ----------
-    positions : (N, 2) array
+    positions : (N, d) array
     weights : (N,) or (N, K) array, real or complex
-    qx, qy : arrays of equal shape
+    qx, qy[, qz] : arrays of equal shape
         Arbitrary wavevectors, one component per axis of the positions.
     chunk : int
         Wavevectors evaluated per numpy call (bounds memory at ``chunk * N`` complex).
@@ -201,7 +227,7 @@ def direct_sum(positions: np.ndarray, weights: np.ndarray, *q: np.ndarray, chunk
     r = _as_positions(positions, len(q) if len(q) in DIMENSIONS else DIMENSIONS[0])
     w = _as_weights(weights, r.shape[0])
     if len(q) != r.shape[1]:
-        raise TypeError(f"direct_sum needs {r.shape[1]} wavevector components (qx, qy), got {len(q)}")
+        raise TypeError(f"direct_sum needs {r.shape[1]} wavevector components ({', '.join(('qx', 'qy', 'qz')[: r.shape[1]])}), got {len(q)}")
     q = tuple(np.asarray(c, dtype=float) for c in q)
     if any(c.shape != q[0].shape for c in q):
         names = ("qx", "qy", "qz")[: len(q)]
@@ -216,14 +242,14 @@ def direct_sum(positions: np.ndarray, weights: np.ndarray, *q: np.ndarray, chunk
 
 
 class FourierTransform:
-    """Reusable type-1 NUFFT of ``n_trans`` weight sets onto the ``M x M`` box grid (2D boxes).
+    """Reusable type-1 NUFFT of ``n_trans`` weight sets onto the ``(M,) * d`` box grid (2D and 3D boxes).
 
     Parameters
     ----------
     n_modes : int
         ``M``, modes per axis (>= 2).
     n_trans : int, keyword-only
-        Weight sets transformed together (3 for the stress components).
+        Weight sets transformed together (3 for the 2D stress components, 6 in 3D).
     eps : float, keyword-only
         finufft tolerance, in ``[1e-15, 1e-1]``.
     finufft_opts : dict, keyword-only
@@ -254,6 +280,7 @@ class FourierTransform:
         return state
 
     def _get_plan(self, dim: int) -> finufft.Plan:
+        check_grid(self.n_modes, dim)
         if self._plan is None or getattr(self, "_plan_dim", None) != dim:
             self._plan_dim = dim
             self._plan = finufft.Plan(
@@ -283,17 +310,17 @@ class FourierTransform:
         box: Box | tuple[float, float],
         origin: tuple[float, float] | None = None,
     ) -> np.ndarray:
-        """``F_k(q)`` on the grid, complex array of shape ``(n_trans, M, M)``.
+        """``F_k(q)`` on the grid, complex array of shape ``(n_trans, M, M)`` (``(n_trans, M, M, M)`` in 3D).
 
         Parameters
         ----------
-        positions : (N, 2) array
+        positions : (N, d) array
             Any positions; they are wrapped into the box (exact for the grid modes).
         weights : (N, n_trans) array, real or complex
-        box : Box or (Lx, Ly)
+        box : Box, (Lx, Ly) or (Lx, Ly, Lz)
             A :class:`~stresscorr.box.Box` carries its origin; lengths take ``origin``.
-        origin : (x0, y0), optional
-            Lower-left corner of the box (default the Box's, or ``(0, 0)``).
+        origin : (x0, y0[, z0]), optional
+            Lower corner of the box (default the Box's, or the zero vector).
         """
         cell = _as_box(box, origin)
         r = _as_positions(positions, cell.dim)

@@ -9,13 +9,21 @@ rounding (Chan, Golub & LeVeque 1979).
 Conventions
     ``variance`` is the unbiased sample variance (``ddof = 1``); ``stderr`` is the
     standard error of the mean, ``sqrt(variance / n)``. Both are NaN while ``n < 2``.
+Memory
+    The state is two float64 arrays of the pushed shape (mean and sum of squared
+    deviations). :meth:`RunningStats.push` updates them in blocks of :data:`BLOCK`
+    elements, so a push of a large map (a 3D grid) adds two block-sized temporaries, not
+    two copies of the map; the result is the same to the last bit (element-wise updates).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RunningStats"]
+__all__ = ["BLOCK", "RunningStats"]
+
+#: Elements updated together by :meth:`RunningStats.push` (8 MB of float64 per temporary).
+BLOCK = 1 << 20
 
 
 class RunningStats:
@@ -39,12 +47,27 @@ class RunningStats:
         if x.shape != self.shape:
             raise ValueError(f"expected an array of shape {self.shape}, got {x.shape}")
         self.n += 1
-        delta = x - self._mean
-        self._mean += delta / self.n
-        # m2 += delta * (x - new mean), with one temporary less (large maps)
-        x = x - self._mean
-        x *= delta
-        self._m2 += x
+        flat_x = x.reshape(-1)
+        mean, m2 = self._mean.reshape(-1), self._m2.reshape(-1)  # views: the state is C-contiguous
+        for start in range(0, flat_x.size, BLOCK):
+            block = slice(start, start + BLOCK)
+            xb = flat_x[block]
+            delta = xb - mean[block]
+            mean[block] += delta / self.n
+            # m2 += delta * (x - new mean), with one temporary less
+            xb = xb - mean[block]
+            xb *= delta
+            m2[block] += xb
+
+    def select(self, key: object) -> tuple[np.ndarray, np.ndarray]:
+        """``(mean[key], stderr[key])`` computed for the selected entries only (e.g. one column of a map)."""
+        if self.n == 0:
+            shape = np.empty(self.shape)[key].shape
+            return np.full(shape, np.nan), np.full(shape, np.nan)
+        mean = np.array(self._mean[key], copy=True)
+        if self.n < 2:
+            return mean, np.full(mean.shape, np.nan)
+        return mean, np.sqrt((self._m2[key] / (self.n - 1)) / max(self.n, 1))
 
     def merge(self, other: "RunningStats") -> None:
         """Fold ``other``'s samples into this accumulator (``other`` is unchanged)."""
