@@ -127,13 +127,16 @@ def compare(system: str, *, quick: bool, n_samples: int, out: Path, overrides: d
         "fixed": fixed, "converged": conv,
         "ratio_samples": fixed["samples_s"] / conv["samples_s"],
         "ratio_total": fixed["wall_s"] / conv["wall_s"],
+        # load-independent: the atom-steps the two protocols ran (same particles)
+        "ratio_steps": sum(map(sum, fixed["steps"])) / sum(map(sum, conv["steps"])),
         "delta_r2_mean": conv["r2_mean"] - fixed["r2_mean"],
         "amplitude_shift_sigma": (conv["amplitude"] - fixed["amplitude"]) / fixed["stderr"],
     }
     ok = (result["ratio_samples"] >= 3 and abs(result["delta_r2_mean"]) <= 0.01
           and abs(result["amplitude_shift_sigma"]) <= 2)
     result["targets_met"] = ok
-    print(f"  {system}: {result['ratio_samples']:.2f}x faster (samples; total {result['ratio_total']:.2f}x), "
+    print(f"  {system}: {result['ratio_samples']:.2f}x faster (samples; total {result['ratio_total']:.2f}x, "
+          f"steps {result['ratio_steps']:.2f}x), "
           f"delta R2 {result['delta_r2_mean']:+.4f}, {fixed['amplitude_name']} shift "
           f"{result['amplitude_shift_sigma']:+.2f} sigma -> {'targets met' if ok else 'TARGETS MISSED'}", flush=True)
     return result
@@ -208,9 +211,10 @@ def traces(system: str, *, quick: bool, out: Path, every: int, seed: int = 2026)
 
 
 # ------------------------------------------------------------------ --overhead
-def overhead(system: str, *, quick: bool, out: Path, repeat: int, seed: int = 2026) -> dict:
+def overhead(system: str, *, quick: bool, out: Path, repeat: int, seed: int = 2026,
+             overrides: dict | None = None) -> dict:
     """LAMMPS wall time of the same run with the checkpoints (tolerances 0) and without."""
-    base = run_config(system, quick=quick, n_samples=1, stop=False).simulation_config()
+    base = run_config(system, quick=quick, n_samples=1, stop=False, overrides=overrides).simulation_config()
     cases = {"fixed": base, "checked": base.replace(stop_when_converged=True, **ZERO)}
     times: dict[str, list[float]] = {k: [] for k in cases}
     for r in range(repeat):
@@ -239,7 +243,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--overhead", action="store_true", help="cost of the checkpoints instead")
     ap.add_argument("--repeat", type=int, default=3, help="--overhead: alternating repetitions")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a [simulation] key of both protocols (e.g. average_tolerance=3e-3)")
+                    help="override a [simulation] key of both protocols (e.g. average_tolerance=3e-3, relax_steps=3000)")
     ap.add_argument("--out", default="runs/bench_convergence", help="work directory")
     ap.add_argument("--json", default=None, help="write the results here")
     args = ap.parse_args(argv)
@@ -260,7 +264,7 @@ def main(argv: list[str] | None = None) -> dict:
         if args.traces:
             results.append(traces(system, quick=args.quick, out=out, every=args.every))
         elif args.overhead:
-            results.append(overhead(system, quick=args.quick, out=out, repeat=args.repeat))
+            results.append(overhead(system, quick=args.quick, out=out, repeat=args.repeat, overrides=overrides))
         else:
             n = args.samples or (4 if args.quick else 6)
             results.append(compare(system, quick=args.quick, n_samples=n, out=out, overrides=overrides))

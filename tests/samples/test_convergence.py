@@ -317,3 +317,17 @@ def test_stopping_rules_are_looked_up_by_the_system(monkeypatch):
     monkeypatch.setattr(type(tri), "stopping_rules", ("damped", "unknown"))
     with pytest.raises(ValueError, match=r"names stopping rules \('damped', 'unknown'\); known"):
         build_lammps_input(SimulationConfig(**TINY, stop_when_converged=True), 7)
+
+
+def test_elastic_preparation_follows_the_stopping_rule():
+    from stresscorr.samples.elastic import elastic_input, preparation_input
+
+    fixed = SimulationConfig(**TINY)
+    conv = fixed.replace(stop_when_converged=True)
+    assert "run 2000" in preparation_input(fixed) and not any("rhalt" in c for c in preparation_input(fixed))
+    prep = preparation_input(conv)
+    assert "fix rhalt all halt 100 v_rdone == 1 error continue message yes" in prep
+    assert prep[-1] == "write_restart prepared.restart" and prep.index("run 2000") < len(prep) - 1
+    # the settling of each strain case stays fixed (it is not the sample's relaxation)
+    case = elastic_input(conv, (1e-4, 0.0, 0.0))
+    assert "run 2000" in case and sum(c.startswith("fix rhalt") for c in case) == 1

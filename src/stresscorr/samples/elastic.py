@@ -7,7 +7,8 @@ tangential history, which is integrated from relative velocities, and the shear 
 out too soft (field notes).
 
 Protocol, one LAMMPS child process per strain case, all from the identical damped preparation of
-the sample (``relax_steps`` of ``fix viscous``; no thermal velocities):
+the sample (``relax_steps`` of ``fix viscous``, stopped when converged by the sample's own rule
+with ``stop_when_converged``; no thermal velocities):
 
 1. prepare (triclinic box, so that simple shear can tilt it) once, ``write_restart``; every case
    starts with ``read_restart`` (the granular contact history is in the restart file),
@@ -35,7 +36,7 @@ import numpy as np
 
 from .config import SimulationConfig
 from .driver import prepare_sample
-from .lammps_input import lammps_number, relax_commands, setup_commands
+from .lammps_input import RELAX_RULES, lammps_number, relax_commands, setup_commands
 from .process import run_child
 from .runner import INPUT_FILE
 
@@ -74,7 +75,7 @@ def elastic_input(
     cmds = [f"# stresscorr elastic case e_xx={exx!r} e_yy={eyy!r} gamma_xy={gxy!r}"]
     if restart is None:
         cmds += setup_commands(config, triclinic=True)
-        cmds += relax_commands(config)
+        cmds += _preparation(config)
     else:
         cmds += setup_commands(config, restart=restart)
     cmds += [
@@ -109,7 +110,15 @@ def elastic_input(
 def preparation_input(config: SimulationConfig) -> list[str]:
     """The damped preparation shared by all strain cases, ending in ``write_restart``."""
     return (["# stresscorr elastic: shared preparation"] + setup_commands(config, triclinic=True)
-            + relax_commands(config) + [f"write_restart {RESTART_FILE}"])
+            + _preparation(config) + [f"write_restart {RESTART_FILE}"])
+
+
+def _preparation(config: SimulationConfig) -> list[str]:
+    """The sample's damped relaxation: fixed, or stopped when converged by the sample's own rule
+    (``stop_when_converged``; its checkpoints go to ``convergence.txt`` in the case's folder)."""
+    if config.stop_when_converged:
+        return RELAX_RULES[config.system_strategy.stopping_rules[0]](config, trace_file="convergence.txt")
+    return relax_commands(config)
 
 
 def _read_stress(path: Path) -> np.ndarray:
