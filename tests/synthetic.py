@@ -54,3 +54,32 @@ def pegs_lattice(directory, frames=(1, 2, 3), n=8, *, tensile=None, empty=(), se
     a.write_text("\n".join(adj) + "\n")
     return p, a
 
+
+def thermal_samples(tensor, L=48, n=4, kT=1.0, seed=0, white=0.0):
+    """Gaussian thermal stress fields, C = kT V B (B^T V B)^-1 B^T V, on an L x L grid (a = 1).
+
+    The displacement u(q) is complex Gaussian with <u u^dagger> / A = kT D(q)^-1 (equipartition,
+    D = B^T V B); the stress is s = i V B u. ``white`` adds independent per-particle noise of that
+    standard deviation to every component (a flat white^2 in C).
+    """
+    rng = np.random.default_rng(seed)
+    q = 2 * np.pi * np.fft.fftfreq(L)
+    qx, qy = np.meshgrid(q, q, indexing="ij")
+    zero = np.zeros_like(qx)
+    B = np.stack([np.stack([qx, zero], -1), np.stack([zero, qy], -1), np.stack([qy, qx], -1)], -2)  # (L, L, 3, 2)
+    V = tensor.voigt
+    D = np.einsum("...ji,jk,...kl->...il", B, V, B)
+    D[0, 0] = np.eye(2)
+    chol = np.linalg.cholesky(np.linalg.inv(D) * kT)
+    x, y = np.meshgrid(np.arange(L) + 0.5, np.arange(L) + 0.5, indexing="ij")
+    out = []
+    for _ in range(n):
+        xi = np.stack([np.fft.fft2(rng.normal(size=(L, L))) for _ in range(2)], axis=-1) / L  # <|xi|^2> = 1
+        u = np.einsum("...ij,...j->...i", chol, xi) * L  # <u u^dagger> = kT D^-1 L^2 (A = L^2)
+        u[0, 0] = 0.0
+        s = 1j * np.einsum("ij,...jk,...k->...i", V, B, u)
+        stress = np.stack([np.fft.ifft2(s[..., k]).real for k in range(3)], axis=-1) - 50.0 * np.array([1, 1, 0])
+        stress = stress.reshape(-1, 3) + white * rng.normal(size=(L * L, 3))
+        pos = np.stack([x.ravel(), y.ravel()], axis=1)
+        out.append(Sample(pos, stress, (L, L)))
+    return out

@@ -384,7 +384,7 @@ CONFIG_CASES = [
     pytest.param({"analysis": {"n_modes": 2}}, r"^runs.toml: \[analysis\] n_modes must be an integer in \[4, 4096\] \(got 2\)$", id="n_modes too small"),
     pytest.param({"analysis": {"q_band": [1, 0]}}, r"^runs.toml: \[analysis\] q_band must satisfy 0 <= low < high \(got \[1, 0\]\)$", id="q_band reversed"),
     pytest.param({"analysis": {"window": "x"}}, r"^runs.toml: \[analysis\] window must be one of 'auto', 'none', 'hann', 'tukey' \(got 'x'\)$", id="unknown window"),
-    pytest.param({"theory": {"model": "cubic"}}, r"^runs.toml: \[theory\] model must be one of 'isotropic', 'square', 'general' \(got 'cubic'\)$", id="unknown model"),
+    pytest.param({"theory": {"model": "cubic"}}, r"^runs.toml: \[theory\] model must be one of 'isotropic', 'square', 'general', 'thermal', 'thermal_free' \(got 'cubic'\)$", id="unknown model"),
     pytest.param({"simulation": {"temperature": -1}}, r"^runs.toml: \[simulation\] temperature must be > 0 \(got -1\)$", id="simulation: negative temperature"),
     pytest.param({"simulation": {"temp": 1}}, r"^runs.toml: \[simulation\] unknown simulation key\(s\) 'temp'", id="simulation: unknown key"),
     pytest.param({"simulation": {"n_steps": "x"}}, r"^runs.toml: \[simulation\] n_steps must be an integer \(got 'x'\)$", id="simulation: wrong type"),

@@ -20,7 +20,7 @@ from .sample import Contacts, Sample
 from .screening import Screening, emit, zero_stress_reason
 from .theory.notation import COMPONENTS
 
-__all__ = ["AnalysisResult", "BOX_TOLERANCE", "analyze_samples", "to_map6"]
+__all__ = ["AnalysisResult", "BOX_TOLERANCE", "NULL_SEED", "analyze_samples", "shuffled_stresses", "to_map6"]
 
 _NAMES = tuple(COMPONENTS)
 _PAIRS = tuple(COMPONENTS.values())
@@ -67,6 +67,11 @@ class AnalysisResult:
     band_samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
     #: What the ensemble left out and counted: :meth:`stresscorr.screening.Screening.to_dict`.
     screening: dict[str, Any] = field(default_factory=lambda: Screening().to_dict())
+    #: The null baseline: the same maps and profiles of the samples with their per-particle
+    #: stresses shuffled among the particles (:func:`shuffled_stresses`): ``seed``, ``mean``
+    #: (M, M, 3, 3), ``profile`` and ``profile_stderr`` (keyed by component). Empty when not
+    #: computed (results of earlier versions).
+    null: dict[str, Any] = field(default_factory=dict)
 
     def to_tree(self) -> dict[str, Any]:
         return {
@@ -89,6 +94,9 @@ class AnalysisResult:
             "box_stretch": self.box_stretch,
             "band_samples": self.band_samples,
             "screening": json.dumps(self.screening),
+            **({"null": {"seed": self.null["seed"], "mean": self.null["mean"],
+                         **{n: {"profile": self.null["profile"][n], "stderr": self.null["profile_stderr"][n]} for n in _NAMES}}}
+               if self.null else {}),
         }
 
     @classmethod
@@ -123,7 +131,30 @@ class AnalysisResult:
             box_stretch=float(tree.get("box_stretch", 0.0)),
             band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, 6)))),
             screening=Screening.from_dict(json.loads(tree["screening"]) if "screening" in tree else None).to_dict(),
+            null=_null_from_tree(tree.get("null")),
         )
+
+
+#: Seed of the permutations of :func:`shuffled_stresses` (recorded with the null maps).
+NULL_SEED = 20240917
+
+
+def shuffled_stresses(sample: Sample, rng: np.random.Generator) -> Sample:
+    """The sample with its per-particle stresses permuted among the particles (the null baseline).
+
+    Positions, areas and box are kept; contacts are dropped (the null is of particle stresses).
+    Every spatial correlation is destroyed, the one-point distribution kept: its ``C(q)`` is
+    flat at the level of the stresses' variance.
+    """
+    return sample.replace(stress=np.asarray(sample.stress)[rng.permutation(sample.n_particles)], contacts=None)
+
+
+def _null_from_tree(node: Any) -> dict[str, Any]:
+    if not node:
+        return {}
+    return {"seed": int(node["seed"]), "mean": np.asarray(node["mean"]),
+            "profile": {n: np.asarray(node[n]["profile"]) for n in _NAMES},
+            "profile_stderr": {n: np.asarray(node[n]["stderr"]) for n in _NAMES}}
 
 
 def _window(option: str, samples_periodic: bool):
@@ -232,9 +263,15 @@ def analyze_samples(
                 # in a varying order), and faster on small grids and shared cores.
                 finufft_opts={"nthreads": 1},
             )
+            # The null baseline: the same estimator (band, bins, window) on stresses shuffled
+            # among the particles; no rings (the q-cuts have no null).
+            null_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
+                                         band=est.band, n_theta=est.n_theta, finufft_opts={"nthreads": 1})
+            null_rng = np.random.default_rng(NULL_SEED)
         sample, stretch = _conform_box(sample, first)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
+        null_est.compute(shuffled_stresses(sample, null_rng), reset=False)
         if band_mask is None:
             qa = np.hypot(est.qx, est.qy) * first.spacing
             band_mask = (qa > est.band[0]) & (qa <= est.band[1])
@@ -259,6 +296,7 @@ def analyze_samples(
     if est is None:
         raise ValueError("no samples to analyse")
     prof = est.angular_profile()
+    null_prof = null_est.angular_profile()
     cuts = {float(r): (dict(p.values), dict(p.stderr)) for r, p in est.q_cuts().items()} if est.rings else {}
     fb = est.force_balance
     snapshot = {"positions": np.asarray(first.positions)}
@@ -289,4 +327,6 @@ def analyze_samples(
         box_stretch=max_stretch,
         band_samples=np.stack(band_list),
         screening=screening.to_dict(),
+        null={"seed": NULL_SEED, "mean": null_est.mean, "profile": dict(null_prof.values),
+              "profile_stderr": dict(null_prof.stderr)},
     )

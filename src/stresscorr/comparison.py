@@ -7,10 +7,27 @@ samples. With independently measured elastic constants it also fits their predic
 where only ``g`` is free. The result is a :class:`Comparison`; its :meth:`~Comparison.to_dict`
 gives the theory keys of ``summary.json`` and :meth:`~Comparison.to_tree` the ``theory``
 group of ``results.h5``.
+
+Headline numbers and what to compare them with
+----------------------------------------------
+``theory_r2`` is the configured model's (isotropic by default). Beside it:
+``theory_r2_stderr``, the jackknife error of each component's R^2 over samples (leave one
+sample out, refit, rebin, recompute; frames of one experiment are not independent, so
+their errors are optimistic); ``theory_r2_null``, the same R^2 of the same fitted
+prediction against the profiles of the samples with their per-particle stresses shuffled
+among the particles (:func:`stresscorr.analysis.shuffled_stresses`, seed recorded): what
+the procedure gives a field without spatial structure.
+
+With an elastic tensor and ``k_B T`` (``context``) the thermal prediction has no free
+parameter; ``thermal_amplitude_ratio`` is the fitted amplitude of its shape over the
+predicted one (least squares with the fit's weights, jackknife error). Every applicable
+model is fitted and ranked (:mod:`stresscorr.selection`), the amplitude of the best one is
+fitted per ``|q|`` shell and ``C(r)`` computed in real space (:mod:`stresscorr.views`).
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -18,11 +35,13 @@ import numpy as np
 
 from .analysis import AnalysisResult, to_map6
 from .fitting import FitResult, compare_profiles, fit_model
-from .theory.models import Model, ScaledModel, from_config
+from .selection import ModelSelection, select_models
+from .theory.models import FreeThermalModel, Model, NotApplicable, ScaledModel, families, from_config
 from .theory.notation import COMPONENTS
 from .theory.tensors import ElasticTensor
+from .views import AmplitudeShells, RealSpace, amplitude_shells, real_space
 
-__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "compare_with_theory"]
+__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "ThermalAmplitude", "compare_with_theory"]
 
 _NAMES = tuple(COMPONENTS)
 _PAIRS = tuple(COMPONENTS.values())
@@ -38,7 +57,29 @@ SUMMARY_KEYS = (
     "elastic_parameters",
     "elastic_parameters_origin",
     "measured_tensor_comparison",
+    "theory_r2_stderr",
+    "theory_r2_null",
+    "theory_r2_null_mean",
+    "theory_null",
+    "theory_thermal_share",
+    "thermal_inputs",
+    "thermal_amplitude_ratio",
+    "thermal_amplitude_ratio_stderr",
+    "model_selection",
+    "best_model",
+    "best_family",
+    "model_families",
+    "model_selection_method",
+    "model_selection_not_applicable",
+    "best_model_chi2_per_point",
+    "amplitude_shells",
+    "amplitude_crossover_qa",
+    "real_space",
 )
+
+#: How the null baseline is made (``summary.json`` ``theory_null``).
+NULL_METHOD = ("per-particle stresses shuffled among the particles (one permutation per sample), the same "
+               "estimator, band and bins; R^2 against the same fitted prediction")
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +109,16 @@ class MeasuredTensorComparison:
 
 
 @dataclass(frozen=True, eq=False)
+class ThermalAmplitude:
+    """The thermal shape of the tensor fitted with a free amplitude, against ``k_B T``."""
+
+    fit: FitResult
+    kT: float
+    ratio: float
+    ratio_stderr: float
+
+
+@dataclass(frozen=True, eq=False)
 class Comparison:
     """A fitted model against the measured maps and profiles.
 
@@ -90,6 +141,21 @@ class Comparison:
     jackknife: bool
     elastic_parameters: dict[str, float]
     measured: MeasuredTensorComparison | None = None
+    #: Jackknife error of each R^2 (NaN without a jackknife).
+    r2_stderr: dict[str, float] | None = None
+    #: R^2 of the null profiles (shuffled stresses) against the same prediction; None if not computed.
+    r2_null: dict[str, float] | None = None
+    null_seed: int | None = None
+    null_note: str = ""
+    #: Share of the thermal part in the configured model's prediction (mixed models only).
+    thermal_share: float | None = None
+    #: Where the tensor and k_B T of the thermal models came from (``tensor``, ``kT``), or why not.
+    thermal_inputs: dict[str, Any] | None = None
+    thermal: ThermalAmplitude | None = None
+    selection: ModelSelection | None = None
+    selection_note: str = ""
+    shells: AmplitudeShells | None = None
+    real: RealSpace | None = None
 
     @property
     def chi2_reduced(self) -> float:
@@ -121,7 +187,26 @@ class Comparison:
             "elastic_parameters": self.elastic_parameters,
             "elastic_parameters_origin": self.elastic_parameters_origin,
             "measured_tensor_comparison": None if self.measured is None else self.measured.to_dict(),
+            "theory_r2_stderr": self.r2_stderr,
+            "theory_r2_null": self.r2_null,
+            "theory_r2_null_mean": None if self.r2_null is None else float(np.nanmean(list(self.r2_null.values()))),
+            "theory_null": {"method": NULL_METHOD, "seed": self.null_seed, **({"note": self.null_note} if self.null_note else {})},
+            "theory_thermal_share": self.thermal_share,
+            "thermal_inputs": self.thermal_inputs,
+            "thermal_amplitude_ratio": None if self.thermal is None else self.thermal.ratio,
+            "thermal_amplitude_ratio_stderr": None if self.thermal is None else self.thermal.ratio_stderr,
+            **self._selection_dict(),
+            "amplitude_shells": None if self.shells is None else self.shells.to_dict(),
+            "amplitude_crossover_qa": None if self.shells is None else self.shells.crossover,
+            "real_space": None if self.real is None else self.real.to_dict(),
         }
+
+    def _selection_dict(self) -> dict[str, Any]:
+        if self.selection is not None:
+            return self.selection.to_dict()
+        return {"model_selection": None, "best_model": None, "best_family": None, "model_families": None,
+                "model_selection_method": self.selection_note or "not run", "model_selection_not_applicable": None,
+                "best_model_chi2_per_point": None}
 
     def to_tree(self) -> dict[str, Any]:
         """The ``theory`` group of ``results.h5``.
@@ -134,6 +219,9 @@ class Comparison:
             tree["coefficients"] = self.fit.coefficients
         tree["maps"] = self.theory_map
         tree.update({n: {"profile": self.theory_profile[n]} for n in _NAMES})
+        if self.selection is not None:
+            tree["selection"] = {"best_model": self.selection.best.name,
+                                 "table": json.dumps(self.selection.to_list(), default=float)}
         return tree
 
 
@@ -153,15 +241,26 @@ def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def compare_with_theory(
-    res: AnalysisResult, theory: Model | Mapping[str, Any], measured_tensor: ElasticTensor | None = None
+    res: AnalysisResult,
+    theory: Model | Mapping[str, Any],
+    measured_tensor: ElasticTensor | None = None,
+    *,
+    context: Mapping[str, Any] | None = None,
+    selection: bool | None = None,
 ) -> Comparison:
     """Fit a model to the band of the measured maps; R^2 of the normalised profiles.
 
-    ``theory`` is a model or a ``[theory]`` table (``model``, ``noise``). The prediction
-    is evaluated on the very q points of the measurement and binned in the same way, so
-    both profiles average the same modes.
+    ``theory`` is a model or a ``[theory]`` table (``model``, ``noise``, ``selection``). The
+    prediction is evaluated on the very q points of the measurement and binned in the same
+    way, so both profiles average the same modes. ``context`` holds what the thermal models
+    need: ``tensor`` (an :class:`ElasticTensor`) and ``kT``, with ``tensor_origin`` and
+    ``kT_origin`` saying where they came from. ``selection`` (default: the table's
+    ``selection``, else true) fits and ranks every applicable model.
     """
-    model = theory if isinstance(theory, Model) else from_config(theory)
+    context = dict(context or {})
+    model = theory if isinstance(theory, Model) else from_config(theory, context)
+    if selection is None:
+        selection = bool(theory.get("selection", True)) if isinstance(theory, Mapping) else True
     qa = np.hypot(res.qx, res.qy) * res.spacing
     lo, hi = res.band
     mask = (qa > lo) & (qa <= hi)
@@ -185,7 +284,10 @@ def compare_with_theory(
 
     def refit(mean_map):
         f = fit_model(model, res.qx, res.qy, mean_map, stderr, mask)
-        return {**f.derived, **f.params}
+        # R^2 as above, of the left-out ensemble against its own fit (R^2 does not depend on
+        # the common normalisation).
+        r2_loo = compare_profiles(_binned(mean_map, res, res.band), _binned(f.correlations(res.qx, res.qy), res, res.band))
+        return {**f.derived, **f.params, **{f"r2:{n}": v for n, v in r2_loo.items()}}
 
     jack = _jackknife(res, mask, refit)
     params: dict[str, float] = {}
@@ -193,9 +295,41 @@ def compare_with_theory(
         params[r.label] = fit.value(r.key)
         if r.error_label is not None:
             params[r.error_label] = jack.get(r.key, fit.error(r.key))
+    r2_stderr = {n: jack.get(f"r2:{n}", float("nan")) for n in _NAMES}
     measured = None
     if measured_tensor is not None:
         measured = _compare_measured_tensor(res, measured_tensor, stderr, mask, model)
+
+    # The null baseline: the shuffled stresses' profiles against the same prediction.
+    r2_null, null_seed, null_note = None, None, ""
+    if res.null:
+        r2_null = compare_profiles(res.null["profile"], theory_profile)
+        null_seed = int(res.null["seed"])
+    else:
+        null_note = ("not computed: results.h5 was written by an earlier version without the null maps "
+                     "(run again into a fresh directory)")
+
+    thermal_inputs = _thermal_inputs(context)
+    thermal = _thermal_amplitude(res, context, stderr, mask)
+    chosen = None
+    selection_note = "" if selection else "not run ([theory] selection = false)"
+    if selection:
+        try:
+            chosen = select_models(res.qx, res.qy, res.mean, stderr, mask, res.n_samples, context=context)
+        except ValueError as exc:
+            selection_note = f"not run: {exc}"
+    # The views use the best model of the selection (else the configured one).
+    if chosen is not None:
+        view_model, view_params = chosen.best.model, np.array([chosen.best.params[n] for n in chosen.best.model.param_names])
+    else:
+        view_model, view_params = model, fit.values
+    view_map = view_model.correlations(view_params, res.qx, res.qy)
+    weights = _component_weights(stderr, mask)
+    shells = amplitude_shells(res.qx, res.qy, res.spacing, res.mean, view_map, weights, model=view_model.name)
+    real_maps = {"measured": res.mean, model.name: theory_map}
+    if view_model.name != model.name:
+        real_maps[view_model.name] = view_map
+    real = real_space(res.qx, res.qy, tuple(res.box), res.spacing, real_maps, smoothing=float(res.band[1]))
     return Comparison(
         model=model,
         fit=fit,
@@ -210,7 +344,66 @@ def compare_with_theory(
         jackknife=bool(jack),
         elastic_parameters=params,
         measured=measured,
+        r2_stderr=r2_stderr,
+        r2_null=r2_null,
+        null_seed=null_seed,
+        null_note=null_note,
+        thermal_share=_share(model, fit, res, mask),
+        thermal_inputs=thermal_inputs,
+        thermal=thermal,
+        selection=chosen,
+        selection_note=selection_note,
+        shells=shells,
+        real=real,
     )
+
+
+def _component_weights(stderr: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The fit's component weights ``1 / median stderr`` over the band (:func:`fit_model`)."""
+    err = to_map6(stderr)[mask]
+    out = np.ones(6)
+    for k in range(6):
+        pos = err[:, k][err[:, k] > 0]
+        out[k] = 1.0 / np.median(pos) if pos.size else 1.0
+    return out
+
+
+def _share(model: Model, fit: FitResult, res: AnalysisResult, mask: np.ndarray) -> float | None:
+    """Thermal share of a mixed model's prediction over the band (trace of C), else None."""
+    if families(model) != ("frozen", "thermal"):
+        return None
+    total = thermal = 0.0
+    for part, p in model.split(fit.values):
+        C = part.correlations(p, res.qx[mask], res.qy[mask])
+        trace = float(np.sum(C[..., 0, 0] + C[..., 1, 1] + C[..., 2, 2]))
+        total += trace
+        thermal += trace if getattr(part, "family", None) == "thermal" else 0.0
+    return thermal / total if total > 0 else None
+
+
+def _thermal_inputs(context: Mapping[str, Any]) -> dict[str, Any]:
+    tensor, kT = context.get("tensor"), context.get("kT")
+    return {
+        "kT": kT,
+        "kT_origin": context.get("kT_origin") if kT is not None else "none: [simulation] temperature or [theory] kT",
+        "tensor_voigt": None if tensor is None else np.asarray(tensor.voigt).tolist(),
+        "tensor_origin": context.get("tensor_origin") if tensor is not None else
+        "none: [theory] measure_elastic = true or [theory] elastic_constants",
+    }
+
+
+def _thermal_amplitude(res: AnalysisResult, context: Mapping[str, Any], stderr: np.ndarray, mask: np.ndarray) -> ThermalAmplitude | None:
+    """The free amplitude of the thermal shape over the predicted one (None without tensor or kT)."""
+    if context.get("tensor") is None or context.get("kT") is None:
+        return None
+    try:
+        model = FreeThermalModel(context["tensor"], context["kT"])
+    except NotApplicable:
+        return None
+    fit = fit_model(model, res.qx, res.qy, res.mean, stderr, mask)
+    jack = _jackknife(res, mask, lambda m: fit_model(model, res.qx, res.qy, m, stderr, mask).derived)
+    ratio = fit.derived["thermal_amplitude_ratio"]
+    return ThermalAmplitude(fit, float(context["kT"]), ratio, jack.get("thermal_amplitude_ratio", fit.derived_stderr["thermal_amplitude_ratio"]))
 
 
 def _jackknife(res: AnalysisResult, mask: np.ndarray, fit: Callable[[np.ndarray], dict[str, float]]) -> dict[str, float]:

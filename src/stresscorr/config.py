@@ -29,7 +29,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ConfigError", "RunConfig", "list_presets", "load_config", "load_preset", "parse_config"]
+__all__ = ["ConfigError", "RunConfig", "given_tensor", "list_presets", "load_config", "load_preset", "parse_config"]
 
 
 class ConfigError(InputError):
@@ -173,11 +173,18 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "gr_rmax": (5.0, _float(0.0, strict=True)),
     },
     "theory": {
-        # The choices are the configurable models of the registry (stresscorr.theory.models).
-        "model": ("isotropic", lambda v: _choice(*_model_choices())(v)),
+        # The choices are the configurable models of the registry (stresscorr.theory.models),
+        # or sums of them and 'noise' ("isotropic+thermal").
+        "model": ("isotropic", lambda v: _model_name(v)),
         "noise": (False, lambda v: _bool(v)),
         "measure_elastic": (False, lambda v: _bool(v)),
         "elastic_amplitudes": ([1e-4], _float_list(1)),
+        # k_B T of the thermal models for data (simulations: [simulation] temperature unless given).
+        "kT": (None, _float(0.0, strict=True, optional=True)),
+        # A given elastic tensor (Voigt, stress units) for the thermal models and 'scaled'.
+        "elastic_constants": (None, lambda v: _elastic_constants(v)),
+        # Fit and rank every applicable model (summary.json model_selection).
+        "selection": (True, lambda v: _bool(v)),
     },
 }
 
@@ -190,6 +197,62 @@ def _model_choices() -> tuple[str, ...]:
     from .theory.models import config_choices
 
     return config_choices()
+
+
+def _model_name(value):
+    from .theory.models import check_config_name
+
+    return check_config_name(value)
+
+
+_ELASTIC_KEYS = ("C11", "C22", "C12", "C66")
+_ELASTIC_OPTIONAL = ("C16", "C26")
+
+
+def _elastic_constants(value):
+    if value is None:
+        return None
+    _require(isinstance(value, dict), value, f"be a table of {', '.join(_ELASTIC_KEYS)} (and optionally C16, C26)")
+    unknown = sorted(set(value) - set(_ELASTIC_KEYS) - set(_ELASTIC_OPTIONAL))
+    _require(not unknown, value, f"have only the keys {', '.join(_ELASTIC_KEYS + _ELASTIC_OPTIONAL)} (unknown: {', '.join(unknown)})")
+    missing = [k for k in _ELASTIC_KEYS if k not in value]
+    _require(not missing, value, f"give {', '.join(missing)}")
+    out = {}
+    for k in _ELASTIC_KEYS + _ELASTIC_OPTIONAL:
+        if k in value:
+            _require(is_real(value[k], numpy=False) and math.isfinite(float(value[k])), value, f"have a finite number for {k}")
+            out[k] = float(value[k])
+    from .theory.tensors import ElasticTensor
+
+    try:
+        ElasticTensor.oblique(out["C11"], out["C22"], out["C12"], out["C66"], out.get("C16", 0.0), out.get("C26", 0.0))
+    except ValueError as exc:
+        raise ValueError(f"must be a valid elastic tensor (got {value!r}): {exc}") from None
+    return out
+
+
+def given_tensor(theory: dict[str, Any]):
+    """The :class:`~stresscorr.theory.tensors.ElasticTensor` of ``[theory] elastic_constants``, or None."""
+    c = theory.get("elastic_constants")
+    if not c:
+        return None
+    from .theory.tensors import ElasticTensor
+
+    return ElasticTensor.oblique(c["C11"], c["C22"], c["C12"], c["C66"], c.get("C16", 0.0), c.get("C26", 0.0))
+
+
+def _check_thermal_inputs(out: dict[str, dict[str, Any]], source: str) -> None:
+    """A configured model with a thermal part needs its tensor (and ``thermal``, k_B T), said before any work."""
+    th = out["theory"]
+    parts = th["model"].split("+")
+    where = f"{source}: [theory] model = {th['model']!r}"
+    simulated = out["run"]["source"] == "simulation"
+    if any(p in ("thermal", "thermal_free") for p in parts):
+        if th["elastic_constants"] is None and not (th["measure_elastic"] and simulated):
+            raise ConfigError(f"{where} needs an elastic tensor: set [theory] elastic_constants = {{C11 = ..., C22 = ..., "
+                              "C12 = ..., C66 = ...}" + (" or measure_elastic = true" if simulated else ""))
+    if "thermal" in parts and th["kT"] is None and not simulated:
+        raise ConfigError(f"{where} needs k_B T: set [theory] kT (data have no [simulation] temperature)")
 
 
 def _bool(value):
@@ -286,6 +349,7 @@ def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
         refusal = None if out["data"][key] is None else option_refusal(out["data"]["format"], key)
         if refusal:  # refused here, before any work, rather than when the files are read
             raise ConfigError(f"{source}: [data] {key} = {out['data'][key]!r}: {refusal}")
+    _check_thermal_inputs(out, source)
     if out["run"]["source"] == "data" and not out["data"]["paths"]:
         raise ConfigError(f"{source}: [data] paths must be given when [run] source = 'data'")
     if out["run"]["seeds"] is not None and len(out["run"]["seeds"]) != len(set(out["run"]["seeds"])):

@@ -1,4 +1,5 @@
-"""The figures of a run: g(r) with a snapshot, measured and theory maps, profiles, q-cuts.
+"""The figures of a run: g(r) with a snapshot, measured and theory maps, profiles, q-cuts,
+the amplitude per |q| shell and the real-space correlations.
 
 :data:`FIGURES` names each figure file and its caption (the report reads it);
 :func:`make_figures` draws them all from an analysis and its theory comparison.
@@ -26,6 +27,8 @@ FIGURES = {
     "profiles": ("angular_profiles.png", "Angular profiles over the low-|q| band (points: ensemble mean with standard errors) against elasticity theory (lines)."),
     "qcuts": ("qcuts.png", "(a) C_xyxy(q) with the rings of the cuts; (b) C_xyxy(theta) at fixed |q| a against theory (dashed)."),
     "theory_maps": ("theory_maps.png", "The fitted prediction of elasticity theory on the same q grid."),
+    "amplitude_shells": ("amplitude_shells.png", "Amplitude of the best model of the selection fitted in shells of |q| a, relative to its fit over the band (1); errors from the scatter of the modes in a shell. An elastic solid is flat in |q|; a screened one falls off below a crossover (dashed, when there is one)."),
+    "real_space": ("real_space.png", "Real-space correlations C_ijkl(r) = (1/A) sum_q F(q) C(q) exp(i q.r) of the measured maps and of the fitted predictions on the same grid, both smoothed by the same Gaussian F = exp(-(|q|a)^2/2s^2), s the top of the band; shown as r^2 C(r) (the angular pattern); below, the angular rms against r with the fitted decay exponents (-2 for correlations homogeneous of degree 0 in q)."),
     "convergence": ("convergence.png", "Convergence of each sample (stop_when_converged): (a) relative rms change of the per-particle stress between checkpoints (of its running time average in the NVE stage, dashed), (b) kinetic energy per particle, against the step; dotted: where the relaxation stopped; horizontal dashes: the tolerances."),
 }
 
@@ -35,7 +38,8 @@ def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: 
     """Draw the figures of :data:`FIGURES`; ``convergence`` are the samples' convergence traces
     (``metadata["convergence"]``; no convergence figure without them), ``tolerances`` the
     simulation's tolerance keys."""
-    from .plotting import plot_angular_profiles, plot_convergence, plot_correlation_maps, plot_pair_distribution, plot_qcuts, save_figure
+    from .plotting import (plot_amplitude_shells, plot_angular_profiles, plot_convergence, plot_correlation_maps,
+                           plot_pair_distribution, plot_qcuts, plot_real_space, save_figure)
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -62,17 +66,15 @@ def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: 
     fine_prof = {n: fine[:, a, b] for n, (a, b) in COMPONENTS.items()}
     peak_binned = float(np.nanmax(cmp.theory_profile["xxxx"]))
     fine_norm = {n: v / peak_binned for n, v in fine_prof.items()}
+    # The headline normalisation and R^2 (summary.json theory_r2, the CLI's), whatever the fit's
+    # quality, with its jackknife error and the null baseline.
     measured = {n: (cmp.measured_profile_normalised[n], cmp.measured_stderr_normalised[n]) for n in _NAMES}
     r2, ylabel = cmp.r2, r"$C(\theta) / \max C^{\rm fit}_{xxxx}$"
-    if not cmp.r2_mean > 0.5:
-        # The fitted amplitude means little when the shape is wrong: show each curve
-        # divided by its own maximum (the paper's normalisation) and that R^2.
-        own = float(np.nanmax(res.profile["xxxx"]))
-        measured = {n: (res.profile[n] / own, res.profile_stderr[n] / own) for n in _NAMES}
-        r2, ylabel = cmp.r2_paper_normalisation, r"$C(\theta) / \max C_{xxxx}$"
     fig = plot_angular_profiles(
-        res.theta, measured, (theta_fine, fine_norm), r2=r2, ylabel=ylabel,
-        theory_label="elasticity theory" + "".join(f" + {part.label} (fitted)" for part in cmp.model.parts[1:]),
+        res.theta, measured, (theta_fine, fine_norm), r2=r2, ylabel=ylabel, r2_stderr=cmp.r2_stderr, r2_null=cmp.r2_null,
+        theory_label=(f"{cmp.model.label} (no free parameter)" if cmp.model.n_params == 0 else f"{cmp.model.label} (fitted)")
+        if any(getattr(p, "family", None) == "thermal" for p in cmp.model.parts)
+        else "elasticity theory" + "".join(f" + {part.label} (fitted)" for part in cmp.model.parts[1:]),
         title=f"{title}: {res.band[0]:g} < |q|a <= {res.band[1]:g}, {res.n_samples} samples",
     )
     written += save_figure(fig, fig_dir / "angular_profiles")
@@ -87,6 +89,15 @@ def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: 
     tmaps = {n: cmp.theory_map[..., a, b] for n, (a, b) in COMPONENTS.items()}
     fig = plot_correlation_maps(qx_a, qy_a, tmaps, title=f"{title}: elasticity theory ({cmp.model.label}, fitted)", qmax=qmax, scale=scale)
     written += save_figure(fig, fig_dir / "theory_maps")
+    sh = cmp.shells
+    fig = plot_amplitude_shells(sh.low, sh.high, sh.amplitude, sh.stderr, band=res.band, crossover=sh.crossover,
+                                crossover_stderr=sh.crossover_stderr, model_label=sh.model,
+                                title=f"{title}: {res.n_samples} samples")
+    written += save_figure(fig, fig_dir / "amplitude_shells")
+    rs = cmp.real
+    fig = plot_real_space(rs.x, rs.y, rs.maps, r=rs.r, rms=rs.rms, exponents=rs.exponent, pattern_r2=rs.pattern_r2,
+                          r_window=min(10.0, rs.r_range[1]), r_range=rs.r_range, title=f"{title}: real space")
+    written += save_figure(fig, fig_dir / "real_space")
     if convergence:
         fig = plot_convergence(convergence, tolerances=tolerances, title=f"{title}: convergence of the {len(convergence)} samples")
         written += save_figure(fig, fig_dir / "convergence")

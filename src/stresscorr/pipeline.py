@@ -289,6 +289,28 @@ def _run_stages(
                       system=system, elastic=elastic)
 
 
+def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:
+    """What the thermal models need: the tensor (given, else measured) and k_B T, with their origins."""
+    from .config import given_tensor
+
+    context: dict[str, Any] = {}
+    tensor = given_tensor(config.theory)
+    if tensor is not None:
+        context.update(tensor=tensor, tensor_origin="[theory] elastic_constants")
+    elif elastic is not None:
+        context.update(tensor=elastic[0], tensor_origin=f"measured on sample seed {elastic[1].get('seed')} (elastic/elastic.json)")
+    if config.theory.get("kT") is not None:
+        context.update(kT=float(config.theory["kT"]), kT_origin="[theory] kT")
+    elif config.run["source"] == "simulation":
+        sim = config.simulation_config()
+        origin = "[simulation] temperature"
+        if getattr(sim, "average_steps", 0):
+            origin += (f" (the stresses are time averages over average_steps = {sim.average_steps}: the thermal "
+                       "prediction is for instantaneous stresses and overestimates their thermal part)")
+        context.update(kT=float(sim.temperature), kT_origin=origin)
+    return context
+
+
 def _provenance(config: RunConfig, seeds: Sequence[int], system: str) -> dict[str, Any]:
     return {"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": list(seeds),
             "system": system}
@@ -319,7 +341,8 @@ def finish_run(
     failed = list(failed)
     system = system or config.run["name"]
     t0 = time.perf_counter()
-    cmp = compare_with_theory(res, config.theory, measured_tensor=None if elastic is None else elastic[0])
+    cmp = compare_with_theory(res, config.theory, measured_tensor=None if elastic is None else elastic[0],
+                              context=theory_context(config, elastic))
     timings["theory"] = time.perf_counter() - t0
     theory_digest = digest([stages.key("correlations"), config.theory, None if elastic is None else elastic[1].get("key")])
     if not stages.fresh("theory", theory_digest, [results_path]):

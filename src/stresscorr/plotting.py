@@ -21,11 +21,13 @@ from matplotlib.figure import Figure
 
 __all__ = [
     "PANEL_ORDER",
+    "plot_amplitude_shells",
     "plot_angular_profiles",
     "plot_convergence",
     "plot_correlation_maps",
     "plot_pair_distribution",
     "plot_qcuts",
+    "plot_real_space",
     "plot_theory",
     "save_figure",
 ]
@@ -177,12 +179,15 @@ def plot_angular_profiles(
     ylabel: str = r"$C(\theta) / \max C_{xxxx}$",
     r2: Mapping[str, float] | None = None,
     theory_label: str = "elasticity theory",
+    r2_stderr: Mapping[str, float] | None = None,
+    r2_null: Mapping[str, float] | None = None,
 ) -> Figure:
     """Six angular profiles: measured points with error bars and theory lines.
 
     ``measured`` maps component names to ``(mean, stderr)`` on ``theta``;
     ``theory`` is ``(theta_fine, {name: values})``; ``r2`` optional goodness of fit per
-    component, printed in each panel.
+    component, printed in each panel, with its error ``r2_stderr`` and the null baseline
+    ``r2_null`` (shuffled stresses) when given.
     """
     fig = _figure(FULL_WIDTH, 4.2)
     axes = fig.subplots(2, 3, sharex=True)
@@ -198,7 +203,13 @@ def plot_angular_profiles(
         ax.set_xlim(0, 2 * np.pi)
         ax.set_xticks(np.linspace(0, 2 * np.pi, 5), ["0", r"$\pi/2$", r"$\pi$", r"$3\pi/2$", r"$2\pi$"])
         if r2 is not None and name in r2:
-            ax.text(0.97, 0.95, rf"$R^2 = {r2[name]:.3f}$", transform=ax.transAxes, ha="right", va="top", fontsize=7)
+            text = rf"$R^2 = {r2[name]:.3f}$"
+            if r2_stderr is not None and np.isfinite(r2_stderr.get(name, np.nan)):
+                text = rf"$R^2 = {r2[name]:.3f} \pm {r2_stderr[name]:.3f}$"
+            if r2_null is not None and name in r2_null:
+                text += "\n" + rf"null ${_compact(r2_null[name])}$"
+            ax.text(0.97, 0.95, text, transform=ax.transAxes, ha="right", va="top", fontsize=6.5, linespacing=1.3,
+                    bbox=dict(facecolor="white", edgecolor="none", alpha=0.7, pad=1.0))
     for ax in axes[1]:
         ax.set_xlabel(r"$\theta$")
     for ax in axes[:, 0]:
@@ -404,6 +415,130 @@ def plot_convergence(
     ax_k.set_title("(b) kinetic energy")
     if 0 < len(traces) <= 10:
         ax_s.legend(frameon=False, ncols=2)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _compact(value: float) -> str:
+    """A number for a panel label: 3 decimals near 1, fewer for large magnitudes."""
+    if not np.isfinite(value):
+        return "n/a"
+    return f"{value:.3f}" if abs(value) < 10 else f"{value:.3g}"
+
+
+@_styled
+def plot_amplitude_shells(
+    low: np.ndarray,
+    high: np.ndarray,
+    amplitude: np.ndarray,
+    stderr: np.ndarray,
+    *,
+    band: tuple[float, float] | None = None,
+    crossover: float | None = None,
+    crossover_stderr: float | None = None,
+    model_label: str = "",
+    title: str | None = None,
+) -> Figure:
+    """Fitted amplitude (relative to the band's) per ``|q| a`` shell, with errors.
+
+    Flat at 1 for an elastic solid (both ensembles are homogeneous of degree 0 in ``q``);
+    a screened solid falls off below a crossover ``q_c`` (drawn when there is one).
+    """
+    fig = _figure(FULL_WIDTH * 0.62, 2.8)
+    ax = fig.subplots(1, 1)
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    centres = 0.5 * (low + high)
+    if band is not None:
+        ax.axvspan(band[0], band[1], color="0.92", lw=0, zorder=0, label="fitted band")
+    ax.axhline(1.0, color="0.5", lw=0.7, ls=":", zorder=1)
+    if centres.size:
+        ax.errorbar(centres, amplitude, yerr=stderr, xerr=0.5 * (high - low), fmt="o", ms=3, color="C0",
+                    elinewidth=0.8, capsize=1.5, label="shell amplitude / band amplitude", zorder=3)
+        top = float(np.nanmax(np.asarray(amplitude) + np.asarray(stderr)))
+        ax.set_ylim(0, max(1.3, min(3.0, 1.1 * top)))
+        ax.set_xlim(0, float(high.max()))
+    else:
+        ax.text(0.5, 0.5, "no shell with enough modes", transform=ax.transAxes, ha="center")
+    if crossover is not None:
+        q = np.linspace(max(1e-3, 0.01 * float(high.max())), float(high.max()), 200)
+        ax.axvline(crossover, color="C3", lw=0.8, ls="--",
+                   label=rf"crossover $q_c a = {crossover:.2f}" + (rf" \pm {crossover_stderr:.2f}$" if crossover_stderr else "$"))
+        ax.plot(q, q**2 / (q**2 + crossover**2), color="C3", lw=0.8, alpha=0.6)
+    ax.set_xlabel(r"$|q| a$")
+    ax.set_ylabel("amplitude (band fit = 1)")
+    ax.set_title(f"amplitude per |q| shell{': ' + model_label if model_label else ''}")
+    ax.legend(frameon=False, loc="lower right")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+@_styled
+def plot_real_space(
+    x: np.ndarray,
+    y: np.ndarray,
+    maps: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    r: np.ndarray | None = None,
+    rms: Mapping[str, np.ndarray] | None = None,
+    exponents: Mapping[str, float] | None = None,
+    pattern_r2: Mapping[str, Mapping[str, float]] | None = None,
+    r_window: float = 10.0,
+    r_range: tuple[float, float] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Real-space correlations ``C_ijkl(r)``: one row of six panels per map, and their decay.
+
+    ``maps`` is ``row label -> component -> C(r)`` on the grid ``x, y`` (units of ``a``, axes
+    ``indexing='ij'``); each panel shows ``r^2 C(r)`` (the angular pattern, which a ``r^-2``
+    decay leaves unchanged with ``r``) normalised by the row's largest value, within
+    ``|x|, |y| <= r_window``. Below, the angular rms of ``C`` against ``r`` on log axes with the
+    fitted exponents.
+    """
+    rows = list(maps)
+    fig = _figure(FULL_WIDTH, 1.25 * len(rows) + 2.6)
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1.25 * len(rows), 2.4])
+    axes = np.atleast_2d(top.subplots(len(rows), 6))
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    R2 = X**2 + Y**2
+    win = (np.abs(X) <= r_window) & (np.abs(Y) <= r_window) & (R2 >= 1.0)
+    extent = _extent(X, Y)
+    for i, row in enumerate(rows):
+        scaled = {c: R2 * np.asarray(maps[row][c]) for c in PANEL_ORDER}
+        peak = max(float(np.nanmax(np.abs(v[win]))) for v in scaled.values()) or 1.0
+        for j, comp in enumerate(PANEL_ORDER):
+            ax = axes[i, j]
+            data = np.where(R2 >= 1.0, scaled[comp] / peak, np.nan)
+            ax.imshow(_as_image(X, Y, data), origin="lower", extent=extent, cmap="RdBu_r", vmin=-1, vmax=1,
+                      interpolation="nearest")
+            ax.set_xlim(-r_window, r_window)
+            ax.set_ylim(-r_window, r_window)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if i == 0:
+                ax.set_title(_LABEL[comp])
+            if pattern_r2 is not None and row in pattern_r2:
+                ax.text(0.03, 0.04, f"{_compact(pattern_r2[row][comp])}", transform=ax.transAxes, fontsize=5.5,
+                        bbox=dict(facecolor="white", edgecolor="none", alpha=0.7, pad=0.5))
+        axes[i, 0].set_ylabel(row, fontsize=7)
+    top.suptitle(r"$r^2\,C_{ijkl}(r)$ / max per row, $|x|, |y| \leq$" + f" {r_window:g} a"
+                 + (" (numbers: R$^2$ of the pattern against the first row)" if pattern_r2 else ""), fontsize=8)
+    ax = bottom.subplots(1, 1)
+    if r is not None and rms is not None:
+        for k, (name, values) in enumerate(rms.items()):
+            label = name + (f": exponent {exponents[name]:.2f}" if exponents and name in exponents else "")
+            ax.loglog(r, values, marker="o" if k == 0 else None, ms=3, lw=1.0 if k == 0 else 1.2,
+                      ls="none" if k == 0 else "-", color=f"C{k}", label=label)
+        ref = np.asarray(r, float)
+        first = np.asarray(next(iter(rms.values())), float)
+        if np.isfinite(first[0]):
+            ax.loglog(ref, first[0] * (ref / ref[0]) ** -2.0, color="0.6", lw=0.7, ls=":", label=r"$r^{-2}$")
+        ax.set_xlabel(r"$r / a$")
+        ax.set_ylabel(r"rms over angle of $C_{ijkl}(r)$")
+        if r_range is not None:
+            ax.set_title(f"decay, {r_range[0]:g} a <= r <= {r_range[1]:.3g} a", fontsize=8)
+        ax.legend(frameon=False, fontsize=6.5)
     if title:
         fig.suptitle(title)
     return fig

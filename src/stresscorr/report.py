@@ -91,15 +91,30 @@ def write_report(
     )
     r2 = cmp.r2
     r2p = cmp.r2_paper_normalisation
+    r2e = cmp.r2_stderr or {}
+    r2n = cmp.r2_null or {}
     rows = "".join(
         f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td>"
+        f"<td class='num'>{_fmt(r2e.get(k, float('nan')))}</td>"
+        f"<td class='num'>{_fmt(r2n[k]) if k in r2n else '&ndash;'}</td>"
         f"<td class='num'>{_fmt(r2p.get(k, float('nan')))}</td></tr>"
         for k, v in r2.items()
     )
     mean_r2 = cmp.r2_mean
+    null_mean = s.get("theory_r2_null_mean")
     parts.append(
-        f"<table><tr><th>component</th><th>R<sup>2</sup></th><th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
-        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th><th></th></tr></table>"
+        "<table><tr><th>component</th><th>R<sup>2</sup></th><th>&plusmn; (jackknife)</th><th>null (shuffled)</th>"
+        f"<th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
+        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th><th></th>"
+        f"<th class='num'>{_fmt(null_mean) if null_mean is not None else ''}</th><th></th></tr></table>"
+    )
+    null = s.get("theory_null") or {}
+    parts.append(
+        "<p class='small'>&plusmn;: jackknife standard error over samples (leave one out, refit, recompute); frames of one "
+        "experiment are not independent samples, so for them it is a lower bound. Null: the same R<sup>2</sup> of the same "
+        f"fitted prediction for the {html.escape(str(null.get('method', 'shuffled stresses')))}"
+        + (f" (seed {html.escape(str(null.get('seed')))})" if null.get("seed") is not None else "")
+        + (f"; {html.escape(str(null['note']))}" if null.get("note") else "") + ".</p>"
     )
     if cmp.chi2_reduced is not None:
         parts.append(
@@ -122,6 +137,7 @@ def write_report(
                      f"{len(s.get('tensile_contacts', {}))} frame(s), "
                      f"{ {'keep': 'kept', 'drop': 'dropped'}.get(s.get('tensile'), html.escape(str(s.get('tensile'))))} "
                      "(<code>[data] tensile</code>; per frame in summary.json).</p>")
+    parts.extend(_selection_section(s))
     params = cmp.elastic_parameters
     if params:
         prow = "".join(f"<tr><td>{html.escape(k)}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in params.items())
@@ -216,3 +232,69 @@ def _steps_paragraph(runs: list[Mapping[str, Any]], simulation: Mapping[str, Any
     else:
         text += " Fixed protocol (<code>stop_when_converged = false</code>)."
     return f"<p>{text}</p>"
+
+
+def _selection_section(s: Mapping[str, Any]) -> list[str]:
+    """Thermal or frozen: the model selection table, the thermal amplitude, the shells' crossover."""
+    out = ["<h2>Thermal or frozen: model selection</h2>"]
+    inputs = s.get("thermal_inputs") or {}
+    ratio = s.get("thermal_amplitude_ratio")
+    kT = inputs.get("kT")
+    out.append(
+        "<p>Thermal models (Boltzmann, harmonic: C = k<sub>B</sub>T V B (B<sup>T</sup>V B)<sup>-1</sup> B<sup>T</sup>V) use "
+        f"k<sub>B</sub>T = {_fmt(kT) if kT is not None else 'unknown'} ({html.escape(str(inputs.get('kT_origin', '')))}) and "
+        f"the tensor from {html.escape(str(inputs.get('tensor_origin', '')))}; frozen models are force balanced (Airy / Edwards).</p>"
+    )
+    if ratio is not None:
+        err = s.get("thermal_amplitude_ratio_stderr")
+        out.append(
+            f"<p>Thermal amplitude ratio (best free amplitude of the thermal shape over the predicted one): "
+            f"<b class='{_grade(abs(ratio - 1.0), 0.1, 0.25, higher_is_better=False)}'>{_fmt(ratio)}</b>"
+            + (f" &plusmn; {_fmt(err)}" if err is not None else "") + " (1 for a harmonic solid at the thermostat's temperature).</p>"
+        )
+    table = s.get("model_selection")
+    if not table:
+        out.append(f"<p class='small'>Model selection {html.escape(str(s.get('model_selection_method', 'not run')))}.</p>")
+        return out
+    fams = s.get("model_families") or {}
+    fam_text = ", ".join(f"{html.escape(k)}: {html.escape(v['model'])} (&Delta;AIC {_fmt(v['delta_aic'])})" for k, v in fams.items())
+    out.append(
+        f"<p>Best model: <b>{html.escape(str(s.get('best_model')))}</b> (family <b>{html.escape(str(s.get('best_family')))}</b>). "
+        f"Best of each family: {fam_text}. &chi;<sup>2</sup> per point of the best model: "
+        f"{_fmt(s.get('best_model_chi2_per_point'))} (about 1 for a model that is right; with many modes small systematic "
+        "deviations, finite q a and the lattice, make even a good model exceed it: read the table first as a choice of family).</p>"
+    )
+    rows = []
+    for e in table:
+        grade = "good" if e["delta_aic"] == 0 else ("mid" if e["delta_aic"] <= 10 else "")
+        share = "" if e.get("thermal_share") is None else _fmt(e["thermal_share"])
+        rows.append(
+            f"<tr><td class='{grade}'>{html.escape(e['model'])}</td><td>{html.escape(e.get('family', ''))}</td>"
+            f"<td class='num'>{e['n_params']}</td><td class='num'>{_fmt(e.get('effective_n_params'))}</td>"
+            f"<td class='num'>{_fmt(e['chi2'])}</td><td class='num'>{_fmt(e.get('chi2_per_point'))}</td>"
+            f"<td class='num'>{_fmt(e['aic'])}</td><td class='num'>{_fmt(e['delta_aic'])}</td><td class='num'>{share}</td></tr>"
+        )
+    out.append(
+        "<table><tr><th>model</th><th>family</th><th>n<sub>params</sub></th><th>k<sub>eff</sub></th><th>&chi;<sup>2</sup></th>"
+        "<th>&chi;<sup>2</sup>/point</th><th>AIC</th><th>&Delta;AIC</th><th>thermal share</th></tr>" + "".join(rows) + "</table>"
+    )
+    out.append(f"<p class='small'>{html.escape(str(s.get('model_selection_method', '')))}.</p>")
+    skipped = s.get("model_selection_not_applicable") or {}
+    if skipped:
+        items = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in skipped.items())
+        out.append(f"<p class='small'>Not applicable (left out):</p><ul class='small'>{items}</ul>")
+    shells = s.get("amplitude_shells") or {}
+    if shells:
+        qc = shells.get("crossover_qa")
+        out.append(
+            f"<p>Amplitude per |q| shell ({html.escape(str(shells.get('model')))}): "
+            + (f"falls off below a crossover q<sub>c</sub>a = {_fmt(qc)} &plusmn; {_fmt(shells.get('crossover_qa_stderr'))} (screened)."
+               if qc is not None else "no significant crossover (flat within errors, as for an unscreened elastic solid, or no fall-off at low q).")
+            + " See the figure amplitude_shells.</p>"
+        )
+    real = s.get("real_space") or {}
+    if real.get("decay_exponent"):
+        exps = ", ".join(f"{html.escape(k)} {_fmt(v)}" for k, v in real["decay_exponent"].items())
+        out.append(f"<p>Real space: decay exponents of the angular rms of C(r) over {_fmt(real['r_range_a'][0])} a &le; r &le; "
+                   f"{_fmt(real['r_range_a'][1])} a: {exps} (&minus;2 for correlations homogeneous of degree 0 in q).</p>")
+    return out

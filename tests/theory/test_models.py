@@ -24,7 +24,7 @@ ISOTROPIC = ElasticTensor.isotropic(2.0, 1.0)
 SQUARE = ElasticTensor.square(3.0, 1.5, 0.4).rotated(0.0)
 OBLIQUE = ElasticTensor.oblique(5.0, 2.0, 0.8, 0.9, 0.5, -0.3)
 
-# Every registered model with a tensor of its symmetry. A model that is not an elastic
+# Every registered frozen model with a tensor of its symmetry. A model that is not an elastic
 # prediction by itself (noise) is checked as a sum with one that is.
 CASES = {
     "isotropic": (lambda: get_model("isotropic"), ISOTROPIC),
@@ -32,6 +32,11 @@ CASES = {
     "general": (lambda: get_model("general"), OBLIQUE),
     "scaled": (lambda: ScaledModel.from_tensor(OBLIQUE), OBLIQUE),
     "noise": (lambda: get_model("isotropic+noise"), ISOTROPIC),
+}
+# The thermal models: built from a tensor (and k_B T); their prediction is the ensembles module's.
+THERMAL_CASES = {
+    "thermal": (lambda t: get_model("thermal", tensor=t, kT=0.7)),
+    "thermal_free": (lambda t: get_model("thermal_free", tensor=t, kT=0.3)),
 }
 
 
@@ -41,7 +46,7 @@ def wavevectors(n=40, seed=7):
 
 
 def test_every_registered_model_has_a_case():
-    assert set(CASES) == set(MODELS), "a new model needs its case here"
+    assert set(CASES) | set(THERMAL_CASES) == set(MODELS), "a new model needs its case here"
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -108,18 +113,19 @@ def test_derived_quantities_of_the_square_model():
 
 # ------------------------------------------------------------------------ registry
 def test_registry_names_and_config_choices():
-    assert list(MODELS) == ["isotropic", "square", "general", "scaled", "noise"]
-    assert config_choices() == ("isotropic", "square", "general")  # scaled needs a tensor, noise is a flag
+    assert list(MODELS) == ["isotropic", "square", "general", "scaled", "noise", "thermal", "thermal_free"]
+    # scaled needs a tensor (given by the comparison), noise is a flag
+    assert config_choices() == ("isotropic", "square", "general", "thermal", "thermal_free")
     for name, cls in MODELS.items():
         assert cls.name == name and issubclass(cls, Model)
 
 
 def test_unknown_model_names_the_valid_choices():
-    choices = "'isotropic', 'square', 'general', 'scaled', 'noise'"
+    choices = "'isotropic', 'square', 'general', 'scaled', 'noise', 'thermal', 'thermal_free'"
     with pytest.raises(ValueError, match=re.escape(f"unknown model 'cubic'; choose one of {choices} (or several joined with '+'")):
         get_model("cubic")
-    with pytest.raises(ValueError, match=re.escape(f"unknown model 'thermal'; choose one of {choices}")):
-        get_model("isotropic+thermal")
+    with pytest.raises(ValueError, match=re.escape(f"unknown model 'cubic'; choose one of {choices}")):
+        get_model("isotropic+cubic")
     with pytest.raises(ValueError, match="choose one of"):
         get_model("")
     with pytest.raises(TypeError, match="model 'isotropic' takes no option 'base'"):
@@ -275,3 +281,109 @@ def test_airy_vector_is_built_only_in_theory_predictions():
             for m in pattern.finditer(text):
                 offenders.append(f"{path.relative_to(SOURCE)}:{text[:m.start()].count(chr(10)) + 1}: {m.group(0)}")
     assert not offenders, "build the Airy vector with stresscorr.theory.predictions:\n" + "\n".join(offenders)
+
+
+# ------------------------------------------------------------------------ thermal models
+from stresscorr.theory.ensembles import frozen_stress_correlations, thermal_stress_correlations  # noqa: E402
+from stresscorr.theory.models import (  # noqa: E402
+    FreeThermalModel,
+    NotApplicable,
+    ThermalModel,
+    build_model,
+    check_config_name,
+    families,
+    family_label,
+)
+
+
+@pytest.mark.parametrize("name", THERMAL_CASES)
+@pytest.mark.parametrize("tensor", [ISOTROPIC, SQUARE.rotated(0.4), OBLIQUE], ids=["isotropic", "square", "oblique"])
+def test_thermal_prediction_equals_the_ensembles_module(name, tensor):
+    model = THERMAL_CASES[name](tensor)
+    qx, qy = wavevectors()
+    kT = model.kT if name == "thermal" else 0.45
+    p = model.parameters_for(tensor, g=kT) if name == "thermal_free" else np.zeros(0)
+    C = model.correlations(p, qx, qy)
+    want = thermal_stress_correlations(tensor, qx, qy, kT=kT)
+    np.testing.assert_allclose(C, want, rtol=1e-12, atol=1e-13 * np.abs(want).max())
+    assert np.all(C[(qx == 0) & (qy == 0)] == 0.0)
+    # Longitudinal, not transverse: B^T C = kT B^T V.
+    div = qx[:, None] * C[:, 0, :] + qy[:, None] * C[:, 2, :]
+    assert np.abs(div).max() > 0.1 * np.abs(C).max()
+
+
+def test_thermal_model_has_no_free_parameter_and_knows_its_inputs():
+    model = get_model("thermal", tensor=ISOTROPIC, kT=0.2)
+    assert isinstance(model, ThermalModel) and model.n_params == 0 and model.param_names == ()
+    assert model.family == "thermal" and families(model) == ("thermal",)
+    free = get_model("thermal_free", tensor=ISOTROPIC, kT=0.2)
+    assert isinstance(free, FreeThermalModel) and free.param_names == ("kT_fit",)
+    assert free.bounds[0][0] == 0.0  # a negative thermal amplitude would be -C_thermal: no ensemble
+    derived, errors = free.derived({"kT_fit": 0.3}, {"kT_fit": 0.02}, np.zeros((1, 1)))
+    assert derived == {"thermal_amplitude_ratio": pytest.approx(1.5)} and errors == {"thermal_amplitude_ratio": pytest.approx(0.1)}
+    assert [r.label for r in free.reported] == [
+        "k_B T (fitted thermal amplitude)", "thermal amplitude / k_B T"]
+    # Without k_B T the free model still has a shape (the tensor's), and no ratio.
+    assert [r.key for r in get_model("thermal_free", tensor=ISOTROPIC).reported] == ["kT_fit"]
+
+
+def test_thermal_models_without_their_inputs_are_not_applicable():
+    with pytest.raises(NotApplicable, match=re.escape("model 'thermal' needs an elastic tensor")):
+        get_model("thermal")
+    with pytest.raises(NotApplicable, match=re.escape("model 'thermal' needs k_B T ([simulation] temperature or [theory] kT)")):
+        get_model("thermal", tensor=ISOTROPIC)
+    with pytest.raises(NotApplicable, match="model 'thermal_free' needs an elastic tensor"):
+        build_model("isotropic+thermal_free", {"kT": 1.0})
+    with pytest.raises(ValueError, match="kT must be a finite number > 0"):
+        get_model("thermal", tensor=ISOTROPIC, kT=-1.0)
+    with pytest.raises(TypeError, match="tensor must be an ElasticTensor"):
+        get_model("thermal", tensor=np.eye(3), kT=1.0)
+    assert issubclass(NotApplicable, ValueError)
+
+
+def test_frozen_plus_thermal_is_the_white_local_covariance():
+    """isotropic+thermal at g = kT is g V at every q != 0 (docs/theory.md: one Gaussian, split in two)."""
+    g = 0.6
+    model = build_model("isotropic+thermal", {"tensor": ISOTROPIC, "kT": g})
+    assert model.name == "isotropic+thermal" and model.n_params == 1  # the thermal part is fixed
+    assert family_label(model) == "frozen+thermal"
+    qx, qy = wavevectors()
+    C = model.correlations(get_model("isotropic").parameters_for(ISOTROPIC, g=g), qx, qy)
+    ok = (qx != 0) | (qy != 0)
+    np.testing.assert_allclose(C[ok], np.broadcast_to(g * ISOTROPIC.voigt, C[ok].shape), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(get_model("isotropic").correlations(get_model("isotropic").parameters_for(ISOTROPIC, g=g), qx, qy),
+                               frozen_stress_correlations(ISOTROPIC, qx, qy, g=g), rtol=1e-9, atol=1e-12)
+
+
+def test_families_of_sums_and_split():
+    context = {"tensor": SQUARE, "kT": 1.0}
+    assert family_label(build_model("noise")) == "none"
+    assert family_label(build_model("square+noise", context)) == "frozen"
+    assert family_label(build_model("thermal+noise", context)) == "thermal"
+    assert family_label(build_model("scaled+thermal+noise", context)) == "frozen+thermal"
+    model = build_model("square+thermal+noise", context)
+    parts = model.split(np.arange(8.0))
+    assert [p.name for p, _ in parts] == ["square", "thermal", "noise"]
+    assert [v.tolist() for _, v in parts] == [[0.0, 1.0], [], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]]
+    # build_model passes each part only the options it takes; scaled takes the tensor's shape.
+    np.testing.assert_array_equal(build_model("scaled", context).base, quartic_coefficients(SQUARE))
+
+
+@pytest.mark.parametrize("name, ok", [
+    ("isotropic", "isotropic"), ("isotropic+thermal", "isotropic+thermal"), (" thermal + noise", "thermal+noise"),
+    ("square+thermal+noise", "square+thermal+noise"),
+])
+def test_config_names_accept_sums(name, ok):
+    assert check_config_name(name) == ok
+
+
+@pytest.mark.parametrize("name, message", [
+    ("cubic", "must be one of 'isotropic', 'square', 'general', 'thermal', 'thermal_free' (got 'cubic')"),
+    ("noise", "must be one of"),
+    ("scaled", "must be one of"),
+    ("isotropic+cubic", "or several of them and 'noise' joined with '+'"),
+    ("thermal+thermal", "each once"),
+])
+def test_config_names_refuse_unknown_parts(name, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        check_config_name(name)

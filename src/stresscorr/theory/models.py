@@ -55,17 +55,25 @@ from .tensors import ElasticTensor
 
 __all__ = [
     "MODELS",
+    "FAMILIES",
     "FitData",
+    "FreeThermalModel",
     "GeneralModel",
     "IsotropicModel",
     "Model",
     "NoiseModel",
+    "NotApplicable",
     "QuarticModel",
     "Reported",
     "ScaledModel",
     "SquareModel",
     "SumModel",
+    "ThermalModel",
+    "build_model",
+    "check_config_name",
     "config_choices",
+    "families",
+    "family_label",
     "from_config",
     "get_model",
     "register",
@@ -108,6 +116,10 @@ class Reported:
     tensor_label: str | None = None
 
 
+class NotApplicable(ValueError):
+    """A model that cannot be evaluated with what is known (no elastic tensor, no ``k_B T``)."""
+
+
 class Model:
     """Base class: a prediction of ``C_ab(q)`` with named parameters.
 
@@ -124,6 +136,9 @@ class Model:
     configurable: ClassVar[bool] = False
     #: Constructor arguments :func:`get_model` passes on (e.g. ``base`` of ``scaled``).
     options: ClassVar[tuple[str, ...]] = ()
+    #: The ensemble of the prediction (:data:`FAMILIES`): ``"frozen"`` (force balanced),
+    #: ``"thermal"``, or None (white noise belongs to neither).
+    family: ClassVar[str | None] = None
     param_names: tuple[str, ...] = ()
     reported: tuple[Reported, ...] = ()
 
@@ -171,6 +186,10 @@ class Model:
     def tensor_values(self, tensor: ElasticTensor) -> dict[str, float]:
         """Derived quantities that an elastic tensor fixes by itself (without ``g``)."""
         return {}
+
+    def split(self, params: np.ndarray) -> list[tuple["Model", np.ndarray]]:
+        """Each part with its own parameters (in the order of :attr:`parts`)."""
+        return [(self, np.asarray(params, dtype=float))]
 
     def correlations(self, params: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
         """``C_ab(q)`` at wavevectors ``(qx, qy)``: 0 where the model predicts nothing (``q = 0``)."""
@@ -264,6 +283,11 @@ class SumModel(Model):
             errors.update(e)
         return values, errors
 
+    def split(self, params: np.ndarray) -> list[tuple[Model, np.ndarray]]:
+        """Each part with its own parameters (in the order of :attr:`parts`)."""
+        params = np.asarray(params, dtype=float)
+        return [(part, params[sl]) for part, sl in zip(self._parts, self._slices)]
+
     def quartic_coefficients(self, params: np.ndarray) -> np.ndarray | None:
         found = [c for part, sl in zip(self._parts, self._slices)
                  if (c := part.quartic_coefficients(params[sl])) is not None]
@@ -307,13 +331,55 @@ def get_model(name: str, **options: Any) -> Model:
 
 
 def config_choices() -> tuple[str, ...]:
-    """The names ``[theory] model`` and ``--model`` accept: the configurable models, in registry order."""
+    """The names ``[theory] model`` and ``--model`` accept: the configurable models, in registry order.
+
+    Sums of them (and of ``noise``) joined with ``+`` are accepted too (``isotropic+thermal``):
+    :func:`check_config_name`.
+    """
     return tuple(n for n, cls in MODELS.items() if cls.configurable)
 
 
-def from_config(theory: Mapping[str, Any]) -> Model:
-    """The model of a ``[theory]`` table: ``model``, plus ``noise`` when ``noise = true``."""
-    return get_model(theory["model"] + ("+noise" if theory.get("noise", False) else ""))
+def check_config_name(name: str) -> str:
+    """A ``[theory] model`` value: a configurable model, or a sum of them and ``noise``.
+
+    Raises ``ValueError`` with the text after the key (``must be one of ...``).
+    """
+    choices = config_choices()
+    if not isinstance(name, str):
+        raise ValueError(f"must be one of {', '.join(map(repr, choices))} (got {name!r})")
+    parts = [p.strip() for p in name.split("+")]
+    if len(parts) == 1 and parts[0] not in choices:
+        raise ValueError(f"must be one of {', '.join(map(repr, choices))} (got {name!r})")
+    bad = [p for p in parts if p not in choices and p != "noise"]
+    if bad or len(set(parts)) != len(parts) or parts == ["noise"]:
+        raise ValueError(
+            f"must be one of {', '.join(map(repr, choices))}, or several of them and 'noise' joined with '+' "
+            f"(e.g. 'isotropic+thermal'), each once (got {name!r})"
+        )
+    return "+".join(parts)
+
+
+def build_model(name: str, context: Mapping[str, Any] | None = None) -> Model:
+    """:func:`get_model` with the options of ``context`` that the parts take (others are ignored).
+
+    ``context`` holds what a run knows (``tensor``, ``kT``); a part that needs something it
+    lacks raises :class:`NotApplicable`.
+    """
+    context = dict(context or {})
+    names = [n.strip() for n in name.split("+")]
+    offered = {o for n in names if n in MODELS for o in MODELS[n].options}
+    return get_model(name, **{k: v for k, v in context.items() if k in offered and v is not None})
+
+
+def from_config(theory: Mapping[str, Any], context: Mapping[str, Any] | None = None) -> Model:
+    """The model of a ``[theory]`` table: ``model``, plus ``noise`` when ``noise = true``.
+
+    ``context`` (``tensor``, ``kT``) is passed to the parts that take it (the thermal models).
+    """
+    name = theory["model"]
+    if theory.get("noise", False) and "noise" not in name.split("+"):
+        name += "+noise"
+    return build_model(name, context)
 
 
 # --------------------------------------------------------------------------- quartic models
@@ -336,6 +402,8 @@ def _close(a: np.ndarray, b: np.ndarray, rtol: float = 1e-9) -> bool:
 
 class QuarticModel(Model):
     """A force-balanced prediction ``C = A A / D(q)`` with a parametrised quartic form ``D``."""
+
+    family = "frozen"
 
     def quartic_coefficients(self, params: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -457,14 +525,17 @@ class ScaledModel(QuarticModel):
 
     name = "scaled"
     label = "scaled"
-    options = ("base",)
+    options = ("base", "tensor")
     param_names = ("c",)
     reported = (Reported("g", "g (fitted prefactor)", "g stderr"),)
 
-    def __init__(self, base: np.ndarray | None = None):
+    def __init__(self, base: np.ndarray | None = None, tensor: ElasticTensor | None = None):
+        if base is None and tensor is not None:
+            base = quartic_coefficients(tensor)  # the shape of the tensor (``from_tensor``)
         base = np.array(base, dtype=float) if base is not None else None  # a copy: frozen below
         if base is None or base.shape != (5,):
-            raise ValueError("model 'scaled' needs base = the 5 quartic coefficients of the fixed shape")
+            raise NotApplicable("model 'scaled' needs base = the 5 quartic coefficients of the fixed shape "
+                                "(or the tensor whose shape it is)")
         base.flags.writeable = False
         self.base = base
 
@@ -520,3 +591,127 @@ class NoiseModel(Model):
 
     def parameters_for(self, tensor, *, g=1.0):
         return np.zeros(6)
+
+
+# --------------------------------------------------------------------------- thermal models
+def _thermal_inputs(name: str, tensor: ElasticTensor | None, kT: float | None, *, need_kT: bool) -> tuple[ElasticTensor, float | None]:
+    missing = []
+    if tensor is None:
+        missing.append("an elastic tensor ([theory] measure_elastic = true or [theory] elastic_constants)")
+    elif not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"model {name!r}: tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    if kT is not None:
+        if isinstance(kT, (bool, np.bool_, str, bytes)) or np.ndim(kT) != 0 or not np.isfinite(float(kT)) or float(kT) <= 0:
+            raise ValueError(f"model {name!r}: kT must be a finite number > 0, got {kT!r}")
+        kT = float(kT)
+    elif need_kT:
+        missing.append("k_B T ([simulation] temperature or [theory] kT)")
+    if missing:
+        raise NotApplicable(f"model {name!r} needs {' and '.join(missing)}")
+    return tensor, kT
+
+
+class _ThermalShape(Model):
+    """Shared by the thermal models: the harmonic shape ``V B (B^T V B)^-1 B^T V`` of a tensor.
+
+    The shape is computed once per basis (a fit evaluates the model many times on one).
+    """
+
+    family = "thermal"
+    options = ("tensor", "kT")
+
+    def _shape(self, basis: AiryBasis) -> np.ndarray:
+        from .ensembles import thermal_stress_correlations
+
+        cached = self.__dict__.get("_cache")
+        if cached is not None and cached[0] is basis:
+            return cached[1]
+        shape = thermal_stress_correlations(self.tensor, basis.qx, basis.qy, kT=1.0)
+        shape[basis.at_zero] = np.nan
+        self.__dict__["_cache"] = (basis, shape)
+        return shape
+
+
+@register
+class ThermalModel(_ThermalShape):
+    """Harmonic thermal stresses, ``C = k_B T V B (B^T V B)^-1 B^T V``: no free parameter.
+
+    ``k_B T`` and the (phonon) stiffness are given (:mod:`stresscorr.theory.ensembles`): the
+    prediction is absolute. Built without them it raises :class:`NotApplicable`.
+    """
+
+    name = "thermal"
+    label = "thermal"
+    configurable = True
+    param_names = ()
+
+    def __init__(self, tensor: ElasticTensor | None = None, kT: float | None = None):
+        self.tensor, self.kT = _thermal_inputs(self.name, tensor, kT, need_kT=True)
+
+    def predict(self, params, basis):
+        return self.kT * self._shape(basis)
+
+    def parameters_for(self, tensor, *, g=1.0):
+        return np.zeros(0)
+
+
+@register
+class FreeThermalModel(_ThermalShape):
+    """The thermal shape of a given tensor with a free amplitude ``kT_fit`` (bounded below by 0).
+
+    ``kT_fit / k_B T`` (when ``k_B T`` is known) is the ``thermal_amplitude_ratio``: 1 for a
+    harmonic solid in equilibrium at the thermostat's temperature.
+    """
+
+    name = "thermal_free"
+    label = "thermal (free amplitude)"
+    configurable = True
+    param_names = ("kT_fit",)
+
+    def __init__(self, tensor: ElasticTensor | None = None, kT: float | None = None):
+        self.tensor, self.kT = _thermal_inputs(self.name, tensor, kT, need_kT=False)
+        reported = [Reported("kT_fit", "k_B T (fitted thermal amplitude)", "k_B T (fitted) stderr")]
+        if self.kT is not None:
+            reported.append(Reported("thermal_amplitude_ratio", "thermal amplitude / k_B T", "thermal amplitude / k_B T stderr"))
+        self.reported = tuple(reported)
+
+    @property
+    def bounds(self):
+        return np.zeros(1), np.full(1, np.inf)
+
+    def guess(self, data):
+        trace = data.component("xxxx") + data.component("yyyy") + data.component("xyxy")
+        shape = self._shape(data.basis)
+        model_trace = shape[..., 0, 0] + shape[..., 1, 1] + shape[..., 2, 2]
+        amp = float(np.nanmean(trace) / np.nanmean(model_trace))
+        amp = amp if np.isfinite(amp) and amp > 0 else (self.kT or 1.0)
+        return np.array([amp]), np.array([amp])
+
+    def predict(self, params, basis):
+        return params[0] * self._shape(basis)
+
+    def derived(self, params, stderr, covariance):
+        if self.kT is None:
+            return {}, {}
+        return ({"thermal_amplitude_ratio": params["kT_fit"] / self.kT},
+                {"thermal_amplitude_ratio": stderr["kT_fit"] / self.kT})
+
+    def parameters_for(self, tensor, *, g=1.0):
+        return np.array([g])
+
+
+# --------------------------------------------------------------------------- families
+#: The ensembles a model's parts belong to: ``frozen`` (force balanced, Edwards), ``thermal``
+#: (Boltzmann, harmonic); white noise belongs to neither.
+FAMILIES = ("frozen", "thermal")
+
+
+def families(model: Model) -> tuple[str, ...]:
+    """The ensembles the parts of ``model`` belong to, in :data:`FAMILIES` order (``()`` for noise)."""
+    found = {getattr(part, "family", None) for part in model.parts}
+    return tuple(f for f in FAMILIES if f in found)
+
+
+def family_label(model: Model) -> str:
+    """``"frozen"``, ``"thermal"``, ``"frozen+thermal"``, or ``"none"`` (white noise only)."""
+    return "+".join(families(model)) or "none"

@@ -1,0 +1,477 @@
+r"""Model selection: which ensemble (frozen or thermal) the measured correlations belong to.
+
+Every applicable model is fitted to the same band of the same maps (first by the weighted
+least squares of :func:`stresscorr.fitting.fit_model`, with the same weights, then by
+maximum likelihood from there) and the models are compared by the Akaike information
+criterion ``AIC = chi2 + 2 k`` of that likelihood (``k`` free parameters; BIC is reported too).
+
+The likelihood: a Gaussian field's own variance
+-----------------------------------------------
+For a Gaussian stress field each Fourier mode ``s(q)`` is a circular complex Gaussian with
+covariance ``C(q)``; ``q`` and ``-q`` are the same mode (``s(-q) = s(q)^*``) and are
+counted once. One sample's ``x_ab = Re[s_a s_b^*] / A`` then has mean ``C_ab`` and variance
+``(C_aa C_bb + C_ab^2) / 2``; for ``a = b`` it is exponential. The n-sample mean of a
+diagonal component is therefore Gamma distributed (shape ``n``, mean ``C_aa``), whose
+deviance is
+
+.. math::  \chi^2_{aa} = 2 n \sum_q \bigl[\hat C/C - \log(\hat C/C) - 1\bigr]
+
+(the Whittle likelihood); an off-diagonal mean is taken as Gaussian with the model's own
+variance ``(C_aa C_bb + C_ab^2)/(2n)``:
+``chi2_ab = sum_q [n (C^ - C)^2 / V + log(V / V^)]``, ``V^`` the same with the measured
+``C^`` (the saturated model). ``chi2`` in :class:`SelectionEntry` is the sum over the six
+components: ``-2 log L`` relative to the saturated model (a deviance), about one per
+point for a model that is right.
+
+Why this and not the alternatives (measured on synthetic Gaussian fields in
+``tests/test_selection.py``):
+
+* A chi-square with the *measured* sample-to-sample errors is heavy-tailed with few
+  samples (an estimated variance of 4 exponential numbers is often tiny) and correlated
+  with the estimated mean; the model's own variance has neither problem, and the weights
+  it gives are the same function of ``C`` for every model.
+* The full complex-Wishart likelihood of the 3x3 matrix at each mode,
+  ``2 n sum_q [log det C + tr(C^-1 C^)]``, is exact but infinite for every covariance of
+  rank < 3: a purely frozen model (rank 1 in 2D) or a purely thermal one (rank 2) would be
+  impossible for any measured field, so only models with white noise could be compared.
+  The per-component likelihood keeps every model finite except at the modes on the axes
+  ``q_x = 0`` and ``q_y = 0``, where a force-balanced model predicts exact zeros
+  (``q_x s_xx = 0`` on the ``q_x`` axis): those modes are left out for every model.
+* What it gives up: the six components at one ``q`` are correlated (for a frozen field
+  they are all multiples of one ``|psi(q)|^2``), and the sum treats them as independent
+  (a composite likelihood). ``chi2`` differences are therefore larger than those of the
+  exact likelihood, by up to the number of components; the test measures the margin
+  between families on synthetic fields of the presets' sizes (thousands of AIC units)
+  against the 10 units the selection asks for.
+
+With many modes even a good model is rejected by small systematic deviations (finite
+``q a``, the lattice, an amplitude off by a few percent): ``chi2 / n_points`` of the best
+model is reported for that reason, and the selection is to be read first as a choice of
+*family*: the best purely frozen, purely thermal and mixed models (:attr:`ModelSelection.families`).
+Frames of one experiment are not independent samples; the likelihood assumes they are.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .fitting import FitResult, fit_model
+from .theory.models import FitData, Model, NoiseModel, NotApplicable, build_model, families, family_label
+from .theory.notation import COMPONENTS
+from .theory.predictions import AiryBasis
+
+__all__ = [
+    "LIKELIHOOD",
+    "ModePoints",
+    "ModelSelection",
+    "SelectionEntry",
+    "candidate_names",
+    "deviance",
+    "effective_parameters",
+    "fit_likelihood",
+    "mode_points",
+    "select_models",
+]
+
+_ROWS = np.array(list(COMPONENTS.values()))
+_DIAG = np.array([a == b for a, b in COMPONENTS.values()])
+
+#: How :attr:`ModelSelection.method` names the likelihood.
+LIKELIHOOD = (
+    "per-component Gaussian-field likelihood with the model's own variance: Gamma (Whittle) for "
+    "C_xxxx, C_yyyy, C_xyxy, Gaussian with variance (C_aa C_bb + C_ab^2)/2n for the others; each "
+    "q/-q pair once, the axes q_x = 0 and q_y = 0 left out; chi2 = -2 log L against the saturated model"
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ModePoints:
+    """The modes the likelihood uses: one of each ``q, -q`` pair of the band, off the axes.
+
+    ``values`` are the measured means there, shape ``(k, 6)`` in COMPONENTS order, from
+    ``n`` samples.
+    """
+
+    basis: AiryBasis
+    values: np.ndarray
+    n: int
+
+    @property
+    def n_points(self) -> int:
+        return int(self.values.size)
+
+
+def mode_points(qx: np.ndarray, qy: np.ndarray, mean: np.ndarray, mask: np.ndarray, n: int) -> ModePoints:
+    """:class:`ModePoints` of the modes in ``mask`` with ``q_y > 0`` and ``q_x != 0``."""
+    qx, qy = np.asarray(qx), np.asarray(qy)
+    keep = np.asarray(mask, dtype=bool) & (qy > 0) & (qx != 0)
+    if keep.sum() < 2:
+        raise ValueError(f"need at least 2 modes off the axes for the likelihood, got {int(keep.sum())}")
+    values = np.asarray(mean)[keep][:, _ROWS[:, 0], _ROWS[:, 1]]
+    return ModePoints(AiryBasis.at(qx[keep], qy[keep]), values, int(n))
+
+
+def deviance(C: np.ndarray, points: ModePoints) -> float:
+    """``-2 log L`` of predicted ``C`` (shape ``(k, 3, 3)``) against the saturated model.
+
+    Infinite where the prediction is not a covariance the likelihood can take (NaN, or a
+    diagonal entry <= 0).
+    """
+    c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
+    if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
+        return float("inf")
+    return float(_terms(c6, points).sum())
+
+
+def _terms(c6: np.ndarray, points: ModePoints) -> np.ndarray:
+    n = points.n
+    y = points.values
+    tiny = np.finfo(float).tiny
+    x = np.maximum(y[:, _DIAG], tiny) / c6[:, _DIAG]
+    diag = 2.0 * n * (x - np.log(x) - 1.0)
+    a_idx = _ROWS[~_DIAG, 0]
+    b_idx = _ROWS[~_DIAG, 1]
+    diag_index = {a: k for k, (a, b) in enumerate(COMPONENTS.values()) if a == b}
+    ca = c6[:, [diag_index[a] for a in a_idx]]
+    cb = c6[:, [diag_index[b] for b in b_idx]]
+    ya = np.maximum(y[:, [diag_index[a] for a in a_idx]], tiny)
+    yb = np.maximum(y[:, [diag_index[b] for b in b_idx]], tiny)
+    V = 0.5 * (ca * cb + c6[:, ~_DIAG] ** 2)
+    Vsat = 0.5 * (ya * yb + y[:, ~_DIAG] ** 2)
+    off = n * (y[:, ~_DIAG] - c6[:, ~_DIAG]) ** 2 / V + np.log(V / Vsat)
+    return np.concatenate([diag, off], axis=1)
+
+
+class _Coordinates:
+    """The coordinates the likelihood fit works in: a model's parameters in units of their
+    starting sizes, except white noise, written as ``N = L L^T`` (six Cholesky entries), so
+    that every noise term the fit tries is a covariance (positive semi-definite).
+
+    Without that, ``thermal + noise`` with ``N = -k_B T V`` is ``-C_frozen`` (thermal +
+    frozen = ``k_B T V``), and a negative noise term would let one family imitate the other.
+    """
+
+    def __init__(self, model: Model, points: ModePoints, start: np.ndarray):
+        self.model = model
+        self.noise = np.zeros(model.n_params, dtype=bool)
+        offset = 0
+        for part, p in model.split(np.zeros(model.n_params)):
+            if isinstance(part, NoiseModel):
+                self.noise[offset:offset + 6] = True
+            offset += p.size
+        _, sizes = model.guess(FitData(points.basis, points.values))
+        self.scale = np.where(np.abs(start) > 0, np.abs(start), np.abs(sizes))
+        # Noise in units of the typical measured value (its guess size).
+        self.noise_scale = float(np.median(np.abs(sizes[self.noise]))) if self.noise.any() else 1.0
+        lower, upper = model.bounds
+        self.lower = np.where(self.noise, -np.inf, lower / self.scale)
+        self.upper = np.where(self.noise, np.inf, upper / self.scale)
+
+    def params(self, z: np.ndarray) -> np.ndarray:
+        p = z * self.scale
+        if self.noise.any():
+            idx = np.flatnonzero(self.noise).reshape(-1, 6)
+            for block in idx:
+                l11, l21, l22, l31, l32, l33 = z[block]
+                L = np.array([[l11, 0, 0], [l21, l22, 0], [l31, l32, l33]]) * np.sqrt(self.noise_scale)
+                N = L @ L.T
+                p[block] = [N[0, 0], N[1, 1], N[2, 2], N[0, 1], N[0, 2], N[1, 2]]
+        return p
+
+    def coordinates(self, p: np.ndarray) -> np.ndarray:
+        z = np.asarray(p, dtype=float) / self.scale
+        if self.noise.any():
+            for block in np.flatnonzero(self.noise).reshape(-1, 6):
+                n = p[block] / self.noise_scale
+                N = np.array([[n[0], n[3], n[4]], [n[3], n[1], n[5]], [n[4], n[5], n[2]]])
+                w, v = np.linalg.eigh(N)
+                N = (v * np.maximum(w, 1e-6 * max(1.0, w.max()))) @ v.T  # nearest covariance
+                L = np.linalg.cholesky(N)
+                z[block] = [L[0, 0], L[1, 0], L[1, 1], L[2, 0], L[2, 1], L[2, 2]]
+        return np.clip(z, self.lower, self.upper)
+
+    def at_bound(self, z: np.ndarray) -> np.ndarray:
+        return (z <= self.lower + 1e-9) | (z >= self.upper - 1e-9)
+
+
+def fit_likelihood(model: Model, points: ModePoints, start: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    """Maximum-likelihood parameters from ``start`` (a least-squares fit): ``(params, chi2, success)``."""
+    start = np.asarray(start, dtype=float)
+    if model.n_params == 0:
+        return start, deviance(model.predict(start, points.basis), points), True
+    coords = _Coordinates(model, points, start)
+    z = coords.coordinates(start)
+    first = deviance(model.predict(coords.params(z), points.basis), points)
+    if not np.isfinite(first):
+        # The least-squares fit predicts an impossible covariance somewhere: start from the
+        # model's own guess instead.
+        guess, _ = model.guess(FitData(points.basis, points.values))
+        z = coords.coordinates(np.clip(guess, *model.bounds))
+        first = deviance(model.predict(coords.params(z), points.basis), points)
+    penalty = (abs(first) if np.isfinite(first) else 1e12) * 1e3 + 1e12
+
+    def objective(x):
+        value = deviance(model.predict(coords.params(x), points.basis), points)
+        return value if np.isfinite(value) else penalty
+
+    best = objective(z)
+    bounds = list(zip(np.where(np.isfinite(coords.lower), coords.lower, None),
+                      np.where(np.isfinite(coords.upper), coords.upper, None)))
+    for _ in range(4):  # restarts: L-BFGS-B stops early on the steep walls of a bad start
+        sol = minimize(objective, z, method="L-BFGS-B", bounds=bounds, options={"maxiter": 3000, "ftol": 1e-14, "gtol": 1e-10})
+        if not sol.fun < best - 1e-10 * max(1.0, abs(best)):
+            break
+        z, best = sol.x, float(sol.fun)
+    return coords.params(z), best, bool(np.isfinite(best) and best < penalty)
+
+
+#: Components per mode: the most that one number of information can be counted in the
+#: composite likelihood (all six components of a frozen mode are multiples of |psi(q)|^2).
+_MAX_OVERCOUNT = 6
+
+
+def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -> float:
+    r"""``tr(J H^-1)``: the number of parameters a composite likelihood's AIC charges.
+
+    ``H`` is the Hessian of ``-log L`` at the fit and ``J = sum_q g_q g_q^T`` the scatter of
+    the per-mode scores ``g_q`` (modes are independent; the components of one mode are not).
+    For an exact likelihood of a right model ``J = H`` and this is ``k``; here it also
+    counts the correlations between the components that the composite likelihood ignores
+    (Takeuchi; Varin & Vidoni, Biometrika 92, 519, 2005). Numerical derivatives in the
+    fit's coordinates (:class:`_Coordinates`); parameters at a bound are not counted, and
+    directions the data do not determine (a frozen amplitude run off to zero) add nothing to
+    the trace. The value is kept between ``m`` and ``6 m`` (``m`` the parameters not at a
+    bound): below ``m`` a model would pay less than the plain AIC for parameters the data do
+    not need, and an estimate above ``6 m`` (every component counting the same number) is a
+    badly wrong model's score scatter, not what its AIC should charge.
+    """
+    k = model.n_params
+    if k == 0:
+        return 0.0
+    params = np.asarray(params, dtype=float)
+    coords = _Coordinates(model, points, params)
+    z0 = coords.coordinates(params)
+    free = np.flatnonzero(~coords.at_bound(z0))
+    if free.size == 0:
+        return 0.0
+    h = 1e-4 * np.maximum(1.0, np.abs(z0))
+
+    def per_mode(z):
+        C = model.predict(coords.params(z), points.basis)
+        c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
+        if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
+            return None
+        return _terms(c6, points).sum(axis=1)
+
+    def shifted(steps):
+        z = z0.copy()
+        for j, a in steps:
+            z[j] += a * h[j]
+        return per_mode(z)
+
+    m = free.size
+    grads = np.empty((points.values.shape[0], m))
+    hess = np.empty((m, m))
+    centre = per_mode(z0)
+    if centre is None:
+        return float(m)
+    for a, j in enumerate(free):
+        up, down = shifted([(j, 1)]), shifted([(j, -1)])
+        if up is None and down is None:
+            return float(m)
+        if up is None or down is None:  # one-sided at the edge of what the model predicts
+            grads[:, a] = (up - centre) / h[j] if up is not None else (centre - down) / h[j]
+        else:
+            grads[:, a] = (up - down) / (2 * h[j])
+    for a, j in enumerate(free):
+        for b, i in enumerate(free[: a + 1]):
+            vals = [shifted([(i, s1), (j, s2)]) for s1, s2 in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
+            if any(v is None for v in vals):
+                return float(m)
+            hess[a, b] = hess[b, a] = (vals[0].sum() - vals[1].sum() - vals[2].sum() + vals[3].sum()) / (4 * h[i] * h[j])
+    # In deviance units (d = -2 log L): J = G^T G / 4, H = hess / 2, so tr(J H^-1) = tr(hess^-1 G^T G) / 2.
+    w, v = np.linalg.eigh(0.5 * (hess + hess.T))
+    keep = w > 1e-8 * max(w.max(), 0.0)
+    if not keep.any():
+        return float(m)
+    inv = (v[:, keep] / w[keep]) @ v[:, keep].T
+    value = 0.5 * float(np.trace(inv @ (grads.T @ grads)))
+    if not np.isfinite(value):
+        return float(m)
+    return float(np.clip(value, m, _MAX_OVERCOUNT * m))
+
+
+@dataclass(frozen=True)
+class SelectionEntry:
+    """One model of the selection: its least-squares and likelihood fits and criteria."""
+
+    model: Model
+    params: dict[str, float]
+    chi2: float
+    n_points: int
+    effective_params: float
+    aic: float
+    bic: float
+    thermal_share: float | None
+    success: bool
+    least_squares: FitResult = field(repr=False, compare=False)
+
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    @property
+    def n_params(self) -> int:
+        return self.model.n_params
+
+    @property
+    def family(self) -> str:
+        return family_label(self.model)
+
+    def to_dict(self, best_aic: float) -> dict[str, Any]:
+        return {
+            "model": self.name,
+            "family": self.family,
+            "n_params": self.n_params,
+            "effective_n_params": self.effective_params,
+            "chi2": self.chi2,
+            "chi2_per_point": self.chi2 / self.n_points,
+            "aic": self.aic,
+            "delta_aic": self.aic - best_aic,
+            "bic": self.bic,
+            "thermal_share": self.thermal_share,
+        }
+
+
+@dataclass(frozen=True)
+class ModelSelection:
+    """Every applicable model, best (lowest AIC) first, and what was left out and why."""
+
+    entries: tuple[SelectionEntry, ...]
+    not_applicable: dict[str, str]
+    n_points: int
+    n_samples: int
+    method: str = LIKELIHOOD
+
+    @property
+    def best(self) -> SelectionEntry:
+        return self.entries[0]
+
+    @property
+    def families(self) -> dict[str, dict[str, Any]]:
+        """The best model of each family (``frozen``, ``thermal``, ``frozen+thermal``) and its ΔAIC."""
+        out: dict[str, dict[str, Any]] = {}
+        for e in self.entries:
+            if e.family != "none" and e.family not in out:
+                out[e.family] = {"model": e.name, "delta_aic": e.aic - self.best.aic}
+        return out
+
+    def entry(self, name: str) -> SelectionEntry:
+        for e in self.entries:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def to_list(self) -> list[dict[str, Any]]:
+        return [e.to_dict(self.best.aic) for e in self.entries]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``summary.json``'s ``model_selection`` keys."""
+        best = self.best
+        return {
+            "model_selection": self.to_list(),
+            "best_model": best.name,
+            "best_family": best.family,
+            "model_families": self.families,
+            "model_selection_method": (
+                f"{self.method}; {self.n_points} points ({self.n_points // 6} modes) from {self.n_samples} samples, "
+                "treated as independent; AIC = chi2 + 2 effective_n_params (tr J H^-1, between n_params and 6 n_params)"
+            ),
+            "model_selection_not_applicable": dict(self.not_applicable),
+            "best_model_chi2_per_point": best.chi2 / best.n_points,
+        }
+
+
+#: Frozen (force-balanced) models the selection tries; ``scaled`` needs a tensor.
+FROZEN_MODELS = ("isotropic", "square", "general", "scaled")
+#: Thermal models; both need a tensor, ``thermal`` also ``k_B T``.
+THERMAL_MODELS = ("thermal", "thermal_free")
+
+
+def candidate_names() -> list[str]:
+    """The models of the selection: each frozen model alone, + thermal, each with or without
+    white noise; the thermal ones alone and + noise; noise alone (the unbalanced baseline)."""
+    names = []
+    for f in FROZEN_MODELS:
+        names += [f, f + "+noise", f + "+thermal", f + "+thermal+noise"]
+    for t in THERMAL_MODELS:
+        names += [t, t + "+noise"]
+    names.append("noise")
+    return names
+
+
+def _thermal_share(model: Model, params: np.ndarray, basis: AiryBasis) -> float | None:
+    fams = families(model)
+    if fams != ("frozen", "thermal"):
+        return None
+    total = 0.0
+    thermal = 0.0
+    for part, p in model.split(params):
+        C = part.predict(p, basis)
+        trace = float(np.nansum(C[..., 0, 0] + C[..., 1, 1] + C[..., 2, 2]))
+        total += trace
+        if getattr(part, "family", None) == "thermal":
+            thermal += trace
+    return thermal / total if total > 0 else None
+
+
+def select_models(
+    qx: np.ndarray,
+    qy: np.ndarray,
+    mean: np.ndarray,
+    stderr: np.ndarray,
+    mask: np.ndarray,
+    n_samples: int,
+    *,
+    context: Mapping[str, Any] | None = None,
+    names: Sequence[str] | None = None,
+) -> ModelSelection:
+    """Fit every applicable model of ``names`` (default :func:`candidate_names`) and rank them by AIC.
+
+    ``mean``, ``stderr`` and ``mask`` are those of the headline fit (the least-squares step
+    uses the same weights); ``context`` holds ``tensor`` and ``kT`` for the models that
+    need them. A model that cannot be built (:class:`~stresscorr.theory.models.NotApplicable`)
+    is left out, with the reason in :attr:`ModelSelection.not_applicable`.
+    """
+    points = mode_points(qx, qy, mean, mask, n_samples)
+    entries = []
+    skipped: dict[str, str] = {}
+    for name in names or candidate_names():
+        try:
+            model = build_model(name, context)
+        except NotApplicable as exc:
+            skipped[name] = str(exc)
+            continue
+        ls = fit_model(model, qx, qy, mean, stderr, mask)
+        params, chi2, ok = fit_likelihood(model, points, ls.values)
+        k = effective_parameters(model, points, params)
+        entries.append(SelectionEntry(
+            model=model,
+            params=dict(zip(model.param_names, map(float, params))),
+            chi2=chi2,
+            n_points=points.n_points,
+            effective_params=k,
+            aic=chi2 + 2 * k,
+            bic=chi2 + k * np.log(points.n_points),
+            thermal_share=_thermal_share(model, params, points.basis),
+            success=ok,
+            least_squares=ls,
+        ))
+    if not entries:
+        raise ValueError("no model of the selection is applicable: " + "; ".join(skipped.values()))
+    entries.sort(key=lambda e: (e.aic, e.n_params))
+    return ModelSelection(tuple(entries), skipped, points.n_points, int(n_samples))
