@@ -43,6 +43,8 @@ LAYOUT: dict[int, str] = {2: "full", 3: "hermitian"}
 #: perpendicular to the body diagonal.
 PLANES: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 1.0), (1.0, 1.0, 0.0), (1.0, 1.0, 1.0))
 _BOX_RTOL = 1e-9
+#: Modes per block of the correlation products (21 x 16384 float64: 2.8 MB).
+_MODE_BLOCK = 1 << 14
 
 
 class NotComputedError(StresscorrError, RuntimeError):
@@ -352,14 +354,19 @@ class StressCorrelation:
     def _correlate(self, points: np.ndarray, weights: np.ndarray, area: float, cell: Box, layout: ModeLayout) -> np.ndarray:
         """The stored map ``(n_stored, n (n + 1) / 2)`` of one sample's weights (``(M * M, 6)`` in 2D)."""
         f = self._transform(cell.dim)(points, weights, cell)
-        pairs = notation(cell.dim).correlation_pairs
-        out = np.empty((layout.n_stored, len(pairs)))
+        ia, ib = np.array(notation(cell.dim).correlation_pairs).T
+        out = np.empty((layout.n_stored, ia.size))
         for rows, piece in layout.pieces(f):
-            re, im = piece.real, piece.imag
-            for k, (a, b) in enumerate(pairs):
-                out[rows, k] = re[a] * re[b] + im[a] * im[b]
+            # in blocks of modes: (n_corr, block) products that stay in cache, written as rows
+            for start in range(0, piece.shape[1], _MODE_BLOCK):
+                block = piece[:, start : start + _MODE_BLOCK]
+                re, im = block.real, block.imag
+                products = re[ia] * re[ib]
+                products += im[ia] * im[ib]
+                products /= area
+                first = rows.start + start
+                out[first : first + block.shape[1]] = products.T
         del f
-        out /= area
         out[layout.zero_row] = 0.0  # q = 0
         return out
 
