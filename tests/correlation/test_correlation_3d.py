@@ -74,6 +74,13 @@ def test_map_equals_the_direct_sum(m):
     np.testing.assert_allclose(est.fourier_stress(s), F, rtol=1e-10, atol=1e-10 * np.abs(F).max())
     mean, stderr = est.component("xzxy")
     np.testing.assert_array_equal(mean, est.mean[..., 4, 5])
+    modes = np.array([0, 7, m**3 - 1, (m**3) // 2])
+    full = stored_order(est.mean).reshape(-1, 21)
+    np.testing.assert_array_equal(est.correlations_at(modes), full[modes])
+    np.testing.assert_array_equal(est.correlations_at(modes, of="last"), full[modes])
+    assert np.all(np.isnan(est.correlations_at(modes, of="stderr")))
+    with pytest.raises(ValueError, match=re.escape(f"modes must be a 1-D array of flat grid indices in [0, {m**3})")):
+        est.correlations_at(np.array([m**3]))
     assert est.correlation_names == NT.correlation_names and len(est.correlation_names) == 21
 
 
@@ -323,3 +330,45 @@ def test_component_names_and_too_large_3d_grids():
     with pytest.raises(ValueError, match=re.escape("n_modes must be <= 1024 for a 3D box, got 1025 (finufft's fine grid alone")):
         big.compute(white_sample(rng))
     assert big.n_samples == 0
+
+
+def test_bonds_and_windows_take_the_3d_path():
+    """The bond-resolved stress and the tapers are written for any dimension: the 3D path agrees with its references."""
+    from stresscorr import Contacts
+    from stresscorr.correlation import bond_transform_direct
+
+    rng = np.random.default_rng(6)
+    box = (4.0, 4.0, 4.0)
+    pos = rng.uniform(0.5, 3.5, (40, 3))
+    i, j = rng.choice(40, 30), rng.choice(40, 30)
+    j[i == j] = (j[i == j] + 1) % 40
+    rij = pos[j] - pos[i]
+    lam = rng.uniform(0.3, 0.7, 30)[:, None]
+    contacts = Contacts(i, j, rng.normal(size=(30, 3)), lam * rij, -(1 - lam) * rij)
+    s = Sample(pos, rng.normal(size=(40, 6)), box, contacts=contacts)
+    est = StressCorrelation(5, eps=1e-12, source="bonds", band=None, finufft_opts=ONE)
+    est.compute(s)
+    exact = bond_transform_direct(s, *est.wavevectors)
+    np.testing.assert_allclose(est.fourier_stress(s), exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
+    # a Hann window over a bounded 3D sample keeps the level of white noise: C = <v> Sigma at every q != 0
+    est = StressCorrelation(6, window="hann", band=None, finufft_opts=ONE)
+    for _ in range(8):
+        bounded = Sample(rng.uniform(0, 6.0, (500, 3)), rng.normal(size=(500, 6)), (6.0, 6.0, 6.0), periodic=False)
+        est.compute(bounded, reset=False)
+    diagonal = np.delete(est.mean.reshape(-1, 6, 6), 6**3 // 2, axis=0)[:, range(6), range(6)]
+    assert np.mean(diagonal) / (216.0 / 500) == pytest.approx(1.0, abs=0.05)
+
+
+def test_the_2d_estimator_reads_the_same_way():
+    rng = np.random.default_rng(9)
+    samples = [Sample(rng.uniform(0, 6, (80, 2)), rng.normal(size=(80, 3)), (6.0, 6.0)) for _ in range(3)]
+    est = StressCorrelation(9, band=None, finufft_opts=ONE)
+    for s in samples:
+        est.compute(s, reset=False)
+    names = notation(2).correlation_names
+    assert est.dim == 2 and est.correlation_names == names
+    modes = np.flatnonzero(rng.uniform(size=81) < 0.3)
+    mean6 = np.stack([est.mean[..., a, b] for a, b in notation(2).correlation_pairs], axis=-1).reshape(-1, 6)
+    np.testing.assert_array_equal(est.correlations_at(modes), mean6[modes])
+    np.testing.assert_array_equal(est.component("xxxy")[0], est.mean[..., 0, 2])
+    np.testing.assert_array_equal(est.component("xxxy")[1], est.stderr[..., 0, 2])

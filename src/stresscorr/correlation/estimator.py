@@ -168,7 +168,8 @@ class StressCorrelation:
     at ``M = 128``), plus the last sample's map (half that). :attr:`mean`,
     :attr:`stderr`, :attr:`last_sample_map` and :meth:`sample_map` build the full
     ``(M,) * d + (n, n)`` array on each call: ``288 M^3`` bytes in 3D (604 MB at
-    ``M = 128``); :meth:`component` reads one component, ``8 M^3`` bytes.
+    ``M = 128``); :meth:`component` reads one component, ``8 M^3`` bytes, and
+    :meth:`correlations_at` the 21 components at chosen modes (a band).
     """
 
     def __init__(
@@ -599,6 +600,30 @@ class StressCorrelation:
             raise ValueError(f"unknown component {name!r}; choose one of {', '.join(names)}")
         mean, stderr = self._map.select((slice(None), names.index(name)))
         return self._layout.expand(mean[:, None])[..., 0], self._layout.expand(stderr[:, None])[..., 0]
+
+    def correlations_at(self, modes: np.ndarray, *, of: str = "mean") -> np.ndarray:
+        """The stored correlations at some grid modes, ``(len(modes), n (n + 1) / 2)`` in storage order.
+
+        ``modes`` are flat indices into the ``(M,) * d`` grid (C order, e.g.
+        ``np.flatnonzero(band_mask)``); ``of`` is ``"mean"``, ``"stderr"`` or ``"last"`` (the
+        last sample's map). What a band-limited analysis (a fit, a jackknife over samples)
+        reads without building a full map: the cost is that of the modes asked for.
+        """
+        self._require()
+        kinds = ("mean", "stderr", "last")
+        if of not in kinds:
+            raise ValueError(f"of must be one of {', '.join(map(repr, kinds))}, got {of!r}")
+        modes = np.asarray(modes)
+        size = self.n_modes**self.dim
+        if modes.ndim != 1 or modes.dtype.kind not in "iu" or (modes.size and (modes.min() < 0 or modes.max() >= size)):
+            raise ValueError(f"modes must be a 1-D array of flat grid indices in [0, {size}), got {modes!r}")
+        if of == "last":
+            if self._last_map is None:
+                raise NotComputedError("no sample map kept: this estimator only merged the statistics of others")
+            return self._layout.gather(self._last_map, modes)
+        rows = self._layout.rows[modes]
+        mean, stderr = self._map.select((rows,))
+        return mean if of == "mean" else stderr
 
     def angular_profile(self, *, normalized: bool = False) -> AngularProfile | SphericalProfile:
         """The band-averaged ``C(theta)`` (2D) or ``C(theta, phi)`` on the sphere (3D).
