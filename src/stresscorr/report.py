@@ -85,9 +85,10 @@ def write_report(
         "<p>R<sup>2</sup> of the measured angular profile C(&theta;) over the band "
         f"{_fmt(s.get('q_band', ['?', '?'])[0])} &lt; |q|a &le; {_fmt(s.get('q_band', ['?', '?'])[1])} against the prediction of the "
         f"<b>{html.escape(str(model))}</b> model, evaluated on the same q points and binned the same way. "
-        "Column 1: both divided by the maximum of the fitted C<sub>xxxx</sub> profile (for the isotropic model the shape is "
-        "parameter-free and only the amplitude is fitted). Column 2: the paper's normalisation, the data divided by its own "
-        "maximum (biased upwards by noise). 1 is perfect; &le; 0 means no better than a constant.</p>"
+        "R<sup>2</sup> (the headline, as in summary.json and the figures): both divided by the maximum of the fitted "
+        "C<sub>xxxx</sub> profile (for the isotropic model the shape is parameter-free and only the amplitude is fitted), "
+        "with its jackknife error and the null baseline beside it. Last column: the paper's normalisation, the data divided "
+        "by its own maximum (biased upwards by noise). 1 is perfect; &le; 0 means no better than a constant.</p>"
     )
     r2 = cmp.r2
     r2p = cmp.r2_paper_normalisation
@@ -250,8 +251,13 @@ def _selection_section(s: Mapping[str, Any]) -> list[str]:
         out.append(
             f"<p>Thermal amplitude ratio (best free amplitude of the thermal shape over the predicted one): "
             f"<b class='{_grade(abs(ratio - 1.0), 0.1, 0.25, higher_is_better=False)}'>{_fmt(ratio)}</b>"
-            + (f" &plusmn; {_fmt(err)}" if err is not None else "") + " (1 for a harmonic solid at the thermostat's temperature).</p>"
+            + (f" &plusmn; {_fmt(err)}" if err is not None else "") + " (1 for a harmonic solid at the thermostat's temperature"
+            + ("" if "thermal" in str(s.get("best_family") or "") else
+               "; the data are not of the thermal family, so it measures no temperature") + ").</p>"
         )
+    share = s.get("theory_thermal_share")
+    if share is not None:
+        out.append(f"<p>Thermal share of the configured model's prediction over the band: {_fmt(share)}.</p>")
     table = s.get("model_selection")
     if not table:
         out.append(f"<p class='small'>Model selection {html.escape(str(s.get('model_selection_method', 'not run')))}.</p>")
@@ -281,8 +287,11 @@ def _selection_section(s: Mapping[str, Any]) -> list[str]:
     out.append(f"<p class='small'>{html.escape(str(s.get('model_selection_method', '')))}.</p>")
     skipped = s.get("model_selection_not_applicable") or {}
     if skipped:
-        items = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in skipped.items())
-        out.append(f"<p class='small'>Not applicable (left out):</p><ul class='small'>{items}</ul>")
+        by_reason: dict[str, list[str]] = {}
+        for name, reason in skipped.items():
+            by_reason.setdefault(reason, []).append(name)
+        items = "".join(f"<li>{html.escape(', '.join(names))}: {html.escape(reason)}</li>" for reason, names in by_reason.items())
+        out.append(f"<p class='small'>Not applicable (left out of the table):</p><ul class='small'>{items}</ul>")
     shells = s.get("amplitude_shells") or {}
     if shells:
         qc = shells.get("crossover_qa")
