@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import InputError
 from .sample import Contacts, Sample
-from .screening import Screening, emit, zero_stress_reason
+from .screening import Screening, emit, sample_label, zero_stress_reason
 from .theory.notation import COMPONENTS
 
 __all__ = ["AnalysisResult", "BOX_TOLERANCE", "NULL_SEED", "analyze_samples", "shuffled_stresses", "to_map6"]
@@ -167,7 +167,7 @@ def _window(option: str, samples_periodic: bool):
 BOX_TOLERANCE = 0.01
 
 
-def _conform_box(sample: Sample, reference: Sample) -> tuple[Sample, float]:
+def _conform_box(sample: Sample, reference: Sample, position: int = 0, first_position: int = 0) -> tuple[Sample, float]:
     """``sample`` with its positions rescaled affinely onto the reference sample's box.
 
     One estimator needs one q grid. Samples prepared to a target pressure (amorphous
@@ -181,8 +181,10 @@ def _conform_box(sample: Sample, reference: Sample) -> tuple[Sample, float]:
     if stretch == 0.0:
         return sample, 0.0
     if stretch > BOX_TOLERANCE:
+        # named as a physicist finds them again (the frame's file, its timestep)
         raise ValueError(
-            f"sample box {tuple(box.tolist())} differs from the first sample's {tuple(ref.tolist())} by "
+            f"{sample_label(sample, position)}: sample box {tuple(box.tolist())} differs from the first sample's "
+            f"{tuple(ref.tolist())} ({sample_label(reference, first_position)}) by "
             f"{stretch:.2%} (> {BOX_TOLERANCE:.0%}): analyse samples of different boxes separately"
         )
     origin = np.asarray(sample.origin)
@@ -232,6 +234,7 @@ def analyze_samples(
     gr_sum = None
     gr_length = None
     first = None
+    first_position = 0
     count = 0
     screening = Screening() if screening is None else screening
     n_excluded = 0
@@ -244,7 +247,7 @@ def analyze_samples(
             n_excluded += 1
             continue
         if est is None:
-            first = sample
+            first, first_position = sample, position
             width = analysis["q_cut_width"]
             if width == "auto":
                 # Rings must hold whole modes: 0.6 grid steps either side of |q| a.
@@ -268,7 +271,7 @@ def analyze_samples(
             null_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
                                          band=est.band, n_theta=est.n_theta, finufft_opts={"nthreads": 1})
             null_rng = np.random.default_rng(NULL_SEED)
-        sample, stretch = _conform_box(sample, first)
+        sample, stretch = _conform_box(sample, first, position, first_position)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
         null_est.compute(shuffled_stresses(sample, null_rng), reset=False)

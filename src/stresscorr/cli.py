@@ -180,41 +180,56 @@ def _tty() -> bool:
     return sys.stderr.isatty()
 
 
-def _check_data_flags(args: argparse.Namespace) -> None:
+#: ``analyze``'s flags that are reader options: (flag, option).
+_DATA_FLAGS = (("--px-to-m", "px_to_m"), ("--stress-columns", "stress_columns"), ("--area", "area"),
+               ("--kinetic", "kinetic"))
+
+
+def _check_data_flags(args: argparse.Namespace) -> dict:
     """``analyze``'s data flags, before any work: a bad value or an option the format does not
-    take is reported against the flag (not against a ``--config`` file it is merged into)."""
-    from .io._options import check_positive
+    take is reported against the flag (not against a ``--config`` file it is merged into).
+    Returns the given ones as ``[data]`` keys."""
+    from .io._options import check_column_names, check_positive
     from .io.readers import option_refusal
 
-    if args.px_to_m is None:
-        return
-    refusal = option_refusal(args.format, "px_to_m")
-    if refusal:
-        raise CLIError(f"--px-to-m does not apply to --format {args.format}: {refusal}")
-    try:
-        check_positive("--px-to-m", args.px_to_m)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
+    given = {}
+    for flag, option in _DATA_FLAGS:
+        value = getattr(args, option)
+        if value is None or value is False:
+            continue
+        refusal = option_refusal(args.format, option)
+        if refusal:
+            raise CLIError(f"{flag} does not apply to --format {args.format}: {refusal}")
+        try:
+            if option == "px_to_m":
+                check_positive(flag, value)
+            elif option == "stress_columns":
+                value = list(check_column_names(flag, [v.strip() for v in value.split(",")], None))
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
+        given[option] = value
+    return given
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .config import load_config, parse_config
+    from .io.readers import expand_paths
     from .pipeline import run_pipeline
 
-    _check_data_flags(args)
+    data_flags = _check_data_flags(args)
+    inputs = [str(p) for p in expand_paths(args.inputs)]  # quoted patterns: 'snap.*.dump'
     if args.config:
         base = load_config(args.config).to_dict()
     else:
         base = {}
     base.setdefault("run", {})
-    parent = Path(args.inputs[0]).resolve().parent
+    parent = Path(inputs[0]).resolve().parent
     if parent.name == "samples":  # a run directory's sample files: name it after the run
         parent = parent.parent
     base["run"].update({"name": args.name or parent.name or "data", "source": "data"})
     base.pop("simulation", None)
-    base["data"] = {**base.get("data", {}), "format": args.format, "paths": [str(Path(p).resolve()) for p in args.inputs]}
-    if args.px_to_m is not None:
-        base["data"]["px_to_m"] = args.px_to_m
+    base["data"] = {**base.get("data", {}), "format": args.format, "paths": [str(Path(p).resolve()) for p in inputs],
+                    **data_flags}
     if args.model:
         base.setdefault("theory", {})["model"] = args.model
     config = parse_config(base, source=args.config or "command line")
@@ -263,12 +278,20 @@ def _add_run_parsers(sub) -> None:
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("analyze", help="correlations, theory comparison and report for data files")
-    p.add_argument("inputs", nargs="+", help="input files (pegs: particle_positions Adjacency_list; npz: sample files)")
+    p.add_argument("inputs", nargs="+", help="input files or quoted patterns ('snap.*.dump'; pegs: particle_positions "
+                   "Adjacency_list; lammps-dump: atom dumps and dump local files, one or one per frame; npz: sample files)")
     p.add_argument("--format", required=True, choices=list(FORMATS))
     p.add_argument("--out", required=True)
     p.add_argument("--config", default=None, help="TOML file for [analysis] and [theory] options")
     p.add_argument("--model", choices=config_choices(), default=None)
     p.add_argument("--px-to-m", dest="px_to_m", type=float, default=None, help="length per pixel (pegs)")
+    p.add_argument("--stress-columns", dest="stress_columns", default=None,
+                   help="lammps-dump: stress x area columns or computes, comma-separated; several are added "
+                   "(e.g. c_sp,c_sf for a virial split into pair and fix parts)")
+    p.add_argument("--area", default=None, help="lammps-dump: per-atom area column (e.g. c_vor[1] of voronoi/atom)")
+    p.add_argument("--kinetic", action="store_true", default=None,
+                   help="lammps-dump: add the kinetic stress -m v v (needs vx vy mass; off: the contact stress is "
+                   "the force-balanced field of the theory)")
     p.add_argument("--name", default=None, help="name shown in the report")
     p.set_defaults(func=_cmd_analyze)
 

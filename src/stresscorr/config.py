@@ -132,6 +132,17 @@ def _paths(value):
     return value
 
 
+def _name(value):
+    _require(isinstance(value, str) and value.strip() and value == value.strip(), value, "be a column name")
+    return value
+
+
+def _names(value):
+    _require(isinstance(value, list) and value and all(isinstance(v, str) and v.strip() and v == v.strip() for v in value),
+             value, "be a non-empty list of column or compute names")
+    return value
+
+
 def _seeds(value):
     if value is None:
         return None
@@ -159,6 +170,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "crystal_threshold": (None, _float(0.0, optional=True)),
         # Contacts with fn < 0: counted per frame always; kept, dropped or refused (stresscorr.screening).
         "tensile": ("keep", _choice(*TENSILE_POLICIES)),
+        # LAMMPS dumps (io.lammps_dump): stress x area columns or computes (added), area column, kinetic term.
+        "stress_columns": (None, lambda v: None if v is None else _names(v)),
+        "area": (None, lambda v: None if v is None else _name(v)),
+        "kinetic": (None, lambda v: None if v is None else _bool(v)),
     },
     "analysis": {
         "n_modes": (64, _n_modes),
@@ -190,7 +205,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
 
 
 #: ``[data]`` keys that are options of the format's reader (the others apply to every format).
-_READER_OPTIONS = ("px_to_m", "frames")
+READER_OPTIONS = ("px_to_m", "frames", "stress_columns", "area", "kinetic")
 
 
 def _model_choices() -> tuple[str, ...]:
@@ -345,7 +360,7 @@ def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
     simulation = raw.get("simulation", {})
     if not isinstance(simulation, dict):
         raise ConfigError(f"{source}: [simulation] must be a table (got {simulation!r})")
-    for key in _READER_OPTIONS:
+    for key in READER_OPTIONS:
         refusal = None if out["data"][key] is None else option_refusal(out["data"]["format"], key)
         if refusal:  # refused here, before any work, rather than when the files are read
             raise ConfigError(f"{source}: [data] {key} = {out['data'][key]!r}: {refusal}")

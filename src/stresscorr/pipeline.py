@@ -146,14 +146,11 @@ def load_data_frames(
     """The frames of ``[data]``, read with the format's reader, their tensile contacts
     screened (``[data] tensile``, :func:`stresscorr.screening.screen_tensile`: warnings to
     ``log``, counts to ``screening``), then selected."""
+    from .config import READER_OPTIONS
     from .io.readers import load_frames
 
     d = config.data
-    options = {}
-    if d["px_to_m"] is not None:
-        options["px_to_m"] = d["px_to_m"]
-    if d["frames"] is not None:
-        options["frames"] = d["frames"]
+    options = {key: d[key] for key in READER_OPTIONS if d.get(key) is not None}
     frames = load_frames(d["paths"], format=d["format"], **options)
     frames = screen_tensile(frames, d["tensile"], log=log, record=screening, where=f"{config.source}: [data] tensile")
     return _select_frames(frames, d)
@@ -249,7 +246,9 @@ def _run_stages(
     else:
         # Frames are read only if the correlations must be computed (reading and the psi_6
         # selection can take longer than the check).
-        paths = [Path(p) for p in config.data["paths"]]
+        from .io.readers import expand_paths
+
+        paths = [Path(p) for p in expand_paths(config.data["paths"])]  # patterns: the files they match now
         if not all(path.is_file() for path in paths):
             load_data_frames(config)  # the reader's own error: wrong number of files, missing file
         inputs_digest = digest([config.data, _file_digest(paths)])

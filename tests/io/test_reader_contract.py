@@ -118,10 +118,30 @@ class LammpsDump:
         return [tmp / "dump.atoms", tmp / "dump.local"], where
 
 
-ADAPTERS = [Pegs(), Generic(), LammpsDump()]
+class LammpsPerFrame(LammpsDump):
+    """The same dumps written one file per frame (``dump ... snap.*.dump``), given in a
+    mixed order: contact dumps and atom dumps are told apart by their headers."""
+
+    def write(self, tmp: Path):
+        (atoms_path, local_path), _ = super().write(tmp)
+        paths = {}
+        for path, stem in ((atoms_path, "snap"), (local_path, "contacts")):
+            lines = path.read_text().splitlines()
+            starts = [k for k, line in enumerate(lines) if line == "ITEM: TIMESTEP"] + [len(lines)]
+            for a, b in zip(starts, starts[1:]):
+                name = tmp / f"{stem}.{lines[a + 1]}.dump"
+                name.write_text("\n".join(lines[a:b]) + "\n")
+                paths[stem, int(lines[a + 1])] = name
+            path.unlink()
+        order = [("contacts", 10), ("snap", 20), ("snap", 10), ("contacts", 20)]
+        where = {"particle": (2, 10), "contact": (0, 10)}  # first row of each frame-10 file
+        return [paths[k] for k in order], where
 
 
-@pytest.fixture(params=ADAPTERS, ids=lambda a: a.format)
+ADAPTERS = [Pegs(), Generic(), LammpsDump(), LammpsPerFrame()]
+
+
+@pytest.fixture(params=ADAPTERS, ids=lambda a: a.format + ("-per-frame" if isinstance(a, LammpsPerFrame) else ""))
 def adapter(request):
     return request.param
 

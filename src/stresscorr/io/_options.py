@@ -37,14 +37,20 @@ def check_int_list(name: str, value: Any) -> tuple[int, ...]:
     return tuple(out)
 
 
-def check_column_names(name: str, value: Any, counts: tuple[int, ...]) -> tuple[str, ...]:
-    """A sequence of ``counts`` column names (a single string is refused: it is not a list of names)."""
+def check_column_names(name: str, value: Any, counts: tuple[int, ...] | None) -> tuple[str, ...]:
+    """A sequence of ``counts`` column names (``None``: one or more; a single string is refused:
+    it is not a list of names)."""
     if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
         raise TypeError(f"{name} must be a sequence of column names, got {value!r}")
     names = tuple(value)
     if not all(isinstance(v, str) for v in names):
         raise TypeError(f"{name} must be a sequence of column names (str), got {value!r}")
-    if len(names) not in counts:
+    if any(not v.strip() for v in names):
+        raise ValueError(f"{name} must not contain an empty name, got {names!r}")
+    if counts is None:
+        if not names:
+            raise ValueError(f"{name} must name at least one column, got {names!r}")
+    elif len(names) not in counts:
         want = " or ".join(map(str, counts))
         raise ValueError(f"{name} must name {want} columns, got {len(names)}: {names!r}")
     return names

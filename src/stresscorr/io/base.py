@@ -89,8 +89,13 @@ class FrameReader(ABC):
         except InputError:  # already names its file
             raise
         except ValueError as exc:
-            files = getattr(self, "files", None) or ["<unknown file>"]
-            raise DataFormatError(files[0], None, f"frame {self.frames[index]}: {exc}") from exc
+            raise DataFormatError(self._frame_file(index), None, f"frame {self.frames[index]}: {exc}") from exc
+
+    def _frame_file(self, index: int) -> str:
+        """The file that holds the ``index``-th frame (for messages): the first of ``files``
+        unless a reader spreads its frames over several files."""
+        files = getattr(self, "files", None) or ["<unknown file>"]
+        return str(files[0])
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} ({self.format_name}): {len(self)} frame(s)>"

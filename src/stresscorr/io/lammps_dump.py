@@ -1,5 +1,16 @@
 """LAMMPS text dumps: per-atom stresses (``dump custom``) and contacts (``dump local``).
 
+Files: one, or one per frame
+    A multi-frame dump (``dump 1 all custom 400 snap.dump ...``) and one file per frame
+    (``dump 1 all custom 400 snap.*.dump ...``, LAMMPS writes the timestep for ``*``) read
+    the same: the reader takes any number of files, tells atom dumps (``ITEM: NUMBER OF
+    ATOMS``) from ``dump local`` files (``ITEM: NUMBER OF ENTRIES``) by their header, puts
+    the frames of all the atom dumps in timestep order (not file-name order) and matches
+    each with the contact frame of its timestep. A timestep found twice is an error naming
+    both places. Frames may differ in particle count and box; the ensemble analysis treats
+    them as it treats any samples (:func:`stresscorr.analysis.analyze_samples`: boxes
+    within 1% rescaled, others refused, naming the frame's file). Patterns
+    (``"snap.*.dump"``) are expanded by :func:`stresscorr.io.readers.expand_paths`.
 Per-atom dump (``dump custom ... id x y radius c_s[1] c_s[2] c_s[4]``)
     Columns are found by the names of the ``ITEM: ATOMS`` header. Positions from ``x y``,
     ``xu yu`` (wrapped back into a periodic box) or ``xs ys`` (scaled). Atoms are sorted
@@ -12,7 +23,16 @@ Stress
     default the box area / N (right on a lattice; approximate in a disordered packing,
     but the estimator uses ``a_p sigma_p``, the raw column, so the correlations do not
     depend on the choice). ``stress_columns`` default: ``c_<name>[1], c_<name>[2],
-    c_<name>[4]`` for the first ``<name>`` that has all three.
+    c_<name>[4]`` of the one ``<name>`` that has all three (several are refused: name
+    them). Several triples, or several compute names, are added: a virial split into
+    pair and fix parts (``compute sp all stress/atom NULL pair``, ``compute sf all
+    stress/atom NULL fix``) is ``stress_columns=["c_sp", "c_sf"]``.
+Kinetic stress (``kinetic=True``, off by default)
+    ``-m v_a v_b`` per atom from the ``mass vx vy`` columns, added to stress x area. Off by
+    default because the contact (virial) stress of ``stress/atom NULL virial`` is the
+    force-balanced field that elasticity theory describes; the kinetic part is momentum
+    flux, white in ``q`` and not transverse, and ``stress/atom`` without ``virial``
+    already includes it (turning this on then counts it twice).
 Contacts (``dump local``): the one convention
     Every contact row becomes the force **on id1 by id2** (a vector, ``Contacts.force``), and
     branch vectors from each centre to a common contact point (``b_i - b_j = x_j - x_i``,
@@ -56,6 +76,15 @@ LAMMPS' own xy
 Box
     ``ITEM: BOX BOUNDS`` (orthogonal boxes only); ``pp`` in x and y means periodic,
     ``f``/``s``/``m`` in both means a bounded domain; the z bounds are ignored.
+    Triclinic dumps (``ITEM: BOX BOUNDS xy xz yz ...``) are refused at that line
+    (:data:`TRICLINIC_REFUSAL`) until :class:`~stresscorr.box.Box` has tilts. Reading them
+    then takes, in :func:`read_dump_frames`, the three numbers of each bounds line
+    (``xlo_bound xhi_bound xy``, ``ylo_bound yhi_bound xz``, ``zlo_bound zhi_bound yz``)
+    to the cell ``xlo = xlo_bound - min(0, xy, xz, xy + xz)``, ``xhi = xhi_bound - max(0,
+    xy, xz, xy + xz)``, ``ylo = ylo_bound - min(0, yz)``, ``yhi = yhi_bound - max(0, yz)``
+    and the tilt ``xy`` (a field of :class:`DumpFrame`), and in the reader
+    (``_atoms_of``): scaled coordinates ``r = lo + h s`` with the cell matrix ``h``,
+    wrapping and contact minimum images in fractional coordinates (``Box`` methods).
 """
 
 from __future__ import annotations
@@ -86,6 +115,16 @@ __all__ = [
     "read_lammps_dump",
 ]
 
+#: Columns the kinetic stress ``-m v_a v_b`` needs (``kinetic=True``).
+KINETIC_COLUMNS = ("mass", "vx", "vy")
+
+#: Why a triclinic dump is refused, and what to do until sheared cells are read.
+TRICLINIC_REFUSAL = (
+    "triclinic boxes are not supported yet: sheared cells (tilt factors xy xz yz) are planned, with a tilted Box "
+    "(issue \"Your own simulations as you have them\", sheared cells); until then dump from an orthogonal box "
+    "(a box with zero tilts: 'change_box all ortho' before the dump)"
+)
+
 #: Columns of the granular contact layout (module docstring), in order.
 GRANULAR_CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
 
@@ -99,11 +138,17 @@ class DumpFrame:
     flags: tuple[str, str]
     table: Table
     line: int  # line of "ITEM: TIMESTEP"
+    item: str = "ATOMS"  # "ATOMS" (dump custom) or "ENTRIES" (dump local)
+
+    @property
+    def path(self) -> str:
+        return self.table.path
 
 
-def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[DumpFrame]:
-    """Frames of a LAMMPS text dump; ``item`` is ``"ATOMS"`` (``dump custom``) or ``"ENTRIES"``
-    (``dump local``).
+def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Iterator[DumpFrame]:
+    """Frames of a LAMMPS text dump; ``item`` is ``"ATOMS"`` (``dump custom``), ``"ENTRIES"``
+    (``dump local``) or ``None``: whichever the first frame's ``ITEM: NUMBER OF ...`` line
+    says (every frame of the file must then say the same; :attr:`DumpFrame.item`).
 
     Raises
     ------
@@ -113,10 +158,9 @@ def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[D
         At the line of the first problem (header, box, row count, a field that is not a
         finite number).
     """
-    if item not in ("ATOMS", "ENTRIES"):
+    if item not in ("ATOMS", "ENTRIES", None):
         raise ValueError(f"item must be 'ATOMS' or 'ENTRIES' (got {item!r})")
     p = existing_file(path)
-    count_item = "NUMBER OF ATOMS" if item == "ATOMS" else "NUMBER OF ENTRIES"
     name = str(p)
     with p.open("r", encoding="utf-8-sig", errors="replace") as fh:
         lines = enumerate(fh, start=1)
@@ -149,7 +193,17 @@ def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[D
             if head[1] != "ITEM: TIMESTEP":
                 raise DataFormatError(name, head[0], f"expected 'ITEM: TIMESTEP', got {head[1]!r}")
             _, timestep = number("the timestep")
-            lineno, text = expect(f"ITEM: {count_item}")
+            if item is None:  # told by the first frame: an atom dump or a dump local
+                lineno, text = expect("ITEM: NUMBER OF ATOMS or ITEM: NUMBER OF ENTRIES")
+                if text not in ("ITEM: NUMBER OF ATOMS", "ITEM: NUMBER OF ENTRIES"):
+                    raise DataFormatError(
+                        name, lineno, f"expected 'ITEM: NUMBER OF ATOMS' (dump custom) or 'ITEM: NUMBER OF ENTRIES' "
+                        f"(dump local), got {text!r}",
+                    )
+                item = "ATOMS" if text.endswith("ATOMS") else "ENTRIES"
+            else:
+                lineno, text = expect(f"ITEM: NUMBER OF {item}")
+            count_item = f"NUMBER OF {item}"
             if text != f"ITEM: {count_item}":
                 raise DataFormatError(name, lineno, f"expected 'ITEM: {count_item}', got {text!r}")
             _, count = number(f"the {count_item.lower()}")
@@ -160,7 +214,7 @@ def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[D
                 raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS', got {text!r}")
             words = text.split()[3:]
             if any(w in ("xy", "xz", "yz") for w in words):
-                raise DataFormatError(name, lineno, "triclinic boxes are not supported")
+                raise DataFormatError(name, lineno, TRICLINIC_REFUSAL)
             flags = tuple(words[:2]) if len(words) >= 2 else ("pp", "pp")
             bounds = np.zeros((3, 2))
             for axis in range(3):
@@ -188,20 +242,23 @@ def read_dump_frames(path: str | os.PathLike, item: str = "ATOMS") -> Iterator[D
                     )
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
-            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0])
+            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item)
 
 
-def _unique_timesteps(frames: list[DumpFrame], name: str) -> list[DumpFrame]:
-    """The frames, or an error at the second frame of a repeated timestep (which one is meant?)."""
-    seen: dict[int, int] = {}
+def _unique_timesteps(frames: Sequence[DumpFrame]) -> list[DumpFrame]:
+    """The frames (of one file or several), or an error at the second frame of a repeated
+    timestep (which one is meant?), naming both places."""
+    seen: dict[int, DumpFrame] = {}
     for fr in frames:
-        if fr.timestep in seen:
+        first = seen.get(fr.timestep)
+        if first is not None:
+            where = f"line {first.line}" if first.path == fr.path else f"line {first.line} of {first.path}"
             raise DataFormatError(
-                name, fr.line, f"timestep {fr.timestep} appears twice (first at line {seen[fr.timestep]}); "
+                fr.path, fr.line, f"timestep {fr.timestep} appears twice (first at {where}); "
                 "a restarted run re-dumps a timestep: keep one copy",
             )
-        seen[fr.timestep] = fr.line
-    return frames
+        seen[fr.timestep] = fr
+    return list(frames)
 
 
 def read_dump_frame(path: str | os.PathLike, item: str = "ATOMS") -> DumpFrame:
@@ -293,101 +350,196 @@ def granular_contacts(
     return Contacts(i, j, force, branch_i, branch_j)
 
 
-def _stress_columns(columns: Sequence[str]) -> tuple[str, str, str] | None:
+def _stress_computes(columns: Sequence[str]) -> list[str]:
+    """The ``c_<name>`` of every compute whose ``[1] [2] [4]`` are all among ``columns``."""
+    out = []
     for col in columns:
         m = re.fullmatch(r"(c_\w+)\[1\]", col)
         if m and f"{m.group(1)}[2]" in columns and f"{m.group(1)}[4]" in columns:
-            return (col, f"{m.group(1)}[2]", f"{m.group(1)}[4]")
-    return None
+            out.append(m.group(1))
+    return out
+
+
+def _triple(compute: str) -> tuple[str, str, str]:
+    return (f"{compute}[1]", f"{compute}[2]", f"{compute}[4]")
+
+
+def _resolve_stress(spec: Sequence[str] | None, fr: DumpFrame, *, has_contacts: bool) -> tuple[tuple[str, str, str], ...]:
+    """The stress x area columns, as ``(xx, yy, xy)`` triples to add, from ``stress_columns``
+    (or detected) against the header of ``fr``; ``()``: none (the stress comes from contacts)."""
+    cols = fr.table.names
+    if spec is None:
+        computes = _stress_computes(cols)
+        if len(computes) > 1:
+            raise DataFormatError(
+                fr.path, fr.line,
+                f"{len(computes)} per-atom stress computes in the header ({', '.join(computes)}): name the ones to "
+                f"use, e.g. stress_columns = {[computes[0]]!r} for one, or {computes[:2]!r} to add them (a virial "
+                "split into pair and fix parts)",
+            )
+        if computes:
+            return (_triple(computes[0]),)
+        if not has_contacts:
+            raise DataFormatError(
+                fr.path, fr.line,
+                f"no per-atom stress columns (c_<name>[1], [2], [4]) in {list(cols)} and no dump local "
+                "contact file: pass stress_columns=... or a dump local file",
+            )
+        return ()
+    triples: list[tuple[str, str, str]] = []
+    pending: list[str] = []
+    for entry in spec:
+        if entry in cols or entry.endswith("]") or pending:
+            pending.append(entry)  # a column (a missing one is reported with the others below)
+            if len(pending) == 3:
+                triples.append(tuple(pending))
+                pending = []
+        elif all(c in cols for c in _triple(entry)):
+            triples.append(_triple(entry))
+        else:
+            raise DataFormatError(
+                fr.path, fr.line,
+                f"stress_columns entry {entry!r} is neither a column nor a compute with columns "
+                f"{entry}[1], [2], [4] in {list(cols)}",
+            )
+    if pending:
+        raise ValueError(
+            f"stress_columns must name columns in threes (xx, yy, xy of each part) or computes, got {list(spec)!r}"
+        )
+    return tuple(triples)
 
 
 class LammpsDumpReader(FrameReader):
-    """Frames of a LAMMPS text dump (and optionally a ``dump local`` contact file).
+    """Frames of LAMMPS text dumps: one file or one per frame, with contact dumps or without.
 
     Parameters
     ----------
-    dump_path : str or os.PathLike
-        ``dump custom`` file with ``id``, positions and per-atom stress x area.
-    local_path : str or os.PathLike, optional
-        ``dump local`` file with ``id1 id2 fx fy`` per contact, same timesteps.
-    stress_columns : (str, str, str), optional
-        Names of the xx, yy, xy stress x area columns (default: detected, module
-        docstring).
+    *paths : str or os.PathLike
+        ``dump custom`` files (``ITEM: ATOMS``: ``id``, positions, per-atom stress x area)
+        and, optionally, ``dump local`` files (``ITEM: ENTRIES``: ``id1 id2 fx fy[, tx, ty]``
+        per contact), in any order and any number: each file is told apart by its header,
+        and the frames of all the atom dumps are one ensemble, ordered by timestep (not by
+        file name: ``snap.1000.dump`` comes after ``snap.200.dump``). Contact frames are
+        matched to atom frames by timestep; when there are contact dumps, every atom frame
+        needs its contact frame. A timestep found twice (in one file or in two) is an error.
+    stress_columns : sequence of str, optional
+        The xx, yy, xy stress x area columns: three column names, or several triples that
+        are added (a virial split into parts, e.g. ``compute sp all stress/atom NULL pair``
+        and ``compute sf all stress/atom NULL fix``); a compute's name (``"c_sp"``) stands
+        for its columns ``c_sp[1] c_sp[2] c_sp[4]``, so ``["c_sp", "c_sf"]`` adds the two
+        parts. Default: the one compute of the header with ``[1] [2] [4]`` (several are
+        refused: which to use, or to add, is the user's choice).
     area : str, optional
-        Name of a per-atom area column; default box area / N.
+        Name of a per-atom area column (``c_vor[1]`` of ``compute vor all voronoi/atom``,
+        the Voronoi cell's area in 2D); default box area / N.
     contact_columns : sequence of 4 or 6 str, optional
-        Names of the id1, id2, fx, fy [, tx, ty] columns of the local dump (default:
+        Names of the id1, id2, fx, fy [, tx, ty] columns of the local dumps (default:
         the first four, or all six when the header has exactly six).
     duplicate_rtol : float
         Tolerance for the two copies of a contact to agree.
+    kinetic : bool
+        Add the kinetic stress ``-m v_a v_b`` (needs the ``vx vy mass`` columns). Off by
+        default: ``compute stress/atom NULL virial``, the compute to dump, is the contact
+        (virial) stress, the force-balanced field the theory describes; the kinetic part
+        is momentum flux, white in ``q`` and not transverse, of order ``k_B T`` per particle
+        area, and a ``stress/atom`` compute *without* ``virial`` already contains it
+        (turning this on would count it twice).
     """
 
     format_name = "lammps-dump"
-    n_paths = (1, 2)
-    path_usage = "atom dump[, local contact dump]"
+    n_paths = (1, None)
+    path_usage = "atom dump(s)[, local contact dump(s)]: one file, or one per frame"
 
     def __init__(
         self,
-        dump_path: str | os.PathLike,
-        local_path: str | os.PathLike | None = None,
-        *,
+        *paths: str | os.PathLike,
         stress_columns: Sequence[str] | None = None,
         area: str | None = None,
         contact_columns: Sequence[str] | None = None,
         duplicate_rtol: float = 1e-6,
+        kinetic: bool = False,
     ) -> None:
         duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
         if stress_columns is not None:
-            stress_columns = check_column_names("stress_columns", stress_columns, (3,))
+            stress_columns = check_column_names("stress_columns", stress_columns, None)
         if contact_columns is not None:
             contact_columns = check_column_names("contact_columns", contact_columns, (4, 6))
         if area is not None and not isinstance(area, str):
             raise TypeError(f"area must be the name of a per-atom area column, got {area!r}")
-        self._frames_data = _unique_timesteps(list(read_dump_frames(dump_path, "ATOMS")), str(dump_path))
-        self.files = [str(dump_path)]
-        name = str(dump_path)
-        for fr in self._frames_data:
-            t = fr.table
-            if not t.has("id"):
-                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
-            if not any(all(t.has(c) for c in pair) for pair in (("x", "y"), ("xu", "yu"), ("xs", "ys"))):
-                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no x y, xu yu or xs ys columns in {list(t.names)}")
-            if len(t) == 0:
-                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
-            if area is not None and not t.has(area):
-                raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no area column {area!r} in {list(t.names)}")
-            periodic = [f == "pp" for f in fr.flags]
-            if periodic[0] != periodic[1]:
-                raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
-            if np.any(fr.bounds[:, 1] <= fr.bounds[:, 0]):
-                raise DataFormatError(name, fr.line, f"empty box {fr.bounds.tolist()}")
-            lx, ly = (float(v) for v in fr.bounds[:, 1] - fr.bounds[:, 0])
-            if not lx * ly >= np.finfo(float).tiny:
-                raise DataFormatError(name, fr.line, f"box {fr.bounds.tolist()} has no usable float64 area (underflow)")
-        self._area = area
-        cols = self._frames_data[0].table.names
-        if stress_columns is None:
-            stress_columns = _stress_columns(cols)
-        if stress_columns is not None:
-            for fr in self._frames_data:
-                missing = [c for c in stress_columns if not fr.table.has(c)]
-                if missing:
-                    raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no stress column(s) {missing} in {list(fr.table.names)}")
-        elif local_path is None:
+        if not isinstance(kinetic, (bool, np.bool_)):
+            raise TypeError(f"kinetic must be True or False, got {kinetic!r}")
+        if not paths:
+            raise ValueError(f"format {self.format_name!r} takes at least 1 file ({self.path_usage}), got none")
+        seen: dict[str, str] = {}
+        for path in paths:
+            key = os.path.realpath(os.fspath(path))
+            if key in seen:
+                raise ValueError(f"the file {os.fspath(path)} is given twice (as {seen[key]!r} and {os.fspath(path)!r})")
+            seen[key] = os.fspath(path)
+        atom_frames: list[DumpFrame] = []
+        local_frames: list[DumpFrame] = []
+        for path in paths:
+            frames = list(read_dump_frames(path, None))
+            (atom_frames if frames[0].item == "ATOMS" else local_frames).extend(frames)
+        if not atom_frames:
             raise DataFormatError(
-                name, self._frames_data[0].line,
-                f"no per-atom stress columns (c_<name>[1], [2], [4]) in {list(cols)} and no dump local "
-                "contact file: pass stress_columns=... or local_path=...",
+                os.fspath(paths[0]), None,
+                f"no atom dump (ITEM: ATOMS) among the {len(paths)} file(s): they are all dump local (ITEM: ENTRIES) files",
             )
-        self._stress_columns = None if stress_columns is None else tuple(stress_columns)
+        # frames of one ensemble in timestep order, whichever file holds them
+        self._frames_data = sorted(_unique_timesteps(atom_frames), key=lambda fr: fr.timestep)
+        self._local_frames = {fr.timestep: fr for fr in _unique_timesteps(local_frames)}
+        self.files = list(dict.fromkeys(fr.path for fr in atom_frames)) + list(dict.fromkeys(fr.path for fr in local_frames))
+        for fr in self._frames_data:
+            self._check_frame(fr, area, kinetic)
+        self._area = area
+        self._kinetic = bool(kinetic)
+        first = self._frames_data[0]
+        self._stress_columns = _resolve_stress(stress_columns, first, has_contacts=bool(local_frames))
+        needed = [c for triple in self._stress_columns for c in triple]
+        for fr in self._frames_data:
+            missing = [c for c in needed if not fr.table.has(c)]
+            if missing:
+                raise DataFormatError(fr.path, fr.line, f"timestep {fr.timestep}: no stress column(s) {missing} in {list(fr.table.names)}")
         self._atoms = [self._atoms_of(fr) for fr in self._frames_data]
         self._contacts: list[Contacts | None] = [None] * len(self._frames_data)
-        if local_path is not None:
-            self._read_local(local_path, contact_columns, duplicate_rtol)
+        self._frame_local: list[str | None] = [None] * len(self._frames_data)
+        if local_frames:
+            self._read_local(contact_columns, duplicate_rtol)
+
+    @staticmethod
+    def _check_frame(fr: DumpFrame, area: str | None, kinetic: bool) -> None:
+        t, name = fr.table, fr.path
+        if not t.has("id"):
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
+        if not any(all(t.has(c) for c in pair) for pair in (("x", "y"), ("xu", "yu"), ("xs", "ys"))):
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no x y, xu yu or xs ys columns in {list(t.names)}")
+        if len(t) == 0:
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
+        if area is not None and not t.has(area):
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no area column {area!r} in {list(t.names)}")
+        if kinetic:
+            missing = [c for c in KINETIC_COLUMNS if not t.has(c)]
+            if missing:
+                raise DataFormatError(
+                    name, fr.line, f"timestep {fr.timestep}: the kinetic stress needs the columns vx vy mass "
+                    f"(dump custom ... vx vy mass); no {' '.join(missing)} in {list(t.names)}",
+                )
+        periodic = [f == "pp" for f in fr.flags]
+        if periodic[0] != periodic[1]:
+            raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
+        if np.any(fr.bounds[:, 1] <= fr.bounds[:, 0]):
+            raise DataFormatError(name, fr.line, f"empty box {fr.bounds.tolist()}")
+        lx, ly = (float(v) for v in fr.bounds[:, 1] - fr.bounds[:, 0])
+        if not lx * ly >= np.finfo(float).tiny:
+            raise DataFormatError(name, fr.line, f"box {fr.bounds.tolist()} has no usable float64 area (underflow)")
 
     @property
     def frames(self) -> tuple[int, ...]:
         return tuple(fr.timestep for fr in self._frames_data)
+
+    def _frame_file(self, index: int) -> str:
+        return self._frames_data[index].path
 
     def _atoms_of(self, fr: DumpFrame) -> dict:
         t = fr.table
@@ -428,15 +580,17 @@ class LammpsDumpReader(FrameReader):
         return {"ids": ids[order], "xy": xy[order], "radii": radii, "rows": order, "periodic": periodic,
                 "origin": (float(lo[0]), float(lo[1])), "box": (float(length[0]), float(length[1]))}
 
-    def _read_local(self, path: str | os.PathLike, columns: Sequence[str] | None, rtol: float) -> None:
-        name = str(path)
-        self.files.append(name)
-        local = {fr.timestep: fr for fr in _unique_timesteps(list(read_dump_frames(path, "ENTRIES")), name)}
+    def _read_local(self, columns: Sequence[str] | None, rtol: float) -> None:
+        local = self._local_frames
+        local_files = list(dict.fromkeys(lf.path for lf in local.values()))
         for k, fr in enumerate(self._frames_data):
             if fr.timestep not in local:
-                raise DataFormatError(name, None, f"no contact entries for timestep {fr.timestep} of {self.files[0]}")
+                where = local_files[0] if len(local_files) == 1 else f"the {len(local_files)} dump local files"
+                raise DataFormatError(where, None, f"no contact entries for timestep {fr.timestep} of {fr.path}")
             lf = local[fr.timestep]
+            self._frame_local[k] = lf.path
             t = lf.table
+            name = lf.path
             if columns is not None:
                 names = tuple(columns)
             else:
@@ -463,7 +617,7 @@ class LammpsDumpReader(FrameReader):
             rows = np.flatnonzero(keep)
             i, j, force = i[keep], j[keep], force[keep]
             if atoms["radii"] is None:
-                raise DataFormatError(self.files[0], fr.line, "contacts need a 'radius' column to place the contact points")
+                raise DataFormatError(fr.path, fr.line, "contacts need a 'radius' column to place the contact points")
             x = atoms["xy"]
             d = x[j] - x[i]
             if atoms["periodic"]:
@@ -494,26 +648,39 @@ class LammpsDumpReader(FrameReader):
         else:
             areas = np.full(n, box[0] * box[1] / n)
         contacts = self._contacts[index]
-        if self._stress_columns is not None:
+        rows = atoms["rows"]
+        if self._stress_columns:
+            parts = [np.column_stack([fr.table.column(c)[rows] for c in triple]) for triple in self._stress_columns]
+            moment = parts[0]
             with np.errstate(over="ignore"):
-                stress = np.column_stack([fr.table.column(c)[atoms["rows"]] for c in self._stress_columns]) / areas[:, None]
-            bad = ~np.all(np.isfinite(stress), axis=1)
-            if np.any(bad):
-                k = int(np.argmax(bad))
-                raise fr.table.error(
-                    int(atoms["rows"][k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
-                )
+                for part in parts[1:]:  # a virial split into parts (pair, fix, ...)
+                    moment = moment + part
         else:
-            stress = stress_from_contacts(n, contacts, areas)
+            moment = stress_from_contacts(n, contacts, 1.0)
+        if self._kinetic:
+            m, vx, vy = (fr.table.column(c)[rows] for c in KINETIC_COLUMNS)
+            with np.errstate(over="ignore"):
+                moment = moment - m[:, None] * np.column_stack([vx * vx, vy * vy, vx * vy])
+        with np.errstate(over="ignore"):
+            stress = moment / areas[:, None]
+        bad = ~np.all(np.isfinite(stress), axis=1)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise fr.table.error(
+                int(rows[k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
+            )
         cell = Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
+        files = [fr.path] + ([self._frame_local[index]] if self._frame_local[index] else [])
+        columns = [c for triple in self._stress_columns for c in triple]
         return Sample(
             atoms["xy"], stress, cell, areas=areas, radii=atoms["radii"], contacts=contacts,
             metadata={"format": self.format_name, "frame": fr.timestep, "timestep": fr.timestep,
-                      "files": list(self.files), "ids": atoms["ids"].tolist(),
-                      "stress_columns": None if self._stress_columns is None else list(self._stress_columns)},
+                      "files": files, "ids": atoms["ids"].tolist(),
+                      "stress_columns": columns or None, "kinetic": self._kinetic},
         )
 
 
-def read_lammps_dump(dump_path: str | os.PathLike, local_path: str | os.PathLike | None = None, **options) -> list[Sample]:
-    """Read every frame of a LAMMPS dump; options as :class:`LammpsDumpReader`."""
-    return list(LammpsDumpReader(dump_path, local_path, **options))
+def read_lammps_dump(*paths: str | os.PathLike | None, **options) -> list[Sample]:
+    """Read every frame of LAMMPS dumps (atom dumps and dump local files, as
+    :class:`LammpsDumpReader`); ``None`` among ``paths`` is skipped (no contact file)."""
+    return list(LammpsDumpReader(*(p for p in paths if p is not None), **options))

@@ -5,9 +5,13 @@ format                    paths                                    reader
 ========================  =======================================  =========================
 ``"pegs"``                ``(particle_positions, Adjacency_list)``  :class:`~.pegs.PegsReader`
 ``"generic"``             ``(particles.csv[, contacts.csv])``       :class:`~.generic.GenericReader`
-``"lammps-dump"``         ``(dump.atoms[, dump.local])``            :class:`~.lammps_dump.LammpsDumpReader`
+``"lammps-dump"``         ``(snap.*.dump[, contacts.*.dump])``      :class:`~.lammps_dump.LammpsDumpReader`
 ``"npz"``                 ``(sample_0000.npz, ...)``                :class:`~.npz.NpzReader`
 ========================  =======================================  =========================
+
+A path that is not a file and holds a shell wildcard (``*``, ``?``, ``[...]``) stands for
+the files it matches (:func:`expand_paths`), so a quoted pattern (``'snap.*.dump'``) works
+as the shell's own expansion does, on every system and beyond the shell's length limit.
 
 The readers register themselves in :data:`~stresscorr.io.base.FORMATS` when their
 modules are imported; the imports below fix the order in which messages list them.
@@ -15,14 +19,48 @@ modules are imported; the imports below fix the order in which messages list the
 
 from __future__ import annotations
 
+import glob
 import os
+import re
 from collections.abc import Sequence
 
 from ..sample import Sample
 from . import pegs, generic, lammps_dump, npz  # noqa: F401  (registers the readers, in this order)
 from .base import FORMATS, FrameReader
+from .errors import DataFileNotFoundError
 
-__all__ = ["FORMATS", "load_frames", "open_frames", "option_refusal"]
+__all__ = ["FORMATS", "expand_paths", "load_frames", "open_frames", "option_refusal"]
+
+_WILDCARD = re.compile(r"[*?\[]")
+
+
+def expand_paths(paths: str | os.PathLike | Sequence[str | os.PathLike]) -> list[str | os.PathLike]:
+    """``paths`` with each pattern replaced by the files it matches, sorted by name.
+
+    A path is a pattern when it holds ``*``, ``?`` or ``[`` and is not itself an existing
+    file (a file name with brackets is read as it is). Other paths are kept as given.
+
+    Raises
+    ------
+    DataFileNotFoundError
+        If a pattern matches no file.
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: list[str | os.PathLike] = []
+    for path in paths:
+        if not isinstance(path, (str, os.PathLike)):
+            out.append(path)  # the caller's type check reports it
+            continue
+        text = os.fspath(path)
+        if _WILDCARD.search(text) and not os.path.isfile(text):
+            matches = sorted(m for m in glob.glob(text) if os.path.isfile(m))
+            if not matches:
+                raise DataFileNotFoundError(text, "no file matches this pattern")
+            out.extend(matches)
+        else:
+            out.append(path)
+    return out
 
 
 def open_frames(
@@ -31,7 +69,8 @@ def open_frames(
     """A reader (sequence of :class:`~stresscorr.Sample`) for ``paths`` in ``format``.
 
     ``options`` go to the reader (e.g. ``px_to_m=2.7e-4`` for ``"pegs"``); an option the
-    format does not take is refused before any file is read.
+    format does not take is refused before any file is read. Patterns among ``paths`` are
+    expanded first (:func:`expand_paths`).
     """
     if not isinstance(format, str) or format not in FORMATS:
         raise ValueError(f"unknown format {format!r}; valid formats: {', '.join(repr(f) for f in FORMATS)}")
@@ -40,7 +79,7 @@ def open_frames(
         paths = [paths]
     if not isinstance(paths, Sequence) or not all(isinstance(p, (str, os.PathLike)) for p in paths):
         raise TypeError(f"paths must be a file path or a sequence of file paths (str or os.PathLike), got {paths!r}")
-    paths = list(paths)
+    paths = expand_paths(paths)
     lo, hi = reader.n_paths
     if not (lo <= len(paths) and (hi is None or len(paths) <= hi)):
         want = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} or {hi}")
