@@ -132,6 +132,9 @@ def test_read_trace(tmp_path):
     assert t["relax"]["checkpoints"]["step"] == [0, 500, 1000]
     assert math.isnan(t["relax"]["checkpoints"]["stress_change"][0])
     assert t["relax"]["checkpoints"]["stress_change"][1:] == [0.5, 6e-4]
+    # the first block of the running average compares with an empty average
+    nve = t["nve"]["checkpoints"]["stress_change"]
+    assert math.isnan(nve[0]) and math.isnan(nve[1]) and nve[2] == 6e-4
     assert steps_used(c, t) == (1000, 1000) and steps_used(c, None) == (3000, 2000)
     json.dumps(t)  # goes into the sample's metadata
 
@@ -262,7 +265,7 @@ def test_plot_convergence(tmp_path):
     relax_line = ax_s.lines[0]
     np.testing.assert_array_equal(relax_line.get_xdata(), [500, 1000])  # step 0 compares with nothing
     nve_line = ax_s.lines[2]  # after the switch line
-    np.testing.assert_array_equal(nve_line.get_xdata(), [1500, 2000])  # after the relaxation's 1000 steps
+    np.testing.assert_array_equal(nve_line.get_xdata(), [2000])  # after the relaxation's 1000 steps
     written = save_figure(fig, tmp_path / "convergence")
     assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 1000 for p in written)
 

@@ -18,7 +18,7 @@ sample's metadata (and from there in ``summary.json``) and drawn by
 
 Stage ``relax`` is the damped relaxation; ``nve`` the NVE stage (its ``stress_change`` is that of
 the running time average when ``average_steps > 0``). The line at step 0 of a stage compares with
-nothing (its ``stress_change`` is reported as NaN).
+nothing, nor does the first block of a running average (their ``stress_change`` is reported as NaN).
 """
 
 from __future__ import annotations
@@ -81,8 +81,8 @@ def read_trace(path: str | Path, config: SimulationConfig) -> dict[str, Any]:
             continue  # the setup of the run prints the first checkpoint's line again
         for name, value in zip(TRACE_COLUMNS, values):
             checkpoints[name].append(step if name == "step" else value)
-        if step == 0:
-            checkpoints["stress_change"][-1] = math.nan
+        if step == 0 or (words[0] == "nve" and config.average_steps > 0 and step <= config.converge_every):
+            checkpoints["stress_change"][-1] = math.nan  # nothing to compare with yet
     expected = _STAGES if config.relax_steps > 0 else ("nve",)
     for name in expected:
         if name not in stages or stages[name]["steps"] is None:

@@ -22,6 +22,11 @@ The protocol (2D discs, periodic box, LAMMPS ``lj`` units):
    the first atom, x_i - x_j: the granular layout of :mod:`stresscorr.io.lammps_dump`) when
    ``contacts`` is true.
 
+With ``stop_when_converged`` steps 3 and 4 are each one run of at most ``relax_steps`` /
+``n_steps`` that ``fix halt ... error continue`` ends when converged (:func:`converged_relax_commands`,
+:func:`converged_average_commands`; checkpoints in :data:`TRACE_FILE`); the NVE stage then records
+the running time average over the whole stage (docs/simulation.md, "Stopping when converged").
+
 What depends on the system comes from its :class:`~stresscorr.samples.systems.System`
 (``boundary``, extra commands, the particle bound of ``fix halt``) and from the config's area rule
 (:class:`~stresscorr.samples.systems.AreaRule`: its computes and dump columns).
