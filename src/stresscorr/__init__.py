@@ -1,8 +1,10 @@
 """stresscorr: measure and predict stress-stress correlations in 2D solids.
 
-Subpackages: :mod:`stresscorr.theory` (elasticity predictions),
-:mod:`stresscorr.correlation` (the estimator), :mod:`stresscorr.samples`
-(lattices, packings, LAMMPS), :mod:`stresscorr.io` (readers and results).
+``stresscorr.analyze(paths, format=...)`` analyses data files from Python (a notebook) and
+returns a :class:`~stresscorr.api.Result` (:mod:`stresscorr.api`). Subpackages:
+:mod:`stresscorr.theory` (elasticity predictions), :mod:`stresscorr.correlation` (the
+estimator), :mod:`stresscorr.samples` (lattices, packings, LAMMPS), :mod:`stresscorr.io`
+(readers and results).
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -15,4 +17,14 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["Box", "Contacts", "Sample", "__version__"]
+__all__ = ["Box", "Contacts", "Result", "Sample", "__version__", "analyze"]
+
+
+def __getattr__(name: str):
+    # The notebook entry point (stresscorr.api) pulls in the whole pipeline and matplotlib:
+    # imported on first use, so that `import stresscorr` (and every subpackage) stays light.
+    if name in ("analyze", "Result"):
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'stresscorr' has no attribute {name!r}")

@@ -8,7 +8,7 @@ the amplitude per |q| shell and the real-space correlations.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -34,14 +34,20 @@ FIGURES = {
 
 
 def make_figures(res: AnalysisResult, cmp: Comparison, fig_dir: Path, *, title: str,
-                 convergence: Sequence[Mapping] = (), tolerances: Mapping[str, float] | None = None) -> list[Path]:
+                 convergence: Sequence[Mapping] = (), tolerances: Mapping[str, float] | None = None,
+                 save: Callable[[Any, Path], list[Path]] | None = None) -> list[Path]:
     """Draw the figures of :data:`FIGURES`; ``convergence`` are the samples' convergence traces
     (``metadata["convergence"]``; no convergence figure without them), ``tolerances`` the
-    simulation's tolerance keys."""
+    simulation's tolerance keys. ``save(figure, fig_dir / stem)`` receives each figure
+    (default :func:`stresscorr.plotting.save_figure`, PNG and PDF; :mod:`stresscorr.api` keeps
+    them instead, writing nothing)."""
     from .plotting import (plot_amplitude_shells, plot_angular_profiles, plot_convergence, plot_correlation_maps,
                            plot_pair_distribution, plot_qcuts, plot_real_space, save_figure)
 
-    fig_dir.mkdir(parents=True, exist_ok=True)
+    if save is not None:
+        save_figure = save
+    else:
+        fig_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     qx_a, qy_a = res.qx * res.spacing, res.qy * res.spacing
     qmax = min(3.0, float(np.max(np.abs(qx_a))))
