@@ -245,6 +245,12 @@ READER_CASES = [
     ("dump: no entries for a timestep", "lammps-dump", {"d.atoms": DUMP, "d.local": LOCAL.replace("\n0\n", "\n5\n", 1)}, {}, DataFormatError, r"^{b}: no contact entries for timestep 0 of {a}$"),
     ("dump: stress_columns string", "lammps-dump", {"d.atoms": DUMP}, {"stress_columns": "abc"}, TypeError, r"^stress_columns must be a sequence of column names, got 'abc'$"),
     ("dump: contact_columns count", "lammps-dump", {"d.atoms": DUMP, "d.local": LOCAL}, {"contact_columns": ("a", "b", "fx")}, ValueError, r"^contact_columns must name 4 or 6 columns, got 3"),
+    ("dump: triclinic box", "lammps-dump", {"d.atoms": DUMP.replace("BOUNDS ff ff pp", "BOUNDS xy xz yz ff ff pp")}, {}, DataFormatError, r"^{a}:5: triclinic boxes are not supported yet: sheared cells \(tilt factors xy xz yz\) are planned, with a tilted Box"),
+    ("dump: a timestep in two files", "lammps-dump", {"d.0.dump": DUMP, "e.0.dump": DUMP}, {}, DataFormatError, r"^{b}:1: timestep 0 appears twice \(first at line 1 of {a}\)"),
+    ("dump: only dump local files", "lammps-dump", {"d.local": LOCAL}, {}, DataFormatError, r"^{a}: no atom dump \(ITEM: ATOMS\) among the 1 file\(s\): they are all dump local \(ITEM: ENTRIES\) files$"),
+    ("dump: two stress computes", "lammps-dump", {"d.atoms": DUMP.replace("c_s[4]", "c_s[4] c_t[1] c_t[2] c_t[4]").replace("-1 -1 0\n", "-1 -1 0 0 0 0\n")}, {}, DataFormatError, r"^{a}:1: 2 per-atom stress computes in the header \(c_s, c_t\): name the ones to use"),
+    ("dump: kinetic without mass", "lammps-dump", {"d.atoms": DUMP}, {"kinetic": True}, DataFormatError, r"^{a}:1: timestep 0: the kinetic stress needs the columns vx vy mass \(dump custom \.\.\. vx vy mass\); no mass vx vy in"),
+    ("dump: a pattern matching nothing", "lammps-dump", {"snap.*.dump": None}, {}, DataFileNotFoundError, r"^{a}: no file matches this pattern$"),
 ]
 
 
