@@ -455,8 +455,16 @@ def plot_amplitude_shells(
     if centres.size:
         ax.errorbar(centres, amplitude, yerr=stderr, xerr=0.5 * (high - low), fmt="o", ms=3, color="C0",
                     elinewidth=0.8, capsize=1.5, label="shell amplitude / band amplitude", zorder=3)
-        top = float(np.nanmax(np.asarray(amplitude) + np.asarray(stderr)))
-        ax.set_ylim(0, max(1.3, min(3.0, 1.1 * top)))
+        amp = np.asarray(amplitude, float)
+        top = float(np.nanmax(amp + np.asarray(stderr)))
+        positive = amp[amp > 0]
+        if top > 3.0 and positive.size and np.all(amp > 0):
+            # An amplitude far from the band's (a background at low q, a fall-off): log scale,
+            # so that no shell is off the plot.
+            ax.set_yscale("log")
+            ax.set_ylim(0.7 * float(positive.min()), 1.5 * top)
+        else:
+            ax.set_ylim(min(0.0, 1.1 * float(np.nanmin(amp))), max(1.3, 1.1 * top))
         ax.set_xlim(0, float(high.max()))
     else:
         ax.text(0.5, 0.5, "no shell with enough modes", transform=ax.transAxes, ha="center")
@@ -468,7 +476,7 @@ def plot_amplitude_shells(
     ax.set_xlabel(r"$|q| a$")
     ax.set_ylabel("amplitude (band fit = 1)")
     ax.set_title(f"amplitude per |q| shell{': ' + model_label if model_label else ''}")
-    ax.legend(frameon=False, loc="lower right")
+    ax.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="best")
     if title:
         fig.suptitle(title)
     return fig
