@@ -8,10 +8,13 @@ Conventions owned here
       order on the dimension: ``(xx, yy, xy)`` in 2D, the Voigt order
       ``(xx, yy, zz, yz, xz, xy)`` in 3D.
     * The geometry is a :class:`~stresscorr.box.Box`: lengths ``(Lx, Ly)`` or
-      ``(Lx, Ly, Lz)``, lower corner ``origin`` (default the zero vector), ``periodic``;
-      positions lie in ``[origin, origin + box)``. ``periodic=True`` (default) means a
-      periodic box; ``periodic=False`` a bounded domain (an experiment), for which the box
-      is the bounding box used to define the Fourier grid.
+      ``(Lx, Ly, Lz)``, lower corner ``origin`` (default the zero vector), ``periodic``,
+      and for a sheared (triclinic) cell its tilt (given as a tilted ``Box``);
+      positions lie in the cell, ``[origin, origin + box)`` when orthogonal.
+      ``periodic=True`` (default) means a periodic box; ``periodic=False`` a bounded
+      domain (an experiment), for which the box is the bounding box used to define the
+      Fourier grid. Lees-Edwards data (images shifted rather than the cell tilted) are
+      mapped onto the equivalent tilted cell by :func:`lees_edwards`.
     * ``areas`` (2D) or ``volumes`` (3D; the same field under its 3D name) are the
       per-particle measures, with ``sum ~`` the box's area or volume in a dense periodic
       packing (Voronoi cells); the default is ``box volume / N``.
@@ -33,7 +36,7 @@ from .box import Box, box_lengths
 from .theory.notation import notation
 from .validation import check_flag, check_type, float_array, index_array, require_all
 
-__all__ = ["DIMENSIONS", "Contacts", "Sample"]
+__all__ = ["DIMENSIONS", "Contacts", "Sample", "lees_edwards"]
 
 #: The dimensions of the samples the package analyses (the theory and the estimator take
 #: both; the readers, the pipeline and the figures are 2D for now).
@@ -144,7 +147,8 @@ class Sample:
     box : (float, float), (float, float, float) or Box
         ``(Lx, Ly)`` or ``(Lx, Ly, Lz)``, all > 0; or a :class:`~stresscorr.box.Box`,
         which carries the origin and the periodicity too (then ``origin`` and
-        ``periodic`` may be left out, and if given must agree with it).
+        ``periodic`` may be left out, and if given must agree with it), and the tilt of a
+        sheared cell (``Box(lengths, tilt=xy)``; the only way to give one).
     areas : array_like, shape (N,), optional
         Per-particle areas (> 0; volumes in 3D); default ``box volume / N``.
     radii : array_like, shape (N,), optional
@@ -166,7 +170,8 @@ class Sample:
     box : tuple of float
         The box *lengths* ``(Lx, Ly)``, whatever was given (a tuple or a Box), so that
         code reading ``sample.box``, ``sample.origin`` and ``sample.periodic`` sees what
-        it always saw.
+        it always saw. (For a tilted cell, the diagonal of its edge matrix: the tilt is
+        ``sample.cell.tilt``.)
     cell : Box
         The box as one value (lengths, origin, periodic): what the estimator, the
         Fourier adapter and the domains take. ``sample.cell.lengths == sample.box``.
@@ -353,6 +358,38 @@ class Sample:
             self.positions[keep], self.stress[keep], self.cell, areas=self.areas[keep],
             radii=None if self.radii is None else self.radii[keep], contacts=contacts, metadata=metadata,
         )
+
+
+def lees_edwards(sample: Sample, offset: float) -> Sample:
+    """``sample`` under Lees-Edwards boundaries of wall offset ``offset``, as the same sample on the tilted cell.
+
+    Lees-Edwards data keep an orthogonal periodic box and shift the images instead: a particle
+    seen across ``y = Ly`` sits ``offset`` further along x (``offset = gamma_dot t Ly``, the
+    displacement of the upper image; flow along x, gradient along y). Those images are the
+    lattice of the cell ``a = (Lx, 0)``, ``b = (offset, Ly)``, so the sample *is* a sample of
+    that tilted cell (:meth:`Box.lees_edwards <stresscorr.box.Box.lees_edwards>`: tilt
+    ``xy = offset`` reduced into ``[-Lx/2, Lx/2)``). The positions are wrapped into it (whole
+    edge vectors: the same particles), stresses, areas, radii and contacts are kept (branch
+    vectors are minimum-image separations, the same in both descriptions), and
+    ``metadata["lees_edwards_offset"]`` records the offset. The correlations of the result
+    are those of the Lees-Edwards system: its modes are the reciprocal lattice of the
+    tilted cell, the wavevectors for which ``exp(-i q.r)`` is periodic under the shifted images.
+
+    Raises
+    ------
+    ValueError
+        If the sample is not periodic or its box is already tilted.
+    """
+    if not isinstance(sample, Sample):
+        raise TypeError(f"sample must be a stresscorr.Sample, got {type(sample).__name__}")
+    cell = sample.cell
+    if not cell.periodic:
+        raise ValueError("Lees-Edwards boundaries are periodic: this sample's box is not (periodic=False)")
+    if cell.tilted:
+        raise ValueError(f"this sample's box is already tilted ({cell.extent_text()}): Lees-Edwards data have an orthogonal box")
+    tilted = Box.lees_edwards(cell.lengths, offset, origin=cell.origin)
+    metadata = dict(sample.metadata, lees_edwards_offset=float(offset))
+    return sample.replace(positions=tilted.wrap(sample.positions), box=tilted, metadata=metadata)
 
 
 def _same(given: Any, value: Any) -> bool:

@@ -105,6 +105,18 @@ class StressCorrelation:
     that of its first sample (:attr:`dim`; a sample of another dimension is refused until
     a ``reset``).
 
+    A tilted (triclinic, sheared) cell, a :class:`~stresscorr.box.Box` with a ``tilt``, reads
+    the same on its reciprocal lattice: mode ``n`` is ``q = 2 pi H^-T n`` (``H`` the edge
+    matrix), the transform runs on the fractional coordinates, and :attr:`qx`, :attr:`qy`
+    (:attr:`qz`) are the Cartesian components of those ``q`` on the same ``(M,) * d`` array
+    (no longer separable). Everything that bins or selects modes (profiles, q-cuts, the
+    band, the force balance) reads these Cartesian ``q``; the band's ``a`` is still
+    ``(V / N)^(1/d)``, ``V = det H``. On a tilted grid the modes of an angular bin are
+    slightly uneven across the band (the grid is a sheared lattice: a bin may hold one mode
+    more or less than its mirror), which the per-bin means absorb. A window tapers in the
+    fractional coordinates (along the cell's faces). Samples of one estimator share the
+    lengths and the tilt (tilts within ``1e-9`` of the longest length).
+
     Parameters
     ----------
     n_modes : int
@@ -267,7 +279,7 @@ class StressCorrelation:
     def _weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
         """Points, weights (P, n) and the normalising area (volume in 3D) of one sample."""
         cell = sample.cell
-        w_p = window_weights(sample.positions, cell.lengths, cell.origin, self.window)
+        w_p = _window_weights(sample.positions, cell, self.window)
         if not np.any(w_p > 0):
             raise ValueError(
                 f"the window {self.window} is zero at every particle of this sample "
@@ -281,7 +293,7 @@ class StressCorrelation:
             q_max = float(np.sqrt(np.max(_squared_norm(wavevectors(cell, self.n_modes)))))
             points, weights = bond_points(sample, q_max, self.eps)
             if self.window is not None:
-                weights = weights * window_weights(points, cell.lengths, cell.origin, self.window)[:, None]
+                weights = weights * _window_weights(points, cell, self.window)[:, None]
             if self.mean_mode == "particle":
                 aw = sample.areas * w_p
                 offset = weights.sum(axis=0) / aw.sum()
@@ -377,9 +389,10 @@ class StressCorrelation:
             top = max(top, max(self.rings) + self.ring_half_width)
         if top == 0.0:
             return
-        reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / max(sample.box) * sample.spacing
+        longest = _longest_edge(sample.cell)
+        reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / longest * sample.spacing
         if top > reach:
-            need = int(np.ceil(top / sample.spacing * max(sample.box) / np.pi)) + 2
+            need = int(np.ceil(top / sample.spacing * longest / np.pi)) + 2
             raise ValueError(
                 f"the profile band/rings reach |q| a = {top:g} but n_modes={self.n_modes} covers only "
                 f"|q| a <= {reach:.3g} in every direction for this sample; use n_modes >= {need}, a smaller band, or band=None"
@@ -399,10 +412,10 @@ class StressCorrelation:
                 f"this estimator holds {self.dim}D samples, got a {sample.dim}D sample; "
                 "use one estimator per dimension (or reset=True)"
             )
-        if not reset and self._box is not None and not np.allclose(sample.box, self._box, rtol=_BOX_RTOL, atol=0.0):
+        if not reset and self._cell is not None and not _same_cell(sample.cell, self._cell):
             raise ValueError(
-                f"sample box {sample.box} differs from the ensemble's box {self._box}: the q grids would differ; "
-                "use one estimator per box"
+                f"sample box {_cell_text(sample.cell)} differs from the ensemble's box {_cell_text(self._cell)}: "
+                "the q grids would differ; use one estimator per box"
             )
         self._check_reach(sample)
         points, weights, area = self._prepare(sample)
@@ -453,7 +466,7 @@ class StressCorrelation:
 
     def _geometry_3d(self, sample: Sample) -> dict:
         """The binnings of a 3D grid (sphere, planes, shells), built once per box and spacing."""
-        key = (sample.box, sample.spacing)
+        key = (sample.box, sample.cell.tilt, sample.spacing)
         if self._geometry is not None and self._geometry[0] == key:
             return self._geometry[1]
         q = wavevectors(sample.cell, self.n_modes)
@@ -463,7 +476,7 @@ class StressCorrelation:
             sphere = SphericalBinning(q, a, self.band, self.n_polar, self.n_azimuth)
             out["band"] = sphere
             out["band_q"] = tuple(c.reshape(-1)[sphere.modes] for c in q)
-            half_width = 0.5 * 2.0 * np.pi / max(sample.box)
+            half_width = 0.5 * 2.0 * np.pi / _longest_edge(sample.cell)
             for n in self.planes:
                 out[("plane", n)] = PlanarBinning(q, a, self.band, self.n_theta, np.asarray(n), half_width)
         h = self.ring_half_width
@@ -499,8 +512,10 @@ class StressCorrelation:
             return self
         if self.n_samples and other.dim != self.dim:
             raise ValueError(f"cannot merge estimators of {other.dim}D samples into one of {self.dim}D samples")
-        if self._box is not None and not np.allclose(other._box, self._box, rtol=_BOX_RTOL, atol=0.0):
-            raise ValueError(f"cannot merge estimators of different boxes: {other._box} vs {self._box}")
+        if self._cell is not None and other._cell is not None and not _same_cell(other._cell, self._cell):
+            raise ValueError(
+                f"cannot merge estimators of different boxes: {_cell_text(other._cell)} vs {_cell_text(self._cell)}"
+            )
         if self.n_samples == 0:
             self._reset(other.dim)
         self._map.merge(other._map)
@@ -716,7 +731,7 @@ class StressCorrelation:
         a = self._spacing
         if edges is None:
             # rings of whole grid steps, centred on multiples of the step: none is empty
-            step = 2.0 * np.pi / max(self._box) * a
+            step = 2.0 * np.pi / _longest_edge(self._cell) * a
             n_max = (self.n_modes - 1) // 2
             k = max(1, -(-n_max // 16))
             edges = step * (0.5 + k * np.arange(n_max // k + 1))
@@ -746,6 +761,37 @@ class StressCorrelation:
             f"StressCorrelation(n_modes={self.n_modes}, eps={self.eps:g}, mean={self.mean_mode!r}, "
             f"window={self.window!r}, source={self.source!r}, band={self.band!r}, n_samples={self.n_samples})"
         )
+
+
+def _longest_edge(cell: Box) -> float:
+    """The longest edge vector's length (``max(lengths)`` of an orthogonal box).
+
+    ``2 pi K / longest`` is the largest ``|q|`` that the modes ``|n_i| <= K`` cover in every
+    direction: the reciprocal cell's face ``i`` lies ``2 pi / |a_i|`` from ``q = 0``.
+    """
+    return max(cell.lengths) if not cell.tilted else max(cell.edge_lengths)
+
+
+def _same_cell(a: Box, b: Box) -> bool:
+    """The same q grid: lengths within :data:`_BOX_RTOL` and tilts within ``_BOX_RTOL`` of the longest length."""
+    if not np.allclose(a.lengths, b.lengths, rtol=_BOX_RTOL, atol=0.0):
+        return False
+    if not (a.tilted or b.tilted):
+        return True
+    return bool(np.all(np.abs(np.subtract(a.tilt, b.tilt)) <= _BOX_RTOL * max(a.lengths)))
+
+
+def _cell_text(cell: Box) -> str:
+    """The lengths of a box, and its tilt if it has one (messages)."""
+    return f"{cell.lengths}" + (f" tilt {cell.tilt}" if cell.tilted else "")
+
+
+def _window_weights(points: np.ndarray, cell: Box, window: Any) -> np.ndarray:
+    """The window over the box at ``points``: per Cartesian axis when orthogonal, per fractional
+    coordinate of a tilted cell (the taper follows its faces)."""
+    if window is not None and cell.tilted:
+        return window_weights(cell.fractional(points), (1.0,) * cell.dim, (0.0,) * cell.dim, window)
+    return window_weights(points, cell.lengths, cell.origin, window)
 
 
 def _squared_norm(q: tuple[np.ndarray, ...]) -> np.ndarray:

@@ -17,23 +17,33 @@ Box and dimension
     box's (:data:`DIMENSIONS`: 2 and 3). The grid, the array order and the finufft mapping
     below are written for ``d`` axes and shown for 2D; 3D is finufft's type 1 in 3D on the
     same conventions (``q = 2 pi (n / Lx, m / Ly, l / Lz)``, arrays ``(M, M, M)`` in
-    ``indexing='ij'`` order, ``q = 0`` at ``[M//2, M//2, M//2]``). A triclinic cell changes
-    the wavevectors (the reciprocal lattice of the box's edges) and the scaling of the
-    points.
+    ``indexing='ij'`` order, ``q = 0`` at ``[M//2, M//2, M//2]``).
 Wavevector grid
     ``q = 2 pi (n / Lx, m / Ly)`` with integers ``n, m`` in ``[-M/2, M/2)``, i.e.
     ``-M//2 <= n <= (M - 1)//2`` (for odd ``M`` the grid is symmetric, for even ``M``
     the extra mode is ``n = -M/2``). These are the periodic modes of the box: for them
     ``e^{-i q.r}`` is unchanged by ``r -> r + (Lx, 0)``, so wrapping positions into the
     box changes nothing.
+Tilted (triclinic, sheared) cells
+    For a :class:`~stresscorr.box.Box` with a tilt, the modes are the reciprocal lattice of
+    its edge matrix ``H``: mode ``n = (n, m[, l])`` is ``q = 2 pi H^-T n``
+    (:attr:`~stresscorr.box.Box.reciprocal`), the wavevectors for which ``e^{-i q.r}`` is
+    unchanged by every edge vector. The arrays of :func:`wavevectors` hold the *Cartesian*
+    components of those ``q``, in the same ``(M,) * d`` mode order as above, but they are no
+    longer separable: in 2D ``qx = 2 pi n / Lx`` still depends on ``n`` only, while
+    ``qy = 2 pi (m / Ly - n xy / (Lx Ly))`` depends on both. Consumers read them as full
+    arrays (angles and ``|q|`` from ``qx, qy``), never as axes. An orthogonal box (zero tilt)
+    takes the orthogonal code path: its grid and transforms are the same to the last bit.
 Array order
     ``F[..., i, j]`` belongs to ``n = i - M//2`` (x) and ``m = j - M//2`` (y): the
     ``indexing='ij'`` order of :func:`numpy.meshgrid`, so ``qx[i, j]`` varies along the
     first axis and ``qy[i, j]`` along the second. ``q = 0`` sits at ``[M//2, M//2]``.
 finufft mapping
     A type-1 NUFFT computes ``f[k1, k2] = sum_p c_p exp(isign i (k1 x_p + k2 y_p))`` for
-    points on ``[-3 pi, 3 pi)``. The adapter passes
-    ``x_p = 2 pi ((x_p - x0) / Lx mod 1)`` (same for y, origin ``(x0, y0)``),
+    points on ``[-3 pi, 3 pi)``. The adapter passes the fractional coordinates
+    ``x_p = 2 pi ((x_p - x0) / Lx mod 1)`` (same for y, origin ``(x0, y0)``; for a tilted
+    cell ``2 pi (s_p mod 1)`` with ``s_p = H^-1 (r_p - origin)``, so that
+    ``k . x_p = q . (r_p - origin)`` for ``q = 2 pi H^-T k``),
     ``isign = -1`` and ``modeord = 0`` (CMCL order: ``k = -M//2 ... (M - 1)//2``,
     exactly the grid above, first axis ``k1`` along x), then multiplies by
     ``exp(-i q . origin)`` so that ``F`` refers to absolute positions as written above.
@@ -185,10 +195,24 @@ def wavevectors(box: Box | tuple[float, ...], n_modes: int) -> tuple[np.ndarray,
     """The ``(M, M)`` wavevector grids ``qx, qy = 2 pi (n / Lx, m / Ly)`` (``indexing='ij'``).
 
     One ``(M,) * d`` grid per axis of the box (a :class:`Box` or its lengths), as a tuple:
-    ``(qx, qy, qz)``, each ``(M, M, M)``, for a 3D box.
+    ``(qx, qy, qz)``, each ``(M, M, M)``, for a 3D box. For a tilted :class:`Box` the
+    Cartesian components of ``q = 2 pi H^-T n`` on the same mode grid (module docstring):
+    full arrays, not separable.
     """
-    lengths = _as_box(box).lengths
+    cell = _as_box(box)
     n = mode_numbers(n_modes)
+    if cell.tilted:
+        modes = np.meshgrid(*(n.astype(float),) * cell.dim, indexing="ij")
+        b = cell.reciprocal
+        out = []
+        for row in b:
+            q = row[0] * modes[0]
+            for coefficient, mode in zip(row[1:], modes[1:]):
+                if coefficient != 0.0:
+                    q = q + coefficient * mode
+            out.append(q)
+        return tuple(out)
+    lengths = cell.lengths
     return tuple(np.meshgrid(*(2.0 * np.pi * n / length for length in lengths), indexing="ij"))
 
 
@@ -327,7 +351,12 @@ class FourierTransform:
         w = _as_weights(weights, r.shape[0])
         if w.shape[1] != self.n_trans:
             raise ValueError(f"weights must have {self.n_trans} columns (n_trans), got {w.shape[1]}")
-        coords = [self._scaled(r[:, k], start, length) for k, (start, length) in enumerate(zip(cell.origin, cell.lengths))]
+        if cell.tilted:  # fractional coordinates of the cell: mode k is q = 2 pi H^-T k
+            s = cell.fractional(r)
+            coords = [self._scaled(s[:, k], 0.0, 1.0) for k in range(cell.dim)]
+            del s
+        else:
+            coords = [self._scaled(r[:, k], start, length) for k, (start, length) in enumerate(zip(cell.origin, cell.lengths))]
         c = np.ascontiguousarray(w.T, dtype=complex)
         plan = self._get_plan(cell.dim)
         plan.setpts(*coords)

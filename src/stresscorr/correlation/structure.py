@@ -20,6 +20,12 @@ length.
 Pair counting uses ``scipy.spatial.cKDTree.count_neighbors`` (``boxsize`` for the
 periodic minimum image): cumulative counts at the bin edges, no pair list in memory, so
 it scales to 1e6 particles. freud would do the same but is not a dependency.
+
+A tilted (sheared) periodic cell has no ``boxsize``: the particles are counted against
+themselves plus their periodic images (shifts by whole edge vectors) within ``r`` of the
+cell's faces, which for ``r_max`` below half the smallest height of the cell
+(:attr:`~stresscorr.box.Box.heights`) counts every pair once, at its minimum-image
+distance, as ``boxsize`` does.
 """
 
 from __future__ import annotations
@@ -60,17 +66,37 @@ class PairDistribution:
     density: float
 
 
-def _tree(sample: Sample) -> cKDTree:
+def _tree(sample: Sample) -> cKDTree | None:
+    """The pair-counting tree (``None`` for a tilted periodic cell: :func:`_tilted_counts`)."""
     cell = sample.cell
     if cell.periodic:
+        if cell.tilted:
+            return None
         return cKDTree(cell.relative(sample.positions, wrap=True), boxsize=np.asarray(cell.lengths))
     return cKDTree(np.asarray(sample.positions))
 
 
-def _histogram(sample: Sample, tree: cKDTree, edges: np.ndarray) -> np.ndarray:
+def _tilted_counts(sample: Sample, edges: np.ndarray) -> np.ndarray:
+    """Cumulative ordered pair counts at ``edges`` in a tilted periodic cell (module docstring)."""
+    cell = sample.cell
+    s = np.mod(cell.fractional(sample.positions), 1.0)
+    margin = float(edges[-1]) / np.asarray(cell.heights)  # in fractional units, per axis
+    shifted = []
+    for shift in np.array(np.meshgrid(*([-1, 0, 1],) * cell.dim, indexing="ij")).reshape(cell.dim, -1).T:
+        if not shift.any():
+            continue
+        image = s + shift
+        near = np.all((image >= -margin) & (image < 1.0 + margin), axis=1)
+        shifted.append(image[near])
+    images = cKDTree(cell.cartesian(np.concatenate([s] + shifted)))
+    own = cKDTree(cell.cartesian(s))
+    return images.count_neighbors(own, edges).astype(float)
+
+
+def _histogram(sample: Sample, tree: cKDTree | None, edges: np.ndarray) -> np.ndarray:
     n = sample.n_particles
     area = sample.box_area if sample.periodic else float(np.sum(sample.areas))
-    cumulative = tree.count_neighbors(tree, edges).astype(float)
+    cumulative = _tilted_counts(sample, edges) if tree is None else tree.count_neighbors(tree, edges).astype(float)
     shell = np.diff(cumulative)
     return shell * area / (n * (n - 1) * np.pi * np.diff(edges**2))
 
@@ -109,10 +135,11 @@ def pair_distribution(
     else:
         length = to_float("unit", unit, must="be 'peak' or a length > 0", accept="any", exc=ValueError)
         require(np.isfinite(length) and length > 0, "unit", unit, must="be 'peak' or a length > 0")
-    if sample.periodic and r_max * length >= 0.5 * min(sample.box):
+    if sample.periodic and r_max * length >= 0.5 * min(sample.cell.heights):
+        side = "shorter box side" if not sample.cell.tilted else "smallest height of the tilted cell"
         raise ValueError(
-            f"r_max = {r_max:g} x {length:.4g} = {r_max * length:.4g} must be below half the shorter box side "
-            f"({0.5 * min(sample.box):.4g}) for minimum-image distances"
+            f"r_max = {r_max:g} x {length:.4g} = {r_max * length:.4g} must be below half the {side} "
+            f"({0.5 * min(sample.cell.heights):.4g}) for minimum-image distances"
         )
     edges = np.linspace(0.0, r_max, n_bins + 1)
     g = _histogram(sample, tree, edges * length)
