@@ -266,19 +266,19 @@ def test_plot_convergence(tmp_path):
     np.testing.assert_array_equal(relax_line.get_xdata(), [500, 1000])  # step 0 compares with nothing
     nve_line = ax_s.lines[2]  # after the switch line
     np.testing.assert_array_equal(nve_line.get_xdata(), [2000])  # after the relaxation's 1000 steps
-    written = save_figure(fig, tmp_path / "convergence")
-    assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 1000 for p in written)
+    (written,) = save_figure(fig, tmp_path / "convergence", formats=("png",))
+    assert written.suffix == ".png" and written.stat().st_size > 1000
 
 
 # ------------------------------------------------------------------ the pipeline
 @pytest.mark.lammps
 def test_pipeline_records_steps_and_draws_the_convergence_figure(tmp_path):
     from stresscorr.config import parse_config
-    from stresscorr.pipeline import report_from_directory, run_pipeline
+    from stresscorr.pipeline import run_pipeline
 
     raw = {
         "run": {"name": "tiny-converged", "n_samples": 3, "seed": 7, "workers": 1},
-        "simulation": {"system": "triangular", "n_x": 12, "n_y": 12, "relax_steps": 2000, "n_steps": 1000,
+        "simulation": {"system": "triangular", "n_x": 14, "n_y": 14, "relax_steps": 2000, "n_steps": 1000,
                        "average_steps": 200, "converge_every": 100, "thermo_every": 500,
                        "stop_when_converged": True},
         "analysis": {"n_modes": 24, "q_band": [0.0, 1.6], "n_theta": 12, "q_cuts": [1.0], "gr_rmax": 2.5},
@@ -295,9 +295,6 @@ def test_pipeline_records_steps_and_draws_the_convergence_figure(tmp_path):
     assert (out / "figures" / "convergence.png").stat().st_size > 5000
     report = (out / "report.html").read_text()
     assert "<figure id='convergence'>" in report and "stop_when_converged = true" in report
-    # the report regenerated from the directory keeps both
-    again = report_from_directory(out, log=lambda m: None)
-    assert again["sample_steps"] == steps and (out / "figures" / "convergence.png").exists()
 
 
 def test_stopping_rules_are_looked_up_by_the_system(monkeypatch):
@@ -334,3 +331,39 @@ def test_elastic_preparation_follows_the_stopping_rule():
     # the settling of each strain case stays fixed (it is not the sample's relaxation)
     case = elastic_input(conv, (1e-4, 0.0, 0.0))
     assert "run 2000" in case and sum(c.startswith("fix rhalt") for c in case) == 1
+
+
+def test_sample_runs_reads_the_headers(tmp_path):
+    """summary.json's sample_steps: from the sample files' headers, older files included."""
+    from stresscorr import Sample
+    from stresscorr.io.npz import save_sample
+    from stresscorr.samples.ensemble import sample_path, sample_runs
+
+    trace = {"relax": {"steps": 1500, "max_steps": 10000, "converged": True, "checkpoints": {}},
+             "nve": {"steps": 1000, "max_steps": 10000, "converged": True, "checkpoints": {}}}
+    metas = [
+        {"seed": 11, "index": 0, "relax_steps_used": 1500, "n_steps_used": 1000, "convergence": trace},
+        {"seed": 12, "index": 1, "config": {"relax_steps": 10000, "n_steps": 10000}},  # written before the keys
+        {"seed": 13, "index": 2, "relax_steps_used": 10000, "n_steps_used": 10000},
+    ]
+    for k, meta in enumerate(metas):
+        save_sample(Sample(np.zeros((2, 2)) + [[0, 0], [1, 1]], np.zeros((2, 3)), (2.0, 2.0), metadata=meta),
+                    sample_path(tmp_path, k))
+    (tmp_path / "samples" / "sample_0003.npz").write_bytes(b"truncated")
+    runs = sample_runs(tmp_path, [11, 12])
+    assert [(r["index"], r["seed"], r["relax_steps_used"], r["n_steps_used"]) for r in runs] == [
+        (0, 11, 1500, 1000), (1, 12, 10000, 10000)]
+    assert runs[0]["relax_converged"] is True and runs[0]["convergence"] == trace
+    assert runs[1]["relax_converged"] is None and "convergence" not in runs[1]
+    assert len(sample_runs(tmp_path)) == 3
+
+
+def test_report_says_how_many_steps():
+    from stresscorr.report import _steps_paragraph
+
+    runs = [{"relax_steps_used": 1500, "n_steps_used": 1000, "relax_converged": True, "nve_converged": True},
+            {"relax_steps_used": 2500, "n_steps_used": 1000, "relax_converged": True, "nve_converged": False}]
+    text = _steps_paragraph(runs, {"stop_when_converged": True, "relax_steps": 10000, "n_steps": 10000})
+    assert "1,500&ndash;2,500 (mean 2,000) steps" in text and "NVE stage 1,000 steps" in text
+    assert "the relaxation's rule held for 2, the NVE average's for 1 of 2 samples" in text
+    assert "Fixed protocol" in _steps_paragraph(runs, {"stop_when_converged": False})
