@@ -61,7 +61,14 @@ class AnalysisResult:
     n_theta: int
     ring_half_width: float
     snapshot: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The largest entry of ``|H_ref H^-1 - 1|`` of the affine maps that put the samples on the
+    #: first sample's box (:func:`_conform_box`): the relative stretch of orthogonal boxes, the
+    #: strain (shear included) between the tilted cells of a sheared run.
     box_stretch: float = 0.0
+    #: The tilt factors of the first sample's cell (``xy`` in 2D), ``()`` for an orthogonal box;
+    #: ``grid/tilt`` in results.h5 for a tilted cell only (``grid/qx, qy`` are then the Cartesian
+    #: components of its reciprocal-lattice wavevectors ``2 pi H^-T n``).
+    tilt: tuple[float, ...] = ()
     #: Per-sample maps on the band modes, (n_samples, n_band, 6) in COMPONENTS order, for
     #: jackknife errors of fitted parameters.
     band_samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
@@ -75,7 +82,8 @@ class AnalysisResult:
 
     def to_tree(self) -> dict[str, Any]:
         return {
-            "grid": {"qx": self.qx, "qy": self.qy, "spacing": self.spacing, "box": np.asarray(self.box)},
+            "grid": {"qx": self.qx, "qy": self.qy, "spacing": self.spacing, "box": np.asarray(self.box),
+                     **({"tilt": np.asarray(self.tilt)} if any(self.tilt) else {})},
             "maps": {"mean": self.mean, "stderr": self.stderr},
             "profiles": {
                 "theta": self.theta,
@@ -129,6 +137,7 @@ class AnalysisResult:
             ring_half_width=float(tree["ring_half_width"]),
             snapshot=tree.get("snapshot", {}),
             box_stretch=float(tree.get("box_stretch", 0.0)),
+            tilt=tuple(np.asarray(tree["grid"].get("tilt", ())).tolist()),
             band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, 6)))),
             screening=Screening.from_dict(json.loads(tree["screening"]) if "screening" in tree else None).to_dict(),
             null=_null_from_tree(tree.get("null")),
@@ -174,7 +183,10 @@ def _conform_box(sample: Sample, reference: Sample, position: int = 0, first_pos
     packings) differ in box size by ~1e-3; stretching the positions by that much changes
     the correlations far less than their statistical error. Differences above
     :data:`BOX_TOLERANCE` are refused. Returns the sample and the relative stretch.
+    Tilted (sheared) cells are mapped by :func:`_conform_cell`.
     """
+    if sample.cell.tilted or reference.cell.tilted:
+        return _conform_cell(sample, reference, position, first_position)
     box = np.asarray(sample.box)
     ref = np.asarray(reference.box)
     stretch = float(np.max(np.abs(ref / box - 1.0)))
@@ -196,6 +208,33 @@ def _conform_box(sample: Sample, reference: Sample, position: int = 0, first_pos
     conformed = Sample(positions, sample.stress, reference.box, areas=areas, radii=sample.radii, contacts=contacts,
                        periodic=sample.periodic, origin=reference.origin, metadata=sample.metadata)
     return conformed, stretch
+
+
+def _conform_cell(sample: Sample, reference: Sample, position: int, first_position: int) -> tuple[Sample, float]:
+    """:func:`_conform_box` of tilted cells: the affine map ``F = H_ref H^-1`` of the edge matrices.
+
+    Frames of a sheared run (``fix deform ... xy``) differ by the shear accumulated between them;
+    ``F`` maps a frame's fractional coordinates onto the first frame's cell (positions
+    ``origin_ref + F (r - origin)``, branch vectors ``F b``, areas times ``det F``; stresses kept).
+    The strain is the largest entry of ``|F - 1|``; above :data:`BOX_TOLERANCE` the frame is refused.
+    """
+    cell, ref = sample.cell, reference.cell
+    f = ref.matrix @ cell.inverse
+    strain = float(np.max(np.abs(f - np.eye(cell.dim))))
+    if strain == 0.0:
+        return sample, 0.0
+    if strain > BOX_TOLERANCE:
+        raise ValueError(
+            f"{sample_label(sample, position)}: sample cell {cell.extent_text()} differs from the first sample's "
+            f"{ref.extent_text()} ({sample_label(reference, first_position)}) by a strain of {strain:.2%} "
+            f"(> {BOX_TOLERANCE:.0%}, the largest entry of |H_ref H^-1 - 1|): analyse samples of different cells separately"
+        )
+    contacts = sample.contacts
+    if contacts is not None:
+        contacts = Contacts(contacts.i, contacts.j, contacts.force, contacts.branch_i @ f.T, contacts.branch_j @ f.T)
+    conformed = sample.replace(positions=ref.cartesian(cell.fractional(sample.positions)), box=ref,
+                               areas=np.asarray(sample.areas) * (ref.volume / cell.volume), contacts=contacts)
+    return conformed, strain
 
 
 def analyze_samples(
@@ -251,7 +290,7 @@ def analyze_samples(
             width = analysis["q_cut_width"]
             if width == "auto":
                 # Rings must hold whole modes: 0.6 grid steps either side of |q| a.
-                width = 0.6 * 2 * np.pi * sample.spacing / min(sample.box)
+                width = 0.6 * 2 * np.pi * sample.spacing / min(sample.cell.heights)
             est = StressCorrelation(
                 analysis["n_modes"],
                 eps=analysis["eps"],
@@ -285,7 +324,7 @@ def analyze_samples(
             gr_length = pair_distribution(sample, r_max=1.0, n_bins=1).length
             gr_rmax = analysis["gr_rmax"]
             if sample.periodic:
-                gr_rmax = min(gr_rmax, 0.49 * min(sample.box) / gr_length)
+                gr_rmax = min(gr_rmax, 0.49 * min(sample.cell.heights) / gr_length)
         pd = pair_distribution(sample, r_max=gr_rmax, n_bins=250, unit=gr_length)
         if gr_sum is None:
             gr_r = pd.r
@@ -328,6 +367,7 @@ def analyze_samples(
         ring_half_width=est.ring_half_width,
         snapshot=snapshot,
         box_stretch=max_stretch,
+        tilt=first.cell.tilt if first.cell.tilted else (),
         band_samples=np.stack(band_list),
         screening=screening.to_dict(),
         null={"seed": NULL_SEED, "mean": null_est.mean, "profile": dict(null_prof.values),

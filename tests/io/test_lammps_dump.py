@@ -18,7 +18,7 @@ def frame(timestep, rows, columns="id type x y radius c_s[1] c_s[2] c_s[3] c_s[4
           box=((0, 4), (0, 2), (-0.5, 0.5)), item="ATOMS"):
     count = "NUMBER OF ATOMS" if item == "ATOMS" else "NUMBER OF ENTRIES"
     lines = ["ITEM: TIMESTEP", str(timestep), f"ITEM: {count}", str(len(rows)), f"ITEM: BOX BOUNDS {bounds}"]
-    lines += [f"{lo} {hi}" for lo, hi in box]
+    lines += [" ".join(map(str, bound)) for bound in box]
     lines.append(f"ITEM: {item} {columns}")
     return lines + rows
 
@@ -85,7 +85,9 @@ def test_local_contacts_periodic_and_duplicates(tmp_path):
 @pytest.mark.parametrize(
     "lines, message",
     [
-        (frame(0, ATOMS, bounds="xy xz yz pp pp pp"), r":5: triclinic boxes are not supported"),
+        (frame(0, ATOMS, bounds="xy xz yz pp pp pp"), r":6: expected two finite box bounds and a tilt factor"),
+        (frame(0, ATOMS, bounds="xy xz yz pp pp pp", box=((0, 4, 0.1), (0, 2, 0.2), (-0.5, 0.5, 0))),
+         r":1: timestep 0: a 2D reading of a triclinic box needs the tilts xz = yz = 0"),
         (frame(0, ATOMS, bounds="pp ff pp"), r"mixed periodicity \('pp', 'ff'\) is not supported"),
         (frame(0, ATOMS)[:-1], r"timestep 0: expected 2 rows, found 1 \(truncated file\?\)"),
         (frame(0, ATOMS) + ["ITEM: TIMESTEP"], r"file ends where the timestep was expected"),

@@ -224,12 +224,17 @@ def test_kinetic_stress_is_added_only_when_asked(tmp_path):
         read_lammps_dump(path, kinetic="yes")
 
 
-def test_triclinic_dumps_are_refused_pointing_at_the_planned_support(tmp_path):
+def test_triclinic_dumps_need_the_tilt_factors_and_no_xz_yz_in_2d(tmp_path):
+    """Triclinic dumps are read (tests/io/test_lammps_triclinic.py); their bounds lines need the
+    tilt factor, and a 2D reading refuses the tilts of a third edge off z."""
     lines = atoms_frame(0, np.random.default_rng(1))
     lines[4] = "ITEM: BOX BOUNDS xy xz yz pp pp pp"
-    with pytest.raises(DataFormatError, match=r"d\.dump:5: triclinic boxes are not supported yet: sheared cells \(tilt "
-                                              r"factors xy xz yz\) are planned.*change_box all ortho"):
+    with pytest.raises(DataFormatError, match=r"d\.dump:6: expected two finite box bounds and a tilt factor"):
         LammpsDumpReader(write(tmp_path / "d.dump", lines))
+    lines[5:8] = [f"0 {L!r} 0.0", f"0 {L!r} 0.5", "-0.5 0.5 0.0"]
+    with pytest.raises(DataFormatError, match=r"e\.dump:1: timestep 0: a 2D reading of a triclinic box needs the tilts "
+                                              r"xz = yz = 0 \(the third edge along z\), got xz = 0.5, yz = 0.0"):
+        LammpsDumpReader(write(tmp_path / "e.dump", lines))
 
 
 # ------------------------------------------------------------------ real LAMMPS

@@ -9,7 +9,8 @@ Files: one, or one per frame
     each with the contact frame of its timestep. A timestep found twice is an error naming
     both places. Frames may differ in particle count and box; the ensemble analysis treats
     them as it treats any samples (:func:`stresscorr.analysis.analyze_samples`: boxes
-    within 1% rescaled, others refused, naming the frame's file). Patterns
+    within 1% rescaled, the sheared cells of a ``fix deform`` run within 1% strain mapped
+    affinely onto the first frame's, others refused, naming the frame's file). Patterns
     (``"snap.*.dump"``) are expanded by :func:`stresscorr.io.readers.expand_paths`.
 Per-atom dump (``dump custom ... id x y radius c_s[1] c_s[2] c_s[4]``)
     Columns are found by the names of the ``ITEM: ATOMS`` header. Positions from ``x y``,
@@ -74,17 +75,22 @@ LAMMPS' own xy
     forces it differs from the symmetric stress of :mod:`stresscorr.stress` by half the
     contact torque on the particle (zero only in torque balance). xx and yy agree.
 Box
-    ``ITEM: BOX BOUNDS`` (orthogonal boxes only); ``pp`` in x and y means periodic,
-    ``f``/``s``/``m`` in both means a bounded domain; the z bounds are ignored.
-    Triclinic dumps (``ITEM: BOX BOUNDS xy xz yz ...``) are refused at that line
-    (:data:`TRICLINIC_REFUSAL`) until :class:`~stresscorr.box.Box` has tilts. Reading them
-    then takes, in :func:`read_dump_frames`, the three numbers of each bounds line
-    (``xlo_bound xhi_bound xy``, ``ylo_bound yhi_bound xz``, ``zlo_bound zhi_bound yz``)
-    to the cell ``xlo = xlo_bound - min(0, xy, xz, xy + xz)``, ``xhi = xhi_bound - max(0,
-    xy, xz, xy + xz)``, ``ylo = ylo_bound - min(0, yz)``, ``yhi = yhi_bound - max(0, yz)``
-    and the tilt ``xy`` (a field of :class:`DumpFrame`), and in the reader
-    (``_atoms_of``): scaled coordinates ``r = lo + h s`` with the cell matrix ``h``,
-    wrapping and contact minimum images in fractional coordinates (``Box`` methods).
+    ``ITEM: BOX BOUNDS``; ``pp`` in x and y means periodic, ``f``/``s``/``m`` in both
+    means a bounded domain; the z bounds are ignored.
+Triclinic (sheared) boxes
+    ``ITEM: BOX BOUNDS xy xz yz pp pp pp`` (``fix deform ... xy erate``, ``change_box all
+    triclinic``): :func:`read_dump_frames` takes the three numbers of each bounds line
+    (``xlo_bound xhi_bound xy``, ``ylo_bound yhi_bound xz``, ``zlo_bound zhi_bound yz``:
+    LAMMPS writes the *bounding box* of the tilted cell) back to the cell,
+    ``xlo = xlo_bound - min(0, xy, xz, xy + xz)``, ``xhi = xhi_bound - max(0, xy, xz, xy +
+    xz)``, ``ylo = ylo_bound - min(0, yz)``, ``yhi = yhi_bound - max(0, yz)``, and the tilts
+    :attr:`DumpFrame.tilt` ``(xy, xz, yz)``. The sample's box is the tilted
+    :class:`~stresscorr.box.Box` of lengths ``(xhi - xlo, yhi - ylo)``, origin ``(xlo,
+    ylo)`` and tilt ``xy``; scaled coordinates ``xs ys`` are its fractional coordinates
+    (``r = lo + H s``), wrapping and the contacts' minimum images are taken in fractional
+    coordinates (``Box`` methods). A 2D reading needs ``xz = yz = 0`` (the third edge along
+    z; LAMMPS' 2D boxes have them): other values are refused at the frame
+    (:data:`TRICLINIC_REFUSAL`). Orthogonal dumps read as before, to the last bit.
 """
 
 from __future__ import annotations
@@ -118,11 +124,10 @@ __all__ = [
 #: Columns the kinetic stress ``-m v_a v_b`` needs (``kinetic=True``).
 KINETIC_COLUMNS = ("mass", "vx", "vy")
 
-#: Why a triclinic dump is refused, and what to do until sheared cells are read.
+#: Why a triclinic dump is refused in 2D (``.format(xz=..., yz=...)``).
 TRICLINIC_REFUSAL = (
-    "triclinic boxes are not supported yet: sheared cells (tilt factors xy xz yz) are planned, with a tilted Box "
-    "(issue \"Your own simulations as you have them\", sheared cells); until then dump from an orthogonal box "
-    "(a box with zero tilts: 'change_box all ortho' before the dump)"
+    "a 2D reading of a triclinic box needs the tilts xz = yz = 0 (the third edge along z), got xz = {xz!r}, "
+    "yz = {yz!r}: dump the 2D run itself (LAMMPS' 2D boxes tilt in xy only)"
 )
 
 #: Columns of the granular contact layout (module docstring), in order.
@@ -139,6 +144,7 @@ class DumpFrame:
     table: Table
     line: int  # line of "ITEM: TIMESTEP"
     item: str = "ATOMS"  # "ATOMS" (dump custom) or "ENTRIES" (dump local)
+    tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)  # xy, xz, yz of a triclinic box (bounds: the cell's)
 
     @property
     def path(self) -> str:
@@ -213,19 +219,31 @@ def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Ite
             if not text.startswith("ITEM: BOX BOUNDS"):
                 raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS', got {text!r}")
             words = text.split()[3:]
-            if any(w in ("xy", "xz", "yz") for w in words):
-                raise DataFormatError(name, lineno, TRICLINIC_REFUSAL)
+            triclinic = words[:3] == ["xy", "xz", "yz"]
+            if triclinic:
+                words = words[3:]
+            elif any(w in ("xy", "xz", "yz") for w in words):
+                raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS xy xz yz ...' for a triclinic box, got {text!r}")
             flags = tuple(words[:2]) if len(words) >= 2 else ("pp", "pp")
             bounds = np.zeros((3, 2))
+            tilts = np.zeros(3)
+            width = 3 if triclinic else 2
             for axis in range(3):
                 ln, row = expect("box bounds")
                 try:
                     vals = [float(v) for v in row.split()]
                 except ValueError:
                     raise DataFormatError(name, ln, f"box bounds are not numbers: {row!r}") from None
-                if len(vals) != 2 or not np.all(np.isfinite(vals)) or max(map(abs, vals)) > MAX_MAGNITUDE:
-                    raise DataFormatError(name, ln, f"expected two finite box bounds (|bound| <= {MAX_MAGNITUDE:g}), got {row!r}")
-                bounds[axis] = vals
+                if len(vals) != width or not np.all(np.isfinite(vals)) or max(map(abs, vals)) > MAX_MAGNITUDE:
+                    what = "two finite box bounds" if width == 2 else "two finite box bounds and a tilt factor"
+                    raise DataFormatError(name, ln, f"expected {what} (|value| <= {MAX_MAGNITUDE:g}), got {row!r}")
+                bounds[axis] = vals[:2]
+                if triclinic:
+                    tilts[axis] = vals[2]
+            if triclinic:  # LAMMPS writes the bounding box of the tilted cell: back to the cell
+                xy, xz, yz = tilts
+                bounds[0] -= (min(0.0, xy, xz, xy + xz), max(0.0, xy, xz, xy + xz))
+                bounds[1] -= (min(0.0, yz), max(0.0, yz))
             lineno, text = expect(f"ITEM: {item}")
             if not text.startswith(f"ITEM: {item}"):
                 raise DataFormatError(name, lineno, f"expected 'ITEM: {item} ...', got {text!r}")
@@ -242,7 +260,8 @@ def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Ite
                     )
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
-            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item)
+            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item,
+                            tuple(float(v) for v in tilts))
 
 
 def _unique_timesteps(frames: Sequence[DumpFrame]) -> list[DumpFrame]:
@@ -525,6 +544,8 @@ class LammpsDumpReader(FrameReader):
                     name, fr.line, f"timestep {fr.timestep}: the kinetic stress needs the columns vx vy mass "
                     f"(dump custom ... vx vy mass); no {' '.join(missing)} in {list(t.names)}",
                 )
+        if fr.tilt[1] != 0.0 or fr.tilt[2] != 0.0:
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: " + TRICLINIC_REFUSAL.format(xz=fr.tilt[1], yz=fr.tilt[2]))
         periodic = [f == "pp" for f in fr.flags]
         if periodic[0] != periodic[1]:
             raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
@@ -550,6 +571,8 @@ class LammpsDumpReader(FrameReader):
             raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
         lo, hi = fr.bounds[:, 0], fr.bounds[:, 1]
         length = hi - lo
+        if fr.tilt[0] != 0.0:
+            return self._tilted_atoms_of(fr, ids, order)
         if t.has("x") and t.has("y"):
             xy = np.column_stack([t.column("x"), t.column("y")])
         elif t.has("xu") and t.has("yu"):
@@ -579,6 +602,43 @@ class LammpsDumpReader(FrameReader):
             radii = t.column("radius")[order]
         return {"ids": ids[order], "xy": xy[order], "radii": radii, "rows": order, "periodic": periodic,
                 "origin": (float(lo[0]), float(lo[1])), "box": (float(length[0]), float(length[1]))}
+
+    @staticmethod
+    def _radii(t: Table, order: np.ndarray) -> np.ndarray | None:
+        if not t.has("radius"):
+            return None
+        bad = ~(t.column("radius") > 0)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise t.error(k, f"radius must be > 0, got {float(t.column('radius')[k])!r}")
+        return t.column("radius")[order]
+
+    def _tilted_atoms_of(self, fr: DumpFrame, ids: np.ndarray, order: np.ndarray) -> dict:
+        """:meth:`_atoms_of` of a triclinic frame: positions in (and wrapped into) the tilted cell."""
+        t = fr.table
+        lo = fr.bounds[:, 0]
+        length = fr.bounds[:, 1] - lo
+        periodic = fr.flags[0] == "pp"
+        cell = Box((float(length[0]), float(length[1])), origin=(float(lo[0]), float(lo[1])), periodic=periodic,
+                   tilt=(fr.tilt[0],))
+        if t.has("x") and t.has("y"):
+            xy = np.column_stack([t.column("x"), t.column("y")])
+        elif t.has("xu") and t.has("yu"):
+            xy = np.column_stack([t.column("xu"), t.column("yu")])
+        else:  # scaled coordinates of a triclinic box are its fractional coordinates
+            xy = cell.cartesian(np.column_stack([t.column("xs"), t.column("ys")]))
+        if periodic:
+            xy = cell.wrap(xy)
+        else:
+            outside = ~cell.contains(xy)
+            if np.any(outside):
+                k = int(np.argmax(outside))
+                raise t.error(
+                    k, f"atom id {int(ids[k])} at {tuple(xy[k].tolist())} lies outside the box {cell.extent_text()} "
+                    f"of timestep {fr.timestep}",
+                )
+        return {"ids": ids[order], "xy": xy[order], "radii": self._radii(t, order), "rows": order, "periodic": periodic,
+                "origin": cell.origin, "box": cell.lengths, "cell": cell}
 
     def _read_local(self, columns: Sequence[str] | None, rtol: float) -> None:
         local = self._local_frames
@@ -620,7 +680,9 @@ class LammpsDumpReader(FrameReader):
                 raise DataFormatError(fr.path, fr.line, "contacts need a 'radius' column to place the contact points")
             x = atoms["xy"]
             d = x[j] - x[i]
-            if atoms["periodic"]:
+            if "cell" in atoms:  # a tilted cell: images in fractional coordinates
+                d = atoms["cell"].minimum_image(d)
+            elif atoms["periodic"]:
                 box = np.asarray(atoms["box"])
                 d -= box * np.round(d / box)
             coincident = np.all(d == 0, axis=1)
@@ -669,7 +731,7 @@ class LammpsDumpReader(FrameReader):
             raise fr.table.error(
                 int(rows[k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
             )
-        cell = Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
+        cell = atoms["cell"] if "cell" in atoms else Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
         files = [fr.path] + ([self._frame_local[index]] if self._frame_local[index] else [])
         columns = [c for triple in self._stress_columns for c in triple]
         return Sample(
