@@ -90,14 +90,17 @@ def _amplitude(summary: dict) -> tuple[str, float, float]:
     return name, float(params[label]), float(params[f"{name} stderr"])
 
 
-def _steps(out_dir: Path) -> list[tuple[int, int]]:
-    """(relax, NVE) steps used per sample, from the sample files' headers."""
-    steps = []
+def _samples(out_dir: Path) -> tuple[list[tuple[int, int]], float, float]:
+    """(relax, NVE) steps used per sample, and the summed LAMMPS time of the samples (inside the
+    child) and their preparation time (packing, jamming, files), from the sample files' headers."""
+    steps, md, prep = [], 0.0, 0.0
     for path in sorted((out_dir / "samples").glob("sample_*.npz")):
         with np.load(path) as npz:
             meta = json.loads(str(npz["header"]))["metadata"]
         steps.append((meta.get("relax_steps_used"), meta.get("n_steps_used")))
-    return steps
+        md += meta["lammps_wall_s"]
+        prep += meta["wall_s"] - meta["lammps_wall_s"]
+    return steps, md, prep
 
 
 def compare(system: str, *, quick: bool, n_samples: int, out: Path, overrides: dict | None = None,
@@ -114,11 +117,14 @@ def compare(system: str, *, quick: bool, n_samples: int, out: Path, overrides: d
         summary = run_pipeline(config, run_dir, progress=False, log=lambda m: None)
         wall = time.perf_counter() - t0
         name, amp, err = _amplitude(summary)
+        steps, md, prep = _samples(run_dir)
         rows[stop] = {"wall_s": wall, "samples_s": summary["timings"]["samples"], "load": load,
+                      "md_s": md, "preparation_s": prep,
                       "r2_mean": summary["theory_r2_mean"], "amplitude": amp, "stderr": err,
                       "amplitude_name": name, "force_balance": summary["force_balance_ratio"],
-                      "steps": _steps(run_dir), "n_samples": summary["n_samples"]}
+                      "steps": steps, "n_samples": summary["n_samples"]}
         print(f"  {system} {'converged' if stop else 'fixed    '}: {wall:7.1f} s (samples {rows[stop]['samples_s']:.1f} s, "
+              f"LAMMPS MD {md:.1f} s, preparation {prep:.1f} s summed over samples; "
               f"load {load}), R2 {rows[stop]['r2_mean']:.4f}, {name} {amp:.6g} +- {err:.3g}, "
               f"force balance {rows[stop]['force_balance']:.3g}, steps {rows[stop]['steps']}", flush=True)
     fixed, conv = rows[False], rows[True]
@@ -129,6 +135,7 @@ def compare(system: str, *, quick: bool, n_samples: int, out: Path, overrides: d
         "ratio_total": fixed["wall_s"] / conv["wall_s"],
         # load-independent: the atom-steps the two protocols ran (same particles)
         "ratio_steps": sum(map(sum, fixed["steps"])) / sum(map(sum, conv["steps"])),
+        "ratio_md": fixed["md_s"] / conv["md_s"],
         "delta_r2_mean": conv["r2_mean"] - fixed["r2_mean"],
         "amplitude_shift_sigma": (conv["amplitude"] - fixed["amplitude"]) / fixed["stderr"],
     }
@@ -136,7 +143,7 @@ def compare(system: str, *, quick: bool, n_samples: int, out: Path, overrides: d
           and abs(result["amplitude_shift_sigma"]) <= 2)
     result["targets_met"] = ok
     print(f"  {system}: {result['ratio_samples']:.2f}x faster (samples; total {result['ratio_total']:.2f}x, "
-          f"steps {result['ratio_steps']:.2f}x), "
+          f"LAMMPS MD {result['ratio_md']:.2f}x, steps {result['ratio_steps']:.2f}x), "
           f"delta R2 {result['delta_r2_mean']:+.4f}, {fixed['amplitude_name']} shift "
           f"{result['amplitude_shift_sigma']:+.2f} sigma -> {'targets met' if ok else 'TARGETS MISSED'}", flush=True)
     return result
