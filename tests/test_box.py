@@ -227,3 +227,72 @@ def test_domain_cell_and_periodic_box_for_psi():
     np.testing.assert_allclose(np.abs(by_box), 1.0)  # a periodic square grid: |psi_4| = 1 everywhere
     with pytest.raises(ValueError, match=r"^box must be a periodic box \(for minimum images\)"):
         bond_orientational_order(grid, k=4, cutoff=1.1, box=Box((6.0, 6.0), periodic=False))
+
+
+# ---------------------------------------------------------------- tilted (triclinic) cells
+TILTED = Box((4.0, 3.0), origin=(1.0, -1.0), tilt=(1.5,))
+TILTED_3D = Box((4.0, 3.0, 5.0), tilt=(1.0, -0.5, 2.0))
+
+
+def test_a_tilted_box_is_its_edge_matrix():
+    assert TILTED.tilted and not Box((4.0, 3.0)).tilted and Box((4.0, 3.0), tilt=0.0) == Box((4.0, 3.0))
+    np.testing.assert_array_equal(TILTED.matrix, [[4.0, 1.5], [0.0, 3.0]])  # columns a = (lx, 0), b = (xy, ly)
+    np.testing.assert_array_equal(TILTED.edges, TILTED.matrix.T)
+    np.testing.assert_array_equal(TILTED_3D.matrix, [[4.0, 1.0, -0.5], [0.0, 3.0, 2.0], [0.0, 0.0, 5.0]])
+    for box in (TILTED, TILTED_3D):
+        np.testing.assert_allclose(box.inverse @ box.matrix, np.eye(box.dim), atol=1e-15)
+        np.testing.assert_allclose(box.matrix.T @ box.reciprocal, 2 * np.pi * np.eye(box.dim), atol=1e-14)
+        assert box.volume == pytest.approx(np.linalg.det(box.matrix))
+        np.testing.assert_allclose(box.edge_lengths, np.linalg.norm(box.matrix, axis=0))
+        # heights: the volume over the area of the opposite face
+        faces = [np.linalg.norm(np.cross(*np.delete(box.matrix, k, axis=1).T)) if box.dim == 3
+                 else np.linalg.norm(np.delete(box.matrix, k, axis=1)) for k in range(box.dim)]
+        np.testing.assert_allclose(box.heights, box.volume / np.array(faces))
+    assert repr(TILTED) == "Box(lengths=(4.0, 3.0), origin=(1.0, -1.0), periodic=True, tilt=(1.5,))"
+    assert repr(Box((4.0, 3.0))) == "Box(lengths=(4.0, 3.0), origin=(0.0, 0.0), periodic=True)"
+    assert TILTED.extent_text() == "[1, 5) x [-1, 2) tilted by xy = 1.5"
+    assert pickle.loads(pickle.dumps(TILTED_3D)) == TILTED_3D and hash(TILTED) != hash(Box((4.0, 3.0), origin=(1.0, -1.0)))
+
+
+def test_tilted_coordinates_wrap_images_and_containment():
+    rng = np.random.default_rng(2)
+    for box in (TILTED, TILTED_3D):
+        s = rng.uniform(0.0, 1.0, (200, box.dim))
+        r = box.cartesian(s)
+        np.testing.assert_allclose(box.fractional(r), s, atol=1e-14)
+        shifts = rng.integers(-3, 4, (200, box.dim))
+        images = r + shifts @ box.edges  # whole edge vectors
+        np.testing.assert_allclose(box.wrap(images), r, atol=1e-12)
+        assert box.contains(r).all() and not box.contains(r + 1.01 * box.edges[0]).any()
+        # minimum images: the shortest image of every separation shorter than half the smallest height
+        d = rng.normal(size=(200, box.dim))
+        d *= (0.49 * min(box.heights) * rng.uniform(0, 1, 200) / np.linalg.norm(d, axis=1))[:, None]
+        np.testing.assert_allclose(box.minimum_image(d + shifts @ box.edges), d, atol=1e-12)
+    assert Box((4.0, 3.0), tilt=1.0, periodic=False).minimum_image([[3.0, 0.0]]).tolist() == [[3.0, 0.0]]
+    # rounding beyond a face is inside; NaN is not
+    on_face = TILTED.cartesian(np.array([[1.0 + 1e-12, 0.5], [0.5, -1e-12], [np.nan, 0.5]]))
+    assert TILTED.contains(on_face).tolist() == [True, True, False]
+
+
+def test_tilted_box_from_a_matrix_and_refusals():
+    assert Box.from_matrix(TILTED_3D.matrix) == TILTED_3D
+    assert Box.from_matrix([[4.0, 1.5], [0.0, 3.0]], origin=(1.0, -1.0)) == TILTED
+    with pytest.raises(ValueError, match=r"not in LAMMPS' form .*rotate the cell \(and the stresses\)"):
+        Box.from_matrix([[4.0, 0.0], [1.0, 3.0]])
+    with pytest.raises(ValueError, match=r"^tilt must have shape \(3,\) \(xy, xz, yz of a 3D box\), got \(1,\)$"):
+        Box((1.0, 1.0, 1.0), tilt=(0.5,))
+    with pytest.raises(ValueError, match=r"^tilt contains a non-finite value"):
+        Box((1.0, 1.0), tilt=np.inf)
+
+
+def test_a_sample_keeps_its_tilted_cell():
+    rng = np.random.default_rng(3)
+    r = TILTED.cartesian(rng.uniform(0, 1, (10, 2)))
+    s = Sample(r, rng.normal(size=(10, 3)), TILTED)
+    assert s.cell == TILTED and s.box == (4.0, 3.0) and s.box_area == 12.0
+    assert s.replace(stress=2 * s.stress).cell == TILTED
+    moved = s.replace(positions=r + 1.0, origin=(2.0, 0.0))
+    assert moved.cell == Box((4.0, 3.0), origin=(2.0, 0.0), tilt=1.5)
+    assert s.select(np.arange(10) < 5).cell == TILTED
+    with pytest.raises(ValueError, match=r"lie outside the box \[1, 5\) x \[-1, 2\) tilted by xy = 1.5"):
+        Sample(r + [[1.9, 0.0]], s.stress, TILTED)

@@ -219,6 +219,8 @@ def _conform_cell(sample: Sample, reference: Sample, position: int, first_positi
     The strain is the largest entry of ``|F - 1|``; above :data:`BOX_TOLERANCE` the frame is refused.
     """
     cell, ref = sample.cell, reference.cell
+    if cell.lengths == ref.lengths and cell.tilt == ref.tilt:
+        return sample, 0.0
     f = ref.matrix @ cell.inverse
     strain = float(np.max(np.abs(f - np.eye(cell.dim))))
     if strain == 0.0:

@@ -312,8 +312,14 @@ class Sample:
         The one way to derive a sample from another: rebuilding one field by field
         silently drops the fields one forgets (``periodic``, ``origin``...). A
         :class:`~stresscorr.box.Box` given as ``box`` brings its own origin and
-        periodicity (unless these are changed too).
+        periodicity (unless these are changed too). A tilted cell is kept as it is (its
+        tilt with it) unless ``box`` is given: lengths give an orthogonal box.
         """
+        if "box" not in changes and self._cell.tilted:
+            # sample.box holds the lengths only: rebuild the tilted cell, with any new origin or periodicity
+            cell = self._cell
+            changes["box"] = Box(cell.lengths, origin=changes.pop("origin", cell.origin),
+                                 periodic=changes.pop("periodic", cell.periodic), tilt=cell.tilt)
         if isinstance(changes.get("box"), Box):
             changes.setdefault("origin", _FROM_BOX)
             changes.setdefault("periodic", _FROM_BOX)
