@@ -296,3 +296,15 @@ def test_a_sample_keeps_its_tilted_cell():
     assert s.select(np.arange(10) < 5).cell == TILTED
     with pytest.raises(ValueError, match=r"lie outside the box \[1, 5\) x \[-1, 2\) tilted by xy = 1.5"):
         Sample(r + [[1.9, 0.0]], s.stress, TILTED)
+
+
+def test_a_tilted_sample_file_keeps_its_tilt(tmp_path):
+    from stresscorr.io.npz import load_sample, save_sample
+
+    rng = np.random.default_rng(4)
+    s = Sample(TILTED.cartesian(rng.uniform(0, 1, (10, 2))), rng.normal(size=(10, 3)), TILTED)
+    back = load_sample(save_sample(s, tmp_path / "s.npz"))
+    assert back.cell == TILTED
+    np.testing.assert_array_equal(back.positions, s.positions)
+    flat = load_sample(save_sample(s.replace(box=Box((4.0, 3.0), origin=(1.0, -1.0)), positions=Box((4.0, 3.0), origin=(1.0, -1.0)).wrap(s.positions)), tmp_path / "o.npz"))
+    assert not flat.cell.tilted

@@ -4,7 +4,7 @@ Layout (``numpy.savez``, uncompressed): arrays ``positions`` (N, 2), ``stress`` 
 xy, tension positive, force per length), ``areas`` (N,), optional ``radii`` (N,), optional
 ``contacts_i``, ``contacts_j`` (M,), ``contacts_force``, ``contacts_branch_i``,
 ``contacts_branch_j`` (M, 2), and ``header``: a JSON string with ``format`` ("stresscorr-sample"),
-``version`` (1), ``box``, ``origin``, ``periodic``, ``metadata`` and ``sha256``, the SHA-256 of
+``version`` (1), ``box``, ``origin``, ``periodic``, ``tilt`` (a tilted cell only), ``metadata`` and ``sha256``, the SHA-256 of
 the arrays' names, dtypes, shapes and bytes in sorted order. :func:`load_sample` recomputes it,
 so a corrupt file is detected, not silently read.
 
@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..box import Box
 from ..sample import Contacts, Sample
 from ..validation import check_type
 from .base import FrameReader
@@ -102,6 +103,7 @@ def save_sample(sample: Sample, path: str | Path) -> Path:
         "box": list(sample.cell.lengths),
         "origin": list(sample.cell.origin),
         "periodic": sample.cell.periodic,
+        **({"tilt": list(sample.cell.tilt)} if sample.cell.tilted else {}),
         "metadata": metadata,
         "sha256": _checksum(arrays),
     }
@@ -167,10 +169,13 @@ def load_sample(path: str | Path) -> Sample:
     if "contacts_i" in arrays:
         contacts = Contacts(*(arrays[f"contacts_{name}"] for name in _CONTACT_FIELDS))
     try:
+        box = tuple(header["box"])
+        if header.get("tilt") is not None:  # a sheared cell
+            box = Box(box, origin=tuple(header["origin"]), periodic=bool(header["periodic"]), tilt=tuple(header["tilt"]))
         return Sample(
             arrays["positions"],
             arrays["stress"],
-            tuple(header["box"]),
+            box,
             areas=arrays["areas"],
             radii=arrays.get("radii"),
             contacts=contacts,
