@@ -63,6 +63,12 @@ Planar cut (3D)
     ``v = n x u`` (:func:`plane_axes`). For ``n = (0, 0, 1)``: ``u = x``, ``v = y``, the 2D
     convention; for ``(1, 1, 0)``: ``u = [001]``, ``v = [1-10]/sqrt 2``, so the body diagonal
     ``[1-11]`` is at ``psi = atan(sqrt 2) = 54.7 deg``.
+Tilted (sheared) cells
+    The wavevectors of a tilted cell are the Cartesian components of its reciprocal lattice
+    (:mod:`stresscorr.correlation.fourier`); every reduction here reads them as full arrays,
+    so nothing changes but the grid: its modes fall unevenly into the angular bins (a sheared
+    lattice; a bin and its mirror hold equal counts), and the white-noise ``R = 1/d`` holds to
+    that unevenness of the band.
 Dimension
     The component names and their storage order come from
     :func:`stresscorr.theory.notation.notation` of the dimension (2D: six, 3D: 21).
