@@ -223,20 +223,30 @@ def overhead(system: str, *, quick: bool, out: Path, repeat: int, seed: int = 20
     """LAMMPS wall time of the same run with the checkpoints (tolerances 0) and without."""
     base = run_config(system, quick=quick, n_samples=1, stop=False, overrides=overrides).simulation_config()
     cases = {"fixed": base, "checked": base.replace(stop_when_converged=True, **ZERO)}
+    import resource
+
     times: dict[str, list[float]] = {k: [] for k in cases}
+    cpu: dict[str, list[float]] = {k: [] for k in cases}
     for r in range(repeat):
         for name, config in cases.items():
             work = out / f"overhead-{system}-{name}"
             shutil.rmtree(work, ignore_errors=True)
             prepare_sample(config, seed, work)
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             times[name].append(float(run_child(config, seed, work, None)["wall_s"]))
-            print(f"  {system} {name} run {r + 1}: {times[name][-1]:.2f} s (load {_load()})", flush=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu[name].append((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime))
+            print(f"  {system} {name} run {r + 1}: {times[name][-1]:.2f} s wall, {cpu[name][-1]:.2f} s CPU "
+                  f"(load {_load()})", flush=True)
     best = {k: min(v) for k, v in times.items()}
-    result = {"system": system, "times": times, "best": best,
-              "overhead": best["checked"] / best["fixed"] - 1, "steps": base.relax_steps + base.n_steps,
-              "converge_every": cases["checked"].converge_every}
+    best_cpu = {k: min(v) for k, v in cpu.items()}
+    result = {"system": system, "times": times, "cpu": cpu, "best": best, "best_cpu": best_cpu,
+              "overhead": best["checked"] / best["fixed"] - 1,
+              "overhead_cpu": best_cpu["checked"] / best_cpu["fixed"] - 1,
+              "steps": base.relax_steps + base.n_steps, "converge_every": cases["checked"].converge_every}
     print(f"  {system}: checkpoints every {result['converge_every']} steps cost "
-          f"{100 * result['overhead']:+.1f}% (best of {repeat}: {best['checked']:.2f} s vs {best['fixed']:.2f} s)")
+          f"{100 * result['overhead_cpu']:+.1f}% CPU, {100 * result['overhead']:+.1f}% wall (best of {repeat}: "
+          f"{best_cpu['checked']:.2f} s vs {best_cpu['fixed']:.2f} s CPU)")
     return result
 
 

@@ -97,12 +97,16 @@ def test_the_fixed_protocol_needs_no_convergence_rules():
     assert SimulationConfig(**{**TINY, "n_steps": 1010}).n_steps == 1010
 
 
-def test_simulation_presets_stop_when_converged():
-    for name in list_presets():
-        config = load_preset(name)
-        if config.run["source"] == "simulation":
-            assert config.simulation.get("stop_when_converged") is True, name
-            config.simulation_config()  # valid
+#: The presets of quenched samples (damped relaxation + averaged or snapshot NVE stage).
+QUENCHED_PRESETS = ("demo", "paper-triangular", "paper-square", "paper-amorphous", "perfect-triangular")
+
+
+@pytest.mark.parametrize("name", QUENCHED_PRESETS)
+def test_quenched_presets_stop_when_converged(name):
+    assert name in list_presets()
+    config = load_preset(name)
+    assert config.simulation.get("stop_when_converged") is True
+    config.simulation_config()  # valid
 
 
 # ------------------------------------------------------------------ the trace
