@@ -105,3 +105,14 @@ def test_theory_keys_refused_before_any_work(theory, source, message):
         raw.update(run={"source": "data"}, data={"paths": ["x"]})
     with pytest.raises(ConfigError, match=r"^runs.toml: .*" + message):
         parse_config(raw, source="runs.toml")
+
+
+def test_views_of_a_tiny_box_neither_fail_nor_warn():
+    """A 10 x 10 sample: the real-space annulus shrinks with the box, shells may be few (warnings are errors here)."""
+    qx, qy = grid(M=16, L=10.0)
+    C = stress_correlations(ISO, qx, qy)
+    rs = real_space(qx, qy, (10.0, 10.0), 1.0, {"measured": C, "isotropic": C})
+    assert rs.r_range == (1.25, 2.5)
+    assert all(v == pytest.approx(1.0) for v in rs.pattern_r2["isotropic"].values())
+    shells = amplitude_shells(qx, qy, 1.0, C, C, np.ones(6), model="isotropic")
+    assert shells.crossover is None and np.all(np.abs(shells.amplitude - 1) < 1e-9)

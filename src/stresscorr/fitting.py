@@ -65,6 +65,8 @@ def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
     f = np.asarray(predicted, dtype=float)
     ok = np.isfinite(y) & np.isfinite(f)
     y, f = y[ok], f[ok]
+    if y.size == 0:
+        return float("nan")
     ss_tot = np.sum((y - y.mean()) ** 2)
     if ss_tot == 0.0:
         return float("nan")

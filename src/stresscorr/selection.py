@@ -124,7 +124,9 @@ def deviance(C: np.ndarray, points: ModePoints) -> float:
     c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
     if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
         return float("inf")
-    return float(_terms(c6, points).sum())
+    with np.errstate(all="ignore"):  # a structural zero of the data is an infinite term, not a warning
+        value = float(_terms(c6, points).sum())
+    return value if np.isfinite(value) else float("inf")
 
 
 def _terms(c6: np.ndarray, points: ModePoints) -> np.ndarray:
@@ -265,7 +267,9 @@ def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -
         c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
         if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
             return None
-        return _terms(c6, points).sum(axis=1)
+        with np.errstate(all="ignore"):
+            d = _terms(c6, points).sum(axis=1)
+        return d if np.all(np.isfinite(d)) else None
 
     def shifted(steps):
         z = z0.copy()

@@ -128,7 +128,9 @@ def amplitude_shells(
 
 def _crossover(q: np.ndarray, amp: np.ndarray, err: np.ndarray) -> tuple[float | None, float | None]:
     """``q_c`` of ``A_inf q^2 / (q^2 + q_c^2)`` when it is significant and inside the shells."""
-    from scipy.optimize import curve_fit
+    import warnings
+
+    from scipy.optimize import OptimizeWarning, curve_fit
 
     ok = np.isfinite(amp) & np.isfinite(err) & (err > 0)
     if ok.sum() < 3:
@@ -139,8 +141,11 @@ def _crossover(q: np.ndarray, amp: np.ndarray, err: np.ndarray) -> tuple[float |
         return a_inf * x**2 / (x**2 + qc2)
 
     try:
-        popt, pcov = curve_fit(screened, q, amp, p0=[float(np.max(amp)), float(q[0] ** 2)], sigma=err,
-                               absolute_sigma=False, bounds=([0, 0], [np.inf, np.inf]), maxfev=10000)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            # An undetermined covariance (no fall-off at all) is an infinite error: no crossover.
+            warnings.simplefilter("ignore", OptimizeWarning)
+            popt, pcov = curve_fit(screened, q, amp, p0=[float(np.max(amp)), float(q[0] ** 2)], sigma=err,
+                                   absolute_sigma=False, bounds=([0, 0], [np.inf, np.inf]), maxfev=10000)
     except (RuntimeError, ValueError):
         return None, None
     qc2, qc2_err = float(popt[1]), float(np.sqrt(pcov[1, 1])) if np.isfinite(pcov[1, 1]) else float("inf")
@@ -216,6 +221,7 @@ def real_space(
     R = np.hypot(X, Y)
     real = {name: _to_real(m, box, filt) for name, m in maps.items()}
     r_max = 0.25 * min(box) / spacing
+    r_min = min(r_min, 0.5 * r_max)  # a small box: the annulus shrinks with it
     annulus = (R >= r_min) & (R <= r_max)
     edges = np.linspace(r_min, r_max, 13)
     centres = 0.5 * (edges[:-1] + edges[1:])
