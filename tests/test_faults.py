@@ -5,7 +5,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -65,7 +64,6 @@ def test_no_lammps_child_outlives_a_killed_run(tmp_path, n_mpi):
 
 
 # ------------------------------------------------------------------ directory lock, corrupt files, full disk
-from stresscorr.cli import main as cli_main  # noqa: E402
 from stresscorr.config import parse_config  # noqa: E402
 from stresscorr.errors import RunError  # noqa: E402
 from stresscorr.locking import LOCK_NAME, DirectoryLock  # noqa: E402
