@@ -123,7 +123,7 @@ def _file_digest(paths: Sequence[Path]) -> list[str]:
 
 
 def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
-    from .io.npz import load_sample
+    from .io.npz import load_frames
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
@@ -137,7 +137,8 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
     if not result.paths:
         first = failed[0]["error"] if failed else "no sample selected"
         raise RunError(f"no finished sample to analyse ({len(failed)} failed); first error: {first}")
-    return [Path(p) for p in result.paths], load_sample, failed, seeds
+    # load_frames: every frame of a sample file (the snapshots of a thermal sample; one otherwise)
+    return [Path(p) for p in result.paths], load_frames, failed, seeds
 
 
 def load_data_frames(
@@ -239,7 +240,11 @@ def _run_stages(
     elif config.run["source"] == "simulation":
         paths, loader, failed, seeds = _simulated_samples(config, out_dir, progress, log)
         inputs_digest = digest(_file_digest(paths))
-        sample_iter, n_total = (loader(p) for p in paths), len(paths)
+        from .io.npz import count_frames
+
+        # every frame of every seed (a thermal sample's snapshots): the jackknife runs over frames,
+        # each frame's metadata says its seed and frame number
+        sample_iter, n_total = (frame for p in paths for frame in loader(p)), sum(count_frames(p) for p in paths)
         elastic_seed = seeds[int(paths[0].stem.split("_")[-1])]  # the first *finished* sample
         if failed:
             log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
@@ -356,6 +361,7 @@ def finish_run(
 
     runs = sample_runs(out_dir, seeds) if seeds and config.run["source"] == "simulation" else []
     traces = [r.pop("convergence") for r in runs if "convergence" in r]
+    snapshots = _snapshot_decorrelation(runs, log)
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
@@ -398,6 +404,7 @@ def finish_run(
         "config": config.to_dict(),
         "seeds": seeds,
         "sample_steps": runs,
+        "snapshot_decorrelation": snapshots,
         "timings": timings,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
@@ -408,6 +415,29 @@ def finish_run(
     timings["report"] = time.perf_counter() - t0
     write_json(out_dir / "summary.json", summary)
     return summary
+
+
+def _snapshot_decorrelation(runs: Sequence[dict], log: Callable[[str], None]) -> dict[str, Any] | None:
+    """The lag-1 correlation of consecutive thermal snapshots over the samples (None without
+    thermal samples), logged as a warning when above the threshold
+    (:mod:`stresscorr.samples.thermal`)."""
+    found = [(r["seed"], r["decorrelation"]) for r in runs if r.get("decorrelation")]
+    if not found:
+        return None
+    lags = [d["lag1"] for _, d in found if d.get("lag1") is not None]
+    out = {
+        "lag1_per_sample": {str(seed): d.get("lag1") for seed, d in found},
+        "lag1_max": max(lags) if lags else None,
+        "threshold": found[0][1].get("threshold"),
+        "snapshot_every": found[0][1].get("snapshot_every"),
+        "n_frames": sum(int(r.get("n_frames") or 1) for r in runs if r.get("decorrelation")),
+        "too_close": any(d.get("too_close") for _, d in found),
+    }
+    if out["too_close"]:
+        log(f"stresscorr: warning: consecutive thermal snapshots are correlated (lag-1 correlation of the "
+            f"low-|q| stress modes up to {out['lag1_max']:.2f} > {out['threshold']}): the error bars are "
+            "understated; raise [simulation] snapshot_every")
+    return out
 
 
 def _known_keys(raw: dict[str, Any], log: Callable[[str], None]) -> dict[str, Any]:

@@ -86,8 +86,8 @@ def test_missing_and_foreign_files(tmp_path):
     np.savez(tmp_path / "other.npz", x=np.arange(3))
     with pytest.raises(SampleFileError, match=r"other\.npz: no 'header' entry"):
         load_sample(tmp_path / "other.npz")
-    np.savez(tmp_path / "v2.npz", header=np.array(json.dumps({"format": "stresscorr-sample", "version": 2})))
-    with pytest.raises(SampleFileError, match=r"unsupported version 2"):
+    np.savez(tmp_path / "v2.npz", header=np.array(json.dumps({"format": "stresscorr-sample", "version": 3})))
+    with pytest.raises(SampleFileError, match=r"unsupported version 3"):
         load_sample(tmp_path / "v2.npz")
 
 

@@ -36,7 +36,12 @@ import numpy as np
 from . import systems as _systems
 from .systems import AREA_RULES, AreaRule, System
 
-__all__ = ["SYSTEMS", "SimulationConfig"]
+__all__ = ["SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig"]
+
+#: ``[simulation] sampling``: one final configuration per seed, or thermal (Langevin) snapshots.
+SAMPLINGS = ("final", "thermal")
+#: ``[simulation] stress``: LAMMPS' stress/atom virial, or the symmetric stress from the contacts.
+STRESS_SOURCES = ("lammps", "contacts")
 
 class _SystemDefaults(Mapping):
     """Read-only view ``name -> {field: default}`` of the registered systems (live: a system
@@ -171,6 +176,28 @@ class SimulationConfig:
         average of the stress between two checkpoints. The average covers the whole NVE stage,
         which stops no earlier than ``2 converge_every`` steps: with ``stop_when_converged`` the
         rule sets the length of the average and ``average_steps > 0`` only turns it on.
+    sampling : {"final", "thermal"}
+        ``"final"`` (default): one configuration per seed, at the end of the NVE run (the
+        protocol above, bit-identical to earlier versions). ``"thermal"``: the Boltzmann ensemble
+        (docs/simulation.md, "Thermal sampling"): after the damped relaxation, ``fix langevin``
+        at ``temperature`` on translations and rotations (``omega yes``), ``equilibration_steps``
+        steps, then ``n_snapshots`` snapshots ``snapshot_every`` steps apart in one run; the
+        sample of a seed is then these frames (``n_steps`` and ``velocity create`` are unused,
+        ``average_steps`` must be 0: the thermal prediction is for the instantaneous stress).
+    stress : {"lammps", "contacts"}
+        ``"lammps"`` (default): LAMMPS' ``stress/atom`` virial, whose xy entry is the
+        unsymmetrised ``sum r_x f_y`` (tangential forces add an antisymmetric part);
+        ``"contacts"``: the symmetric stress rebuilt from the contact list
+        (:func:`stresscorr.stress.stress_from_contacts`; needs ``contacts``, ``average_steps = 0``).
+    thermostat_damp : float
+        Langevin damping time (LAMMPS ``damp``, time units) of the thermal sampling.
+    equilibration_steps : int
+        Thermostatted steps before the first snapshot.
+    n_snapshots : int
+        Snapshots per seed (thermal sampling).
+    snapshot_every : int
+        Steps between two snapshots; check the measured decorrelation (sample metadata
+        ``decorrelation``, a warning above :data:`stresscorr.samples.thermal.DECORRELATION_THRESHOLD`).
     """
 
     system: str = "triangular"
@@ -215,6 +242,12 @@ class SimulationConfig:
     relax_force_tolerance: float = 3e-3
     relax_stress_tolerance: float = 2e-3
     average_tolerance: float = 1e-3
+    sampling: str = "final"
+    stress: str = "lammps"
+    thermostat_damp: float = 0.05
+    equilibration_steps: int = 6000
+    n_snapshots: int = 40
+    snapshot_every: int = 300
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, str) or self.system not in _systems.SYSTEMS:
@@ -282,6 +315,21 @@ class SimulationConfig:
                  f"a multiple of converge_every = {self.converge_every} with stop_when_converged")
         need(self.area_method in AREA_RULES, "area_method", f"one of {list(AREA_RULES)}")
         need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
+        need(self.sampling in SAMPLINGS, "sampling", f"one of {list(SAMPLINGS)}")
+        need(self.stress in STRESS_SOURCES, "stress", f"one of {list(STRESS_SOURCES)}")
+        need(self.thermostat_damp > 0, "thermostat_damp", "> 0")
+        need(self.equilibration_steps >= 0, "equilibration_steps", ">= 0")
+        need(self.n_snapshots >= 1, "n_snapshots", ">= 1")
+        need(self.snapshot_every >= 1, "snapshot_every", ">= 1")
+        if self.stress == "contacts":
+            need(self.contacts, "contacts", "true with stress = 'contacts' (the stress is rebuilt from them)")
+            need(self.average_steps == 0, "average_steps",
+                 "0 with stress = 'contacts' (the contact list is one instant)")
+        if self.sampling == "thermal":
+            need(self.equilibration_steps % self.snapshot_every == 0, "equilibration_steps",
+                 f"a multiple of snapshot_every = {self.snapshot_every} (the first snapshot is a dump step)")
+            need(self.average_steps == 0, "average_steps",
+                 "0 with sampling = 'thermal' (the snapshots are instantaneous stresses)")
         system = self.system_strategy
         system.check(self, need)
         need(self.area_method in system.area_methods, "area_method",

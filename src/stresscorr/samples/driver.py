@@ -42,13 +42,15 @@ from .lammps_input import (
     TRACE_FILE,
     build_lammps_input,
     lammps_seed,
+    snapshot_files,
     write_data_file,
 )
 from .lattices import Packing
 from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
 
-__all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_sample", "sample_rng"]
+__all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_sample", "run_sample_frames",
+           "sample_rng"]
 
 
 def sample_rng(seed: int) -> np.random.Generator:
@@ -198,6 +200,8 @@ def run_sample(
     """
     if not isinstance(config, SimulationConfig):
         raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
+    if config.sampling == "thermal":
+        raise ValueError("sampling = 'thermal' gives several frames per seed: use run_sample_frames")
     from .. import __version__
 
     workdir = Path(workdir).resolve()
@@ -232,9 +236,13 @@ def run_sample(
         except ValueError as exc:
             raise bad_output(exc) from exc
     relax_used, nve_used = steps_used(config, trace)
+    if config.stress == "contacts":
+        final["stress"] = _contact_stress(final, contacts)
     mean = np.average(final["stress"], axis=0, weights=final["areas"])
     n_steps = relax_used + nve_used
-    if not config.average_steps:
+    if config.stress == "contacts":
+        source = "instantaneous, last step, symmetric stress from the contacts"
+    elif not config.average_steps:
         source = "instantaneous, last step"
     elif config.stop_when_converged:
         source = f"time average over the whole NVE stage ({nve_used} steps, converged)"
@@ -263,3 +271,104 @@ def run_sample(
         radii=0.5 * final["diameters"], contacts=contacts, periodic=config.system_strategy.periodic,
         metadata=metadata,
     )
+
+
+def _contact_stress(final: dict, contacts: Contacts | None) -> np.ndarray:
+    """The symmetric per-particle stress from the contact list (``stress = "contacts"``)."""
+    from ..stress import stress_from_contacts
+
+    return stress_from_contacts(len(final["ids"]), contacts, final["areas"])
+
+
+def run_sample_frames(
+    config: SimulationConfig,
+    seed: int,
+    workdir: str | Path,
+    *,
+    timeout: float | None = None,
+) -> list[Sample]:
+    """The frames of sample ``seed``: ``[run_sample(...)]`` for ``sampling = "final"``; for
+    ``sampling = "thermal"`` one LAMMPS run whose ``n_snapshots`` snapshots are the frames.
+
+    Each thermal frame is a :class:`Sample` with the metadata of :func:`run_sample` (``wall_s``,
+    ``n_atom_steps`` ... of the whole run, ``n_steps_used`` the thermostatted steps) plus
+    ``frame`` (0-based), ``n_frames``, ``step`` (steps since the thermostat started) and
+    ``decorrelation`` (:func:`~stresscorr.samples.thermal.snapshot_decorrelation` of the seed's
+    frames; a :class:`~stresscorr.samples.thermal.SnapshotCorrelationWarning` when too close).
+    The stress is LAMMPS' virial over the area, or with ``stress = "contacts"`` the symmetric
+    stress from the contact list.
+    """
+    if not isinstance(config, SimulationConfig):
+        raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
+    if config.sampling != "thermal":
+        return [run_sample(config, seed, workdir, timeout=timeout)]
+    from .. import __version__
+    from .thermal import snapshot_decorrelation
+
+    workdir = Path(workdir).resolve()
+    t0 = time.perf_counter()
+    packing = prepare_sample(config, seed, workdir)
+    status = run_child(config, seed, workdir, timeout)
+    log_path = workdir / LOG_FILE
+
+    def bad_output(exc: Exception) -> SimulationError:
+        message = exc.message if isinstance(exc, SimulationError) else str(exc)
+        return SimulationError(message, seed=seed, log_path=log_path, kind="bad output")
+
+    trace = None
+    if config.stop_when_converged:
+        try:
+            trace = read_trace(workdir / TRACE_FILE, config)
+        except ValueError as exc:
+            raise bad_output(exc) from exc
+    relax_used = steps_used(config, trace)[0]
+    nve_used = config.equilibration_steps + (config.n_snapshots - 1) * config.snapshot_every
+    raw = []
+    for step, atoms_file, contacts_file in snapshot_files(config):
+        try:
+            final = read_final(workdir / atoms_file, config, packing.cell_area)
+        except (OSError, ValueError, SimulationError) as exc:
+            raise bad_output(exc) from exc
+        if len(final["ids"]) != packing.n_particles:
+            raise SimulationError(f"{packing.n_particles - len(final['ids'])} atoms lost (snapshot at step {step})",
+                                  seed=seed, log_path=log_path, kind="lost atoms")
+        contacts = None
+        if config.contacts:
+            try:
+                contacts = read_contacts(workdir / contacts_file, final["ids"], final["diameters"])
+            except (OSError, ValueError, SimulationError) as exc:
+                raise bad_output(exc) from exc
+        if config.stress == "contacts":
+            final["stress"] = _contact_stress(final, contacts)
+        raw.append((step, final, contacts))
+    source = ("instantaneous snapshot of the thermostatted run, "
+              + ("symmetric stress from the contacts" if config.stress == "contacts" else "LAMMPS stress/atom virial"))
+    base = {
+        "seed": int(seed),
+        "lammps_seed": lammps_seed(seed),
+        "system": config.system,
+        "config": config.to_dict(),
+        "stress_source": source,
+        "lammps_wall_s": float(status["wall_s"]),
+        "wall_s": time.perf_counter() - t0,
+        "n_atom_steps": int(packing.n_particles * (relax_used + nve_used)),
+        "stresscorr_version": __version__,
+        "lammps_version": status.get("lammps_version"),
+        "workdir": str(workdir),
+        "relax_steps_used": int(relax_used),
+        "n_steps_used": int(nve_used),
+    }
+    if trace is not None:
+        base["convergence"] = trace
+    frames = []
+    for k, (step, final, contacts) in enumerate(raw):
+        mean = np.average(final["stress"], axis=0, weights=final["areas"])
+        meta = dict(base, pressure=float(-(mean[0] + mean[1]) / 2), frame=k, n_frames=len(raw), step=int(step))
+        frames.append(Sample(
+            final["positions"], final["stress"], final["box"], areas=final["areas"],
+            radii=0.5 * final["diameters"], contacts=contacts, periodic=config.system_strategy.periodic,
+            metadata=meta,
+        ))
+    decorrelation = snapshot_decorrelation(frames)
+    decorrelation["snapshot_every"] = config.snapshot_every
+    return [f.replace(metadata=dict(f.metadata, decorrelation=decorrelation)) for f in frames]

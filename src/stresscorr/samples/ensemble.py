@@ -34,12 +34,12 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from ..io.npz import load_sample, save_sample, verify_sample
+from ..io.npz import load_frames, load_sample, save_frames, save_sample, verify_sample
 from ..sample import Sample
 from .config import SimulationConfig
-from .driver import run_sample
+from .driver import run_sample, run_sample_frames
 from .errors import SimulationError
-from .lammps_input import CONTACTS_FILE, FINAL_FILE
+from .lammps_input import CONTACTS_FILE, FINAL_FILE, snapshot_files
 
 __all__ = [
     "EnsembleResult",
@@ -135,8 +135,8 @@ class EnsembleResult:
         return not self.failed
 
     def samples(self) -> list[Sample]:
-        """Load the finished samples."""
-        return [load_sample(p) for p in self.paths]
+        """Load the finished samples (every frame of a thermal sample, in order)."""
+        return [frame for p in self.paths for frame in load_frames(p)]
 
     def summary(self) -> str:
         """One line: counts and failed seeds with their logs."""
@@ -167,9 +167,15 @@ def run_one(config: SimulationConfig, seed: int, index: int, out_dir: str, timeo
     workdir = path.with_suffix("")
     failed = path.with_name(path.stem + ".failed.json")
     try:
-        sample = run_sample(config, seed, workdir, timeout=timeout)
-        sample = sample.replace(metadata=dict(sample.metadata, index=index))
-        save_sample(sample, path)
+        if config.sampling == "thermal":  # the seed's snapshots, frames of one file
+            frames = run_sample_frames(config, seed, workdir, timeout=timeout)
+            frames = [f.replace(metadata=dict(f.metadata, index=index)) for f in frames]
+            save_frames(frames, path)
+            sample = frames[0]
+        else:
+            sample = run_sample(config, seed, workdir, timeout=timeout)
+            sample = sample.replace(metadata=dict(sample.metadata, index=index))
+            save_sample(sample, path)
     except Exception as exc:  # a failed sample must not stop the ensemble
         if isinstance(exc, SimulationError):
             kind, log_path = exc.kind, exc.log_path
@@ -187,6 +193,10 @@ def run_one(config: SimulationConfig, seed: int, index: int, out_dir: str, timeo
     if not keep_dumps:
         for name in (FINAL_FILE, CONTACTS_FILE):
             (workdir / name).unlink(missing_ok=True)
+        if config.sampling == "thermal":
+            for _, atoms, contacts in snapshot_files(config):
+                (workdir / atoms).unlink(missing_ok=True)
+                (workdir / contacts).unlink(missing_ok=True)
     return {"index": index, "seed": seed, "ok": True, "path": str(path),
             "wall_s": sample.metadata["wall_s"]}
 
@@ -383,8 +393,8 @@ def load_ensemble(out_dir: str | Path, select: str | Iterable[int] | None = None
     if not manifest.exists():
         raise FileNotFoundError(f"{manifest}: no such file (not an ensemble directory?)")
     n = len(json.loads(manifest.read_text())["seeds"])
-    return [load_sample(sample_path(out_dir, k)) for k in parse_selection(select, n)
-            if sample_path(out_dir, k).exists()]
+    return [frame for k in parse_selection(select, n) if sample_path(out_dir, k).exists()
+            for frame in load_frames(sample_path(out_dir, k))]
 
 
 def sample_runs(out_dir: str | Path, seeds: Sequence[int] | None = None) -> list[dict[str, Any]]:
@@ -395,8 +405,9 @@ def sample_runs(out_dir: str | Path, seeds: Sequence[int] | None = None) -> list
     ``relax_steps_used``, ``n_steps_used`` (the fixed counts for samples written before these
     keys existed), ``relax_converged`` and ``nve_converged`` (None for the fixed protocol), and
     ``convergence``, the checkpoint trace of a convergence-controlled sample
-    (:func:`~stresscorr.samples.convergence.read_trace`; absent otherwise). Unreadable files are
-    skipped.
+    (:func:`~stresscorr.samples.convergence.read_trace`; absent otherwise), and for a thermal
+    sample ``n_frames`` and ``decorrelation`` (:func:`~stresscorr.samples.thermal.snapshot_decorrelation`).
+    Unreadable files are skipped.
     """
     wanted = None if seeds is None else {int(s) for s in seeds}
     records = []
@@ -418,6 +429,9 @@ def sample_runs(out_dir: str | Path, seeds: Sequence[int] | None = None) -> list
             "relax_converged": None if trace is None or "relax" not in trace else trace["relax"]["converged"],
             "nve_converged": None if trace is None else trace["nve"]["converged"],
         }
+        if "decorrelation" in meta:  # a thermal sample: its snapshots and how close they are
+            record["n_frames"] = meta.get("n_frames")
+            record["decorrelation"] = meta["decorrelation"]
         if trace is not None:
             record["convergence"] = trace
         records.append(record)

@@ -61,7 +61,12 @@ __all__ = [
     "SAMPLING_RULES",
     "TRACE_COLUMNS",
     "TRACE_FILE",
+    "SNAPSHOT_FILES",
     "build_lammps_input",
+    "snapshot_files",
+    "thermal_sampling_commands",
+    "thermal_trace_commands",
+    "thermostat_seed",
     "converged_average_commands",
     "converged_relax_commands",
     "lammps_number",
@@ -81,6 +86,17 @@ TRACE_FILE = "convergence.txt"
 #: largest unbalanced force over ``|P| d`` (two-step average), relative rms stress change since
 #: the previous checkpoint (of the running time average in the averaged NVE stage), pressure.
 TRACE_COLUMNS = ("step", "ke", "erot", "max_force", "stress_change", "pressure")
+#: Snapshots of the thermal sampling (``sampling = "thermal"``): ``(atoms, contacts)`` dump
+#: patterns, ``*`` the step counted from the start of the thermostat.
+SNAPSHOT_FILES = ("snapshot.*.dump", "snapcontacts.*.dump")
+
+
+def snapshot_files(config: SimulationConfig) -> list[tuple[int, str, str]]:
+    """``(step, atoms dump, contacts dump)`` of each snapshot of a thermal sample, in order."""
+    c = config
+    first = c.equilibration_steps
+    return [(step, SNAPSHOT_FILES[0].replace("*", str(step)), SNAPSHOT_FILES[1].replace("*", str(step)))
+            for step in range(first, first + c.n_snapshots * c.snapshot_every, c.snapshot_every)]
 
 #: Columns of ``final.dump`` that are always there, in order.
 ATOM_COLUMNS = ("id", "type", "diameter", "x", "y", "vx", "vy", "sxx", "syy", "sxy")
@@ -95,6 +111,11 @@ def lammps_seed(seed: int) -> int:
         raise ValueError(f"seed must be a non-negative integer (got {seed!r})")
     state = np.random.SeedSequence([int(seed), 0x4C4D50]).generate_state(1, dtype=np.uint32)[0]
     return int(state % (2**31 - 2)) + 1
+
+
+def thermostat_seed(seed: int) -> int:
+    """The ``fix langevin`` seed of a sample (its Marsaglia generator takes ``[1, 900000000]``)."""
+    return lammps_seed(seed) % 900_000_000 + 1
 
 
 def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0) -> Path:
@@ -155,6 +176,14 @@ def build_lammps_input(
     c = config
     cmds = [f"# stresscorr sample: {c.system}, seed {int(seed)}"]
     cmds += setup_commands(c, data_file=data_file)
+    if c.sampling == "thermal":
+        if c.stop_when_converged:
+            relax_rule, sampling_rule = _stopping_rules(c)
+            cmds += relax_rule(c, trace_file=trace_file)
+        else:
+            sampling_rule = None
+            cmds += relax_commands(c)
+        return cmds + thermal_sampling_commands(c, seed, trace_file=trace_file, rule=sampling_rule)
     if c.stop_when_converged:
         relax_rule, sampling_rule = _stopping_rules(c)
         cmds += relax_rule(c, trace_file=trace_file)
@@ -399,6 +428,74 @@ def converged_average_commands(config: SimulationConfig, *, trace_file: str = TR
     return cmds
 
 
+# ------------------------------------------------------------------ thermal sampling
+def _thermal_columns(c: SimulationConfig) -> str:
+    columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
+    return columns + "".join(f" {name}" for name in c.area_rule.dump_columns)
+
+
+def thermal_sampling_commands(config: SimulationConfig, seed: int, *, trace_file: str = TRACE_FILE,
+                              rule: Callable[..., list[str]] | None = None) -> list[str]:
+    """The thermostatted stage of ``sampling = "thermal"`` (after the relaxation).
+
+    ``fix langevin T T thermostat_damp seed omega yes`` (translations and rotations; the
+    ``nve/sphere`` integrator stays), ``run equilibration_steps``, then one run of
+    ``(n_snapshots - 1) snapshot_every`` steps with ``dump custom`` / ``dump local`` every
+    ``snapshot_every`` steps (:data:`SNAPSHOT_FILES`, ``*`` = step since the thermostat started;
+    the first snapshot is written at the setup of that run, which is why ``equilibration_steps``
+    is a multiple of ``snapshot_every``). No ``velocity create``: the thermostat brings a lattice
+    at rest into the Boltzmann ensemble (a ``velocity create`` start is not one: docs/theory.md,
+    "The perfect lattice control started from rest"). ``rule`` (``stop_when_converged``): the
+    sampling rule whose commands precede the stage's first run (:data:`SAMPLING_RULES`
+    ``"thermal-snapshots"``: traced like an NVE stage, not stopped).
+    """
+    c = config
+    cmds = [
+        "reset_timestep 0",
+        f"fix thermostat all langevin {lammps_number(c.temperature)} {lammps_number(c.temperature)} "
+        f"{lammps_number(c.thermostat_damp)} {thermostat_seed(seed)} omega yes",
+    ]
+    cmds += list(c.area_rule.commands)
+    if c.contacts:
+        cmds += [
+            "compute cpair all property/local patom1 patom2",
+            "compute cforce all pair/local force p1 p2 p10 p11",
+        ]
+    if rule is not None:
+        cmds += rule(c, trace_file=trace_file, first=c.relax_steps == 0)
+    if c.equilibration_steps > 0:
+        cmds.append(f"run {lammps_number(c.equilibration_steps)}")
+    every = lammps_number(c.snapshot_every)
+    cmds += [
+        f"dump snap all custom {every} {SNAPSHOT_FILES[0]} {_thermal_columns(c)}",
+        "dump_modify snap sort id format float %.17g",
+    ]
+    if c.contacts:
+        cmds += [
+            f"dump snapc all local {every} {SNAPSHOT_FILES[1]} c_cpair[1] c_cpair[2] c_cforce[1] "
+            "c_cforce[2] c_cforce[3] c_cforce[4] c_cforce[5]",
+            "dump_modify snapc format float %.17g",
+        ]
+    cmds.append(f"run {lammps_number((c.n_snapshots - 1) * c.snapshot_every)}")
+    if rule is not None:
+        cmds.append(_stage_end("nve", trace_file))
+    return cmds
+
+
+def thermal_trace_commands(config: SimulationConfig, *, trace_file: str = TRACE_FILE, first: bool = False) -> list[str]:
+    """The sampling rule ``"thermal-snapshots"``: checkpoints of the thermostatted stage (kinetic
+    energies, force, stress change, pressure in :data:`TRACE_FILE`), no stop.
+
+    A thermal ensemble needs decorrelated snapshots, not a converged average (the instantaneous
+    stress never converges): the stage runs its fixed schedule, and the decorrelation of
+    consecutive snapshots is measured afterwards (:mod:`stresscorr.samples.thermal`, a warning
+    when too close). The trace shows whether the kinetic energy reached ``k_B T`` per degree of
+    freedom before the first snapshot.
+    """
+    return converged_average_commands(config.replace(average_steps=0, sampling="final"),
+                                      trace_file=trace_file, first=first)
+
+
 #: Stopping rules of the relaxation, by name: ``rule(config, *, trace_file) -> commands`` (empty
 #: when ``relax_steps`` is 0). A system names its rule in ``System.stopping_rules``.
 RELAX_RULES: dict[str, Callable[..., list[str]]] = {"damped": converged_relax_commands}
@@ -409,11 +506,16 @@ RELAX_RULES: dict[str, Callable[..., list[str]]] = {"damped": converged_relax_co
 #: Contract: write the stage's checkpoints to ``trace_file`` (:data:`TRACE_COLUMNS`, stage ``nve``);
 #: with ``average_steps > 0`` leave the recorded stress in the per-atom fix ``avgstress`` (three
 #: columns, current at the last step), which the dump writes and the driver reads.
-SAMPLING_RULES: dict[str, Callable[..., list[str]]] = {"frozen-average": converged_average_commands}
+SAMPLING_RULES: dict[str, Callable[..., list[str]]] = {"frozen-average": converged_average_commands,
+                                                      "thermal-snapshots": thermal_trace_commands}
+#: The sampling rule of ``sampling = "thermal"``, whatever the system's ``stopping_rules`` say.
+THERMAL_SAMPLING_RULE = "thermal-snapshots"
 
 
 def _stopping_rules(c: SimulationConfig) -> tuple[Callable[..., list[str]], Callable[..., list[str]]]:
     relax, sampling = c.system_strategy.stopping_rules
+    if c.sampling == "thermal":
+        sampling = THERMAL_SAMPLING_RULE
     if relax not in RELAX_RULES or sampling not in SAMPLING_RULES:
         raise ValueError(
             f"system {c.system!r} names stopping rules {(relax, sampling)}; known: relaxation "
