@@ -198,6 +198,8 @@ class Sample:
             raise ValueError(
                 f"a Sample is {' or '.join(f'{d}D' for d in DIMENSIONS)}: got a {dim}D box {self.box!r}"
             )
+        # The box first: its number of lengths sets the shapes asked of positions and stress.
+        lengths = None if isinstance(self.box, Box) else box_lengths(self.box, dim)
         positions = float_array("positions", self.positions, (None, dim))
         n = positions.shape[0]
         if n == 0:
@@ -214,7 +216,6 @@ class Sample:
                     )
             check_type("metadata", self.metadata, dict, must="be a dict")
         else:
-            lengths = box_lengths(self.box, dim)
             periodic = True if self.periodic is _FROM_BOX else check_flag("periodic", self.periodic)
             check_type("metadata", self.metadata, dict, must="be a dict")
             origin = (0.0,) * dim if self.origin is _FROM_BOX else float_array("origin", self.origin, (dim,))
