@@ -120,13 +120,12 @@ def plot_correlation_maps(
         scale = 1.0
     fig = figure if figure is not None else _figure(FULL_WIDTH, 4.6)
     axes = fig.subplots(2, 4, width_ratios=[1, 1, 1, 0.06])
-    extent = _extent(qx_a, qy_a)
     images = {}
     panels = axes[:, :3]
     for ax, name in zip(panels.flat, PANEL_ORDER):
         data = np.asarray(maps[name]) / scale
         kwargs = dict(cmap="RdBu_r", vmin=-1.0, vmax=1.0) if name in SIGNED else dict(cmap="magma", vmin=0.0, vmax=1.0)
-        images[name] = ax.imshow(_as_image(qx_a, qy_a, data), origin="lower", extent=extent, interpolation="nearest", **kwargs)
+        images[name] = _draw_map(ax, qx_a, qy_a, data, **kwargs)
         ax.set_title(_LABEL[name])
         t = np.linspace(0, 2 * np.pi, 200)
         for r in circles:
@@ -156,6 +155,21 @@ def _extent(qx: np.ndarray, qy: np.ndarray) -> tuple[float, float, float, float]
     dx = xs[1] - xs[0] if xs.size > 1 else 1.0
     dy = ys[1] - ys[0] if ys.size > 1 else 1.0
     return (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
+
+
+def _separable(qx: np.ndarray, qy: np.ndarray) -> bool:
+    """True for an orthogonal grid (q_x constant along axis 1, q_y along axis 0)."""
+    qx, qy = np.asarray(qx), np.asarray(qy)
+    return qx.ndim == 2 and bool(np.all(qx == qx[:, :1]) and np.all(qy == qy[:1, :]))
+
+
+def _draw_map(ax, qx: np.ndarray, qy: np.ndarray, data: np.ndarray, **kwargs):
+    """A map on the q grid: an image for an orthogonal grid, a quadrilateral mesh for the
+    sheared grid of a tilted cell (q = 2 pi H^-T n is not separable there)."""
+    if _separable(qx, qy):
+        return ax.imshow(_as_image(qx, qy, data), origin="lower", extent=_extent(qx, qy), interpolation="nearest", **kwargs)
+    ax.set_aspect("equal")
+    return ax.pcolormesh(qx, qy, np.asarray(data), shading="nearest", **kwargs)
 
 
 def _as_image(qx: np.ndarray, qy: np.ndarray, data: np.ndarray) -> np.ndarray:
@@ -244,7 +258,7 @@ def plot_qcuts(
         qx_a, qy_a, data = map_data
         window = np.ones(qx_a.shape, bool) if qmax is None else (np.abs(qx_a) <= qmax) & (np.abs(qy_a) <= qmax)
         vmax = np.nanmax(data[window])
-        im = ax_map.imshow(_as_image(qx_a, qy_a, data / vmax), origin="lower", extent=_extent(qx_a, qy_a), cmap="magma", vmin=0, vmax=1, interpolation="nearest")
+        im = _draw_map(ax_map, qx_a, qy_a, data / vmax, cmap="magma", vmin=0, vmax=1)
         t = np.linspace(0, 2 * np.pi, 200)
         for k, r in enumerate(cuts):
             ax_map.plot(r * np.cos(t), r * np.sin(t), color=f"C{k}", lw=1.0, ls="--")
