@@ -113,8 +113,19 @@ def _print_summary(summary: dict, out: Path) -> None:
     print(f"{summary['system']}: {summary['n_particles']} particles, {summary['n_samples']} samples"
           + (f" ({summary['n_failed']} failed)" if summary.get("n_failed") else "")
           + (f" ({summary['n_excluded']} left out: all-zero stress, see summary.json)" if summary.get("n_excluded") else ""))
-    print("R^2 vs theory (" + summary["theory_model"] + "): " + ", ".join(f"{k} {v:.3f}" for k, v in r2.items())
+    err = summary.get("theory_r2_stderr") or {}
+    print("R^2 vs theory (" + summary["theory_model"] + "): "
+          + ", ".join(f"{k} {v:.3f}" + (f" +- {err[k]:.3f}" if err.get(k) is not None else "") for k, v in r2.items())
           + f"; mean {summary['theory_r2_mean']:.3f}")
+    if summary.get("theory_r2_null_mean") is not None:
+        print(f"null (stresses shuffled among particles): mean R^2 {summary['theory_r2_null_mean']:.3g}")
+    if summary.get("best_model"):
+        # How far behind the purely frozen (or purely thermal) models are when the best is not one of them.
+        best = summary.get("best_family") or ""
+        rival = "thermal" if "frozen" in best.split("+") else "frozen"
+        deltas = [m["delta_aic"] for m in summary.get("model_selection", []) if m.get("family") == rival]
+        behind = f"; every purely {rival} model >= {min(deltas):.0f} AIC behind" if deltas else ""
+        print(f"best model: {summary['best_model']} ({best}){behind}")
     print(f"force-balance ratio {summary['force_balance_ratio']:.3g} (0 balanced, 0.5 random)")
     for k, v in summary.get("elastic_parameters", {}).items():
         print(f"  {k}: {v:.6g}")
