@@ -76,6 +76,7 @@ Dimension
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -309,6 +310,22 @@ def force_balance_spectrum(
     return out
 
 
+def _normalized(profile, what: str):
+    """``profile`` with every component divided by the maximum of its ``C_xxxx`` (once)."""
+    if profile.normalized:
+        return profile
+    scale = float(np.nanmax(profile.values["xxxx"]))
+    if not np.isfinite(scale) or scale <= 0:
+        raise ValueError(f"cannot normalise: max of {what} is {scale!r} (must be > 0)")
+    return dataclasses.replace(
+        profile,
+        values={n: v / scale for n, v in profile.values.items()},
+        stderr={n: v / scale for n, v in profile.stderr.items()},
+        scale=scale,
+        normalized=True,
+    )
+
+
 @dataclass(frozen=True)
 class AngularProfile:
     """An angular profile ``C(theta)`` of the correlation components, with standard errors.
@@ -368,21 +385,7 @@ class AngularProfile:
 
     def normalize(self) -> "AngularProfile":
         """Every component divided by the maximum of the ``C_xxxx`` profile (the paper's figures)."""
-        if self.normalized:
-            return self
-        scale = float(np.nanmax(self.values["xxxx"]))
-        if not np.isfinite(scale) or scale <= 0:
-            raise ValueError(f"cannot normalise: max of C_xxxx(theta) is {scale!r} (must be > 0)")
-        return AngularProfile(
-            theta=self.theta,
-            values={n: v / scale for n, v in self.values.items()},
-            stderr={n: v / scale for n, v in self.stderr.items()},
-            counts=self.counts,
-            qa_range=self.qa_range,
-            n_samples=self.n_samples,
-            scale=scale,
-            normalized=True,
-        )
+        return _normalized(self, "C_xxxx(theta)")
 
 
 @dataclass(frozen=True)
@@ -444,22 +447,7 @@ class SphericalProfile:
 
     def normalize(self) -> "SphericalProfile":
         """Every component divided by the maximum of ``C_xxxx`` over the bins."""
-        if self.normalized:
-            return self
-        scale = float(np.nanmax(self.values["xxxx"]))
-        if not np.isfinite(scale) or scale <= 0:
-            raise ValueError(f"cannot normalise: max of C_xxxx(theta, phi) is {scale!r} (must be > 0)")
-        return SphericalProfile(
-            theta=self.theta,
-            phi=self.phi,
-            values={n: v / scale for n, v in self.values.items()},
-            stderr={n: v / scale for n, v in self.stderr.items()},
-            counts=self.counts,
-            qa_range=self.qa_range,
-            n_samples=self.n_samples,
-            scale=scale,
-            normalized=True,
-        )
+        return _normalized(self, "C_xxxx(theta, phi)")
 
 
 @dataclass(frozen=True)
