@@ -79,6 +79,13 @@ class AnalysisResult:
     #: (M, M, 3, 3), ``profile`` and ``profile_stderr`` (keyed by component). Empty when not
     #: computed (results of earlier versions).
     null: dict[str, Any] = field(default_factory=dict)
+    #: Particles of the first sample before the ``[data]`` selections (walls, psi_6 mask);
+    #: ``n_particles`` is what was analysed. Equal without a selection.
+    n_particles_total: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.n_particles_total:
+            self.n_particles_total = self.n_particles
 
     def to_tree(self) -> dict[str, Any]:
         return {
@@ -97,7 +104,9 @@ class AnalysisResult:
             "force_balance": {"ratio": self.force_balance, "stderr": self.force_balance_stderr},
             "pair_distribution": {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length},
             "snapshot": self.snapshot,
-            "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta},
+            "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta,
+                       **({"n_particles_total": self.n_particles_total}
+                          if self.n_particles_total != self.n_particles else {})},
             "ring_half_width": self.ring_half_width,
             "box_stretch": self.box_stretch,
             "band_samples": self.band_samples,
@@ -120,6 +129,7 @@ class AnalysisResult:
             spacing=float(tree["grid"]["spacing"]),
             box=tuple(np.asarray(tree["grid"]["box"]).tolist()),
             n_particles=int(tree["counts"]["n_particles"]),
+            n_particles_total=int(tree["counts"].get("n_particles_total", tree["counts"]["n_particles"])),
             n_samples=int(tree["counts"]["n_samples"]),
             mean=tree["maps"]["mean"],
             stderr=tree["maps"]["stderr"],
@@ -352,6 +362,7 @@ def analyze_samples(
         spacing=first.spacing,
         box=first.box,
         n_particles=first.n_particles,
+        n_particles_total=int(first.metadata.get("selections", [{"of": first.n_particles}])[0]["of"]),
         n_samples=est.n_samples,
         mean=est.mean,
         stderr=est.stderr,

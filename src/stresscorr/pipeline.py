@@ -157,6 +157,10 @@ def load_data_frames(
     return _select_frames(frames, d)
 
 
+#: The ``[data]`` keys of the selections, which apply to walled simulations too.
+SELECTION_KEYS = ("exclude_walls", "wall_margin", "crystal_threshold")
+
+
 def _select_frames(frames: list[Sample], d: dict[str, Any]) -> list[Sample]:
     """Apply the ``[data]`` selections (walls of bounded samples, psi_6 crystalline regions)."""
     if d["exclude_walls"] or d["crystal_threshold"] is not None:
@@ -245,6 +249,10 @@ def _run_stages(
         # every frame of every seed (a thermal sample's snapshots): the jackknife runs over frames,
         # each frame's metadata says its seed and frame number
         sample_iter, n_total = (frame for p in paths for frame in loader(p)), sum(count_frames(p) for p in paths)
+        if not config.simulation_config().system_strategy.periodic:
+            # a walled sample is analysed like bounded data: the [data] selections (walls, psi_6)
+            sample_iter = (_select_frames([frame], config.data)[0] for frame in sample_iter)
+            inputs_digest = digest([inputs_digest, {k: config.data[k] for k in SELECTION_KEYS}])
         elastic_seed = seeds[int(paths[0].stem.split("_")[-1])]  # the first *finished* sample
         if failed:
             log(f"stresscorr: {len(failed)} of {len(seeds)} samples failed (see summary.json); analysing {len(paths)}")
@@ -382,7 +390,8 @@ def finish_run(
     summary = {
         "system": system,
         "name": config.run["name"],
-        "n_particles": res.n_particles,
+        "n_particles": res.n_particles_total,
+        "n_particles_analysed": res.n_particles,
         "n_samples": res.n_samples,
         "n_failed": len(failed),
         "failed_samples": failed,

@@ -16,7 +16,7 @@ def test_paper_defaults():
     assert (sq.n_x, sq.n_y, sq.young_modulus) == (100, 100, 1e6)
     am = SimulationConfig(system="amorphous")
     assert am.area_method == "voronoi" and am.n_particles == 4065 and am.extra_compression == 0.035
-    assert set(SYSTEMS) == {"triangular", "square", "amorphous"}
+    assert set(SYSTEMS) == {"triangular", "square", "amorphous", "walled-amorphous", "walled-triangular"}
 
 
 def test_explicit_values_override_system_defaults():
@@ -36,7 +36,7 @@ def test_explicit_values_override_system_defaults():
         ({"n_steps": "10"}, TypeError, r"^n_steps must be an integer \(got '10'\)$"),
         ({"young_modulus": float("nan")}, ValueError, r"^young_modulus must be finite \(got nan\)$"),
         ({"contacts": 1}, TypeError, r"^contacts must be true or false \(got 1\)$"),
-        ({"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'square', 'triangular'\] \(got 'hexagonal'\)$"),
+        ({"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'hexagonal'\)$"),
         ({"area_method": "cells"}, ValueError, r"^area_method must be one of \['lattice', 'voronoi'\] \(got 'cells'\)$"),
         ({"average_steps": 15, "average_every": 10}, ValueError, r"^average_steps must be a multiple of average_every = 10 \(got 15\)$"),
         ({"average_steps": 20000}, ValueError, r"^average_steps must be <= n_steps = 10000 \(got 20000\)$"),

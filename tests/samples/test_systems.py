@@ -24,24 +24,30 @@ SMALL = {
     "square": dict(n_x=5, n_y=5),
     "amorphous": dict(n_particles=30, jamming_pressure=1e-3, jamming_engine="numpy"),
 }
+#: Small walled systems (tests/samples/test_walled.py tests them).
+WALLED = {
+    "walled-amorphous": dict(n_particles=40, box_side=7.0),
+    "walled-triangular": dict(n_x=6, n_y=6, box_side=14.0),
+}
 
 
 def test_registry_names_and_the_derived_defaults():
-    assert set(SYSTEMS) == {"triangular", "square", "amorphous"} == set(SMALL)
+    assert set(SYSTEMS) == {"triangular", "square", "amorphous", "walled-amorphous", "walled-triangular"}
+    assert set(SMALL) | set(WALLED) == set(SYSTEMS)
     assert all(isinstance(s, System) and s.name == name for name, s in SYSTEMS.items())
     # stresscorr.samples.config.SYSTEMS is derived from the registry: name -> defaults
     assert set(config_module.SYSTEMS) == set(SYSTEMS)
     for name, system in SYSTEMS.items():
         assert config_module.SYSTEMS[name] == dict(system.defaults)
-        assert SimulationConfig(system=name, **SMALL[name]).system_strategy is system
+        assert SimulationConfig(system=name, **{**SMALL, **WALLED}[name]).system_strategy is system
     assert get_system("square") is SYSTEMS["square"]
     assert [n for n, s in SYSTEMS.items() if s.is_lattice] == ["triangular", "square"]
 
 
 def test_unknown_system_names_the_registered_ones():
-    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular'\] \(got 'fcc'\)$"):
+    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'fcc'\)$"):
         get_system("fcc")
-    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular'\] \(got 'fcc'\)$"):
+    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'fcc'\)$"):
         SimulationConfig(system="fcc")
     with pytest.raises(ValueError, match=r"^system must be one of \[.*\] \(got 'fcc'\)$"):
         SimulationConfig().replace(system="fcc")

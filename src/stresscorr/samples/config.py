@@ -36,12 +36,17 @@ import numpy as np
 from . import systems as _systems
 from .systems import AREA_RULES, AreaRule, System
 
-__all__ = ["SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig"]
+__all__ = ["NORMAL_MODELS", "SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig"]
 
 #: ``[simulation] sampling``: one final configuration per seed, or thermal (Langevin) snapshots.
 SAMPLINGS = ("final", "thermal")
 #: ``[simulation] stress``: LAMMPS' stress/atom virial, or the symmetric stress from the contacts.
 STRESS_SOURCES = ("lammps", "contacts")
+#: ``[simulation] normal_model``: adhesive JKR, or Hertz without adhesion (``hertz/material``).
+NORMAL_MODELS = ("jkr", "hertz")
+#: Values of the ``None``-defaulted fields that a system's ``defaults`` may leave out: adhesive
+#: contacts and no walls, as in the periodic systems.
+_FALLBACKS = {"normal_model": "jkr", "box_side": 0.0, "wall_compression": 0.0, "compression_onset_pressure": 0.0}
 
 class _SystemDefaults(Mapping):
     """Read-only view ``name -> {field: default}`` of the registered systems (live: a system
@@ -124,6 +129,39 @@ class SimulationConfig:
         Mindlin (Coulomb) friction coefficient.
     rolling_stiffness, rolling_damping, rolling_friction : float
         SDS rolling resistance ``k_roll``, ``gamma_roll``, ``mu_roll``.
+    normal_model : {"jkr", "hertz"}
+        Normal contact of ``pair_style granular`` (and of the walls): ``"jkr"`` (adhesive, with
+        ``surface_energy``; the periodic systems) or ``"hertz"`` (``hertz/material``: the same
+        ``E``, ``nu`` and damping without adhesion; the walled replicas of the photoelastic
+        experiments, whose discs are not adhesive). The system sets the default.
+    box_side : float
+        Walled systems: side of the square box between the walls at the start, in units of
+        ``diameter`` (0 for the periodic systems, whose box follows from the packing).
+    wall_compression : float
+        Walled systems: final isotropic compression by the walls, relative to ``box_side``
+        (each wall moves in by ``box_side * wall_compression / 2``).
+    compression_steps : int
+        Walled systems: the compression is this many equal steps of wall displacement.
+    compression_ramp_steps : int
+        Timesteps over which the walls move (at constant speed) in one compression step.
+    compression_relax_steps : int
+        Most timesteps of damped relaxation (``fix viscous relax_gamma``) after a compression
+        step; it ends earlier, at the first of its checkpoints (every ``converge_every``/5 steps)
+        where the kinetic energy per particle is below ``relax_kinetic_tolerance`` and the
+        largest two-step-averaged force below ``compression_force_tolerance |P| d``.
+    compression_onset_pressure : float
+        Walled systems: when > 0, the compression starts with a closing phase: steps of the
+        compression's size, each relaxed like one, until the relaxed packing's mean normal wall
+        pressure exceeds this (or the walls have moved 10% of the side in). That is the packing's
+        zero of compression (it has just jammed), and ``wall_compression`` is relative to the side
+        there: the crystal replica, which starts at zero pressure with gaps between crystal and
+        shell. 0: the compression starts at ``box_side``.
+    compression_force_tolerance : float
+        The force tolerance of the relaxation after each compression (and closing) step, in
+        units of ``|P| d`` (looser than ``relax_force_tolerance``, which the final state meets).
+    compression_snapshot_every : int
+        Walled systems: also write the atoms and contacts (``compress.<k>.dump``,
+        ``compress_contacts.<k>.dump``) after every k-th compression step (0: only the final state).
     temperature : float
         Initial temperature of the NVE run (velocities drawn from the seed).
     timestep : float
@@ -223,6 +261,15 @@ class SimulationConfig:
     rolling_stiffness: float = 1e3
     rolling_damping: float = 1e3
     rolling_friction: float = 0.1
+    normal_model: str | None = None
+    box_side: float | None = None
+    wall_compression: float | None = None
+    compression_steps: int = 10
+    compression_ramp_steps: int = 200
+    compression_relax_steps: int = 1500
+    compression_force_tolerance: float = 1e-2
+    compression_snapshot_every: int = 0
+    compression_onset_pressure: float | None = None
     temperature: float = 0.001
     timestep: float = 0.001
     n_steps: int = 10000
@@ -255,6 +302,9 @@ class SimulationConfig:
         for key, default in self.system_strategy.defaults.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, default)
+        for key, fallback in _FALLBACKS.items():  # what a system that does not say gets
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, fallback)
         fields = {f.name: f for f in dataclasses.fields(self)}
         for name, f in fields.items():
             value = getattr(self, name)
@@ -321,6 +371,13 @@ class SimulationConfig:
         need(self.equilibration_steps >= 0, "equilibration_steps", ">= 0")
         need(self.n_snapshots >= 1, "n_snapshots", ">= 1")
         need(self.snapshot_every >= 1, "snapshot_every", ">= 1")
+        need(self.normal_model in NORMAL_MODELS, "normal_model", f"one of {list(NORMAL_MODELS)}")
+        for key in ("box_side", "wall_compression", "compression_snapshot_every", "compression_onset_pressure",
+                    "compression_force_tolerance"):
+            need(getattr(self, key) >= 0, key, ">= 0")
+        need(self.wall_compression < 0.2, "wall_compression", "< 0.2 (a relative compression of the box side)")
+        for key in ("compression_steps", "compression_ramp_steps", "compression_relax_steps"):
+            need(getattr(self, key) >= 1, key, ">= 1")
         if self.stress == "contacts":
             need(self.contacts, "contacts", "true with stress = 'contacts' (the stress is rebuilt from them)")
             need(self.average_steps == 0, "average_steps",

@@ -25,6 +25,7 @@ Contacts: force on ``i`` by ``j`` is ``f_n n + f_t`` with ``n = (x_i - x_j)/|x_i
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ from ..io.lammps_dump import granular_contacts, read_dump_frame
 from ..sample import Contacts, Sample
 from .config import SimulationConfig
 from .convergence import read_trace, steps_used
-from .errors import SimulationError
+from .errors import SimulationError, SimulationWarning
 from .lammps_input import (
     CONTACTS_FILE,
     DATA_FILE,
@@ -48,6 +49,7 @@ from .lammps_input import (
 from .lattices import Packing
 from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
+from .walled import COMPRESSION_FILE, read_compression
 
 __all__ = ["check_packing", "prepare_sample", "read_contacts", "read_final", "run_sample", "run_sample_frames",
            "sample_rng"]
@@ -89,12 +91,14 @@ def prepare_sample(config: SimulationConfig, seed: int, workdir: str | Path) -> 
     workdir.mkdir(parents=True, exist_ok=True)
     packing = config.system_strategy.prepare_packing(config, sample_rng(seed), workdir, seed=seed)
     check_packing(packing, config, seed)
-    write_data_file(packing, workdir / DATA_FILE, density=config.density)
+    write_data_file(packing, workdir / DATA_FILE, density=config.density,
+                    bounds=config.system_strategy.data_bounds(config, packing))
     (workdir / INPUT_FILE).write_text("\n".join(build_lammps_input(config, seed)) + "\n")
     return packing
 
 
-def read_final(path: str | Path, config: SimulationConfig, cell_area: float | None) -> dict:
+def read_final(path: str | Path, config: SimulationConfig, cell_area: float | None,
+               record: dict | None = None) -> dict:
     """Positions, diameters, stress (per area) and areas from ``final.dump``.
 
     ``cell_area`` is the lattice cell area of the packing (``None`` off a lattice), for the
@@ -127,12 +131,13 @@ def read_final(path: str | Path, config: SimulationConfig, cell_area: float | No
     areas = area.areas(len(t), {c: t.column(c) for c in area.dump_columns}, cell_area=cell_area)
     if not (np.all(np.isfinite(virial)) and np.all(areas > 0)):
         raise SimulationError(f"{path}: non-finite stress or non-positive area", kind="bad output")
-    lo = frame.bounds[:, 0]
-    box = frame.bounds[:, 1] - lo
+    # the system's frame: the periodic box, or a walled system's final walls (and their domain)
+    lo, box, domain = config.system_strategy.sample_frame(config, frame.bounds, record)
     positions = t.values[:, [t.names.index("x"), t.names.index("y")]] - lo
     if config.system_strategy.periodic:
         positions = np.mod(positions, box)
     return {
+        "domain": domain,
         "ids": t.int_column("id"),
         "positions": positions,
         "diameters": t.column("diameter"),
@@ -214,8 +219,15 @@ def run_sample(
         message = exc.message if isinstance(exc, SimulationError) else str(exc)
         return SimulationError(message, seed=seed, log_path=log_path, kind="bad output")
 
+    record = None
+    compression = workdir / COMPRESSION_FILE
+    if not config.system_strategy.periodic and compression.is_file():
+        try:
+            record = read_compression(compression)
+        except (OSError, ValueError) as exc:
+            raise bad_output(exc) from exc
     try:
-        final = read_final(workdir / FINAL_FILE, config, packing.cell_area)
+        final = read_final(workdir / FINAL_FILE, config, packing.cell_area, record)
     except (OSError, ValueError, SimulationError) as exc:
         raise bad_output(exc) from exc
     if len(final["ids"]) != packing.n_particles:
@@ -266,6 +278,16 @@ def run_sample(
     }
     if trace is not None:
         metadata["convergence"] = trace
+    if final["domain"] is not None:
+        metadata["domain"] = final["domain"]
+    if record is not None:
+        metadata["compression"] = record
+        onset = config.compression_onset_pressure
+        closing = [p for k, p in zip(record["k"], record["wall_pressure"]) if k == 0]
+        if onset > 0 and (not closing or closing[-1] < onset):
+            warnings.warn(f"sample seed {seed}: the closing walls did not reach the onset pressure {onset:g} "
+                          f"within 10% of the side ({compression}); the compression starts from a loose packing",
+                          SimulationWarning, stacklevel=2)
     return Sample(
         final["positions"], final["stress"], final["box"], areas=final["areas"],
         radii=0.5 * final["diameters"], contacts=contacts, periodic=config.system_strategy.periodic,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..errors import RunError
 
-__all__ = ["SimulationError"]
+__all__ = ["SimulationError", "SimulationWarning"]
 
 
 class SimulationError(RunError):
@@ -54,3 +54,8 @@ def _rebuild(full_message: str, seed, log_path, kind, message=None) -> Simulatio
     err.seed, err.log_path, err.kind = seed, log_path, kind
     err.message = full_message if message is None else message
     return err
+
+
+class SimulationWarning(UserWarning):
+    """A sample finished but not as asked (e.g. the walls of a walled run never reached the onset
+    pressure of its compression); the message names the seed and the file."""

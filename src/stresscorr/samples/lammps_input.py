@@ -48,7 +48,7 @@ import numpy as np
 
 from ..io.lammps_dump import GRANULAR_CONTACT_COLUMNS
 from .config import SimulationConfig
-from .lammps_text import lammps_number
+from .lammps_text import contact_model, lammps_number
 from .lattices import Packing
 
 __all__ = [
@@ -63,6 +63,7 @@ __all__ = [
     "TRACE_FILE",
     "SNAPSHOT_FILES",
     "build_lammps_input",
+    "contact_model",
     "snapshot_files",
     "thermal_sampling_commands",
     "thermal_trace_commands",
@@ -118,22 +119,26 @@ def thermostat_seed(seed: int) -> int:
     return lammps_seed(seed) % 900_000_000 + 1
 
 
-def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0) -> Path:
+def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0,
+                    bounds: tuple[tuple[float, float], tuple[float, float]] | None = None) -> Path:
     """Write ``packing`` as a LAMMPS ``atom_style sphere`` data file (2D, z = 0).
 
     One atom type; per-atom diameter and density (LAMMPS turns that into a sphere mass; the
-    input resets it with ``set density/disc``). Returns the path written.
+    input resets it with ``set density/disc``). ``bounds`` (``((xlo, xhi), (ylo, yhi))``) is the
+    LAMMPS box, by default ``[0, Lx] x [0, Ly]`` of the packing (a walled system's is larger:
+    :meth:`~stresscorr.samples.systems.System.data_bounds`). Returns the path written.
     """
     path = Path(path)
     lx, ly = (float(v) for v in packing.box)
+    (xlo, xhi), (ylo, yhi) = bounds if bounds is not None else ((0.0, lx), (0.0, ly))
     lines = [
         "LAMMPS data file written by stresscorr",
         "",
         f"{packing.n_particles} atoms",
         "1 atom types",
         "",
-        f"0.0 {lammps_number(lx)} xlo xhi",
-        f"0.0 {lammps_number(ly)} ylo yhi",
+        f"{lammps_number(float(xlo))} {lammps_number(float(xhi))} xlo xhi",
+        f"{lammps_number(float(ylo))} {lammps_number(float(yhi))} ylo yhi",
         "-0.5 0.5 zlo zhi",
         "",
         "Atoms # sphere",
@@ -184,16 +189,18 @@ def build_lammps_input(
             sampling_rule = None
             cmds += relax_commands(c)
         return cmds + thermal_sampling_commands(c, seed, trace_file=trace_file, rule=sampling_rule)
+    loading = c.system_strategy.loading_commands(c)
+    if loading:  # the relaxation counts its steps from 0
+        cmds += loading + ["reset_timestep 0"]
     if c.stop_when_converged:
         relax_rule, sampling_rule = _stopping_rules(c)
         cmds += relax_rule(c, trace_file=trace_file)
     else:
         cmds += relax_commands(c)
-    cmds += [
-        f"velocity all create {lammps_number(c.temperature)} {lammps_seed(seed)} "
-        "dist gaussian mom yes rot yes",
-        "reset_timestep 0",
-    ]
+    if c.system_strategy.nve_kick:
+        cmds.append(f"velocity all create {lammps_number(c.temperature)} {lammps_seed(seed)} "
+                    "dist gaussian mom yes rot yes")
+    cmds.append("reset_timestep 0")
     columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
     if c.stop_when_converged:
         # the running time average is the store/state fix 'avgstress' (same dump columns)
@@ -262,13 +269,7 @@ def setup_commands(
         f"neighbor {lammps_number(c.neighbor_skin * d)} bin",
         "neigh_modify delay 0 every 1 check yes",
         "pair_style granular",
-        (
-            f"pair_coeff * * jkr {lammps_number(c.young_modulus)} {lammps_number(c.normal_damping)} "
-            f"{lammps_number(c.poisson_ratio)} {lammps_number(c.surface_energy)} damping viscoelastic "
-            f"tangential mindlin NULL {lammps_number(c.tangential_damping)} {lammps_number(c.friction)} "
-            f"rolling sds {lammps_number(c.rolling_stiffness)} {lammps_number(c.rolling_damping)} "
-            f"{lammps_number(c.rolling_friction)}"
-        ),
+        f"pair_coeff * * {contact_model(c)}",
         "fix integ all nve/sphere disc",
         "fix e2d all enforce2d",
         *c.system_strategy.commands(c),

@@ -43,6 +43,8 @@ import numpy as np
 from .jamming import jam_with_lammps
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 from .packings import amorphous_packing
+from . import walled as _walled
+from .lammps_text import contact_model
 
 if TYPE_CHECKING:
     from .config import SimulationConfig
@@ -58,6 +60,9 @@ __all__ = [
     "System",
     "TriangularSystem",
     "VoronoiArea",
+    "WalledAmorphousSystem",
+    "WalledSystem",
+    "WalledTriangularSystem",
     "get_system",
     "register_system",
 ]
@@ -134,6 +139,9 @@ class System:
     periodic: ClassVar[bool] = True
     #: True for crystals on fixed lattice sites (``n_x``, ``n_y``, ``spacing`` apply).
     is_lattice: ClassVar[bool] = False
+    #: Whether the NVE stage starts with ``velocity create`` at ``temperature`` (the periodic
+    #: samples' protocol); a walled replica of a static experiment holds still instead.
+    nve_kick: ClassVar[bool] = True
     #: ``(relaxation rule, sampling rule)`` of ``stop_when_converged``: keys of
     #: ``lammps_input.RELAX_RULES`` and ``lammps_input.SAMPLING_RULES``. Quenched samples converge
     #: a damped relaxation and a running time average; a thermal protocol needs decorrelated
@@ -161,6 +169,24 @@ class System:
     def commands(self, config: SimulationConfig) -> list[str]:
         """System-specific LAMMPS commands after the contact model and the integrator."""
         return []
+
+    def loading_commands(self, config: SimulationConfig) -> list[str]:
+        """LAMMPS commands that load the packing before its relaxation (a walled system's
+        quasi-static compression); none by default."""
+        return []
+
+    def data_bounds(self, config: SimulationConfig, packing: Packing) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``((xlo, xhi), (ylo, yhi))`` of the LAMMPS box of the data file: the packing's box."""
+        return (0.0, float(packing.box[0])), (0.0, float(packing.box[1]))
+
+    def sample_frame(self, config: SimulationConfig, bounds: np.ndarray,
+                     record: dict | None = None) -> tuple[np.ndarray, tuple[float, float], dict | None]:
+        """``(lower corner, box, domain description)`` of a finished sample whose LAMMPS box is
+        ``bounds`` (``[[xlo, xhi], [ylo, yhi]]``; ``record``: a walled run's compression log):
+        positions are given relative to the corner; periodic systems: the LAMMPS box and no domain."""
+        lo = bounds[:, 0]
+        box = bounds[:, 1] - lo
+        return lo, (float(box[0]), float(box[1])), None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -318,3 +344,105 @@ class AmorphousSystem(System):
         if config.jamming_engine == "lammps":
             return jam_with_lammps(config, rng, Path(workdir) / "jamming", seed=seed)
         return self.build_packing(config, rng)
+
+
+class WalledSystem(System):
+    """Discs in a square box between four frictional walls that compress it quasi-statically
+    (:mod:`~stresscorr.samples.walled`): the replicas of the paper's photoelastic experiments.
+    Non-periodic; non-adhesive Hertz contacts by default; Voronoi areas; no thermal kick."""
+
+    boundary = "f f p"
+    periodic = False
+    nve_kick = False
+    area_methods = ("voronoi",)
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        need(config.box_side > 0, "box_side", f"> 0 for the walled system {self.name!r}")
+        need(config.area_method == "voronoi", "area_method", "'voronoi' for a walled system")
+        need(config.n_mpi == 1, "n_mpi", "1 for a walled system (one wall fix per plane region)")
+
+    def commands(self, config: SimulationConfig) -> list[str]:
+        return _walled.wall_commands(config, contact_model(config)) + _walled.snapshot_setup(config)
+
+    def loading_commands(self, config: SimulationConfig) -> list[str]:
+        return _walled.compression_commands(config)
+
+    def data_bounds(self, config: SimulationConfig, packing: Packing) -> tuple[tuple[float, float], tuple[float, float]]:
+        m = _walled.BOX_MARGIN * config.diameter
+        side = config.box_side * config.diameter
+        return (-m, side + m), (-m, side + m)
+
+    def sample_frame(self, config: SimulationConfig, bounds: np.ndarray,
+                     record: dict | None = None) -> tuple[np.ndarray, tuple[float, float], dict | None]:
+        lo, hi = _walled.final_walls(config, record)
+        side = hi - lo
+        domain = {"kind": "rectangle", "bounds": [0.0, 0.0, side, side]}
+        return np.array([lo, lo]), (side, side), domain
+
+
+@register_system
+class WalledAmorphousSystem(WalledSystem):
+    """The amorphous experiment (AE): 2,710 small and 1,355 large discs (ratio 1.4) in a square box
+    of 71.1 small diameters, near jamming, compressed by the walls by 1.69%."""
+
+    name = "walled-amorphous"
+    description = "bidisperse discs between four walls, compressed quasi-statically (the AE replica)"
+    defaults = MappingProxyType({
+        "n_x": 0, "n_y": 0, "spacing": 0.0, "young_modulus": 1e5,
+        "polydispersity": 0.0, "area_method": "voronoi", "normal_model": "hertz",
+        "box_side": 71.1, "wall_compression": 0.0169,
+    })
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        super().check(config, need)
+        need(config.n_particles >= 4, "n_particles", ">= 4")
+        phi = np.pi / 4 * config.n_particles * (config.small_fraction + (1 - config.small_fraction)
+                                                * config.size_ratio**2) / config.box_side**2
+        need(phi < 0.9, "box_side", f"large enough for {config.n_particles} discs (area fraction {phi:.3f} >= 0.9)")
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        return config.n_particles
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        """The random start (overlapping discs); a sample starts from its FIRE relaxation."""
+        return _walled.walled_random_start(config, rng)
+
+    def prepare_packing(
+        self, config: SimulationConfig, rng: np.random.Generator, workdir: Path, *, seed: int | None = None
+    ) -> Packing:
+        return _walled.walled_bidisperse(config, rng, Path(workdir) / "jamming", seed=seed)
+
+
+@register_system
+class WalledTriangularSystem(WalledSystem):
+    """The crystal experiment (TLE): a triangular crystal of ``n_x * n_y`` (48 x 60 = 2,880) discs,
+    1% polydisperse, in a shell of large discs (ratio 1.4) out to the walls of a 69.3-diameter box,
+    from zero pressure compressed by 1.04%."""
+
+    name = "walled-triangular"
+    description = "triangular crystal in a shell of large discs between four walls (the TLE replica)"
+    defaults = MappingProxyType({
+        "n_x": 48, "n_y": 60, "spacing": 1.0, "young_modulus": 1e5,
+        "polydispersity": 0.01, "area_method": "voronoi", "normal_model": "hertz",
+        "box_side": 69.3, "wall_compression": 0.0104, "compression_onset_pressure": 1.0,
+    })
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        super().check(config, need)
+        need(config.n_x >= 2, "n_x", ">= 2")
+        need(config.n_y >= 2 and config.n_y % 2 == 0, "n_y", "even and >= 2")
+        need(0.5 < config.spacing <= 1.5, "spacing", "in (0.5, 1.5] (units of the diameter)")
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        big = config.size_ratio * config.diameter
+        shell = _walled.SHELL_FRACTION * (config.box_side * config.diameter) ** 2 / (np.pi / 4 * big**2)
+        return config.n_x * config.n_y + int(np.ceil(shell))
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        """The random start (the shell's discs overlap); a sample starts from its FIRE relaxation."""
+        return _walled.shelled_crystal(config, rng)
+
+    def prepare_packing(
+        self, config: SimulationConfig, rng: np.random.Generator, workdir: Path, *, seed: int | None = None
+    ) -> Packing:
+        return _walled.shelled_crystal_relaxed(config, rng, Path(workdir) / "jamming", seed=seed)
