@@ -84,7 +84,8 @@ def test_analyze_real_photoelastic_annulus(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["n_samples"] == 20
     # Wall-touching particles and a one-spacing margin are dropped: ~1420 of ~1780 remain.
-    assert 1300 < summary["n_particles"] < 1600
+    assert 1700 < summary["n_particles"] < 1900
+    assert 1300 < summary["n_particles_analysed"] < 1600
     # The measured forces balance only partly (README: net force ~0.65 of the mean
     # contact force), and the diagnostic says so: far from 0, below the random value 0.5.
     assert 0.2 < summary["force_balance_ratio"] < 0.5

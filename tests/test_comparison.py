@@ -15,7 +15,7 @@ DOCUMENTED_KEYS = {
     "theory_model", "theory_r2", "theory_r2_mean", "theory_r2_paper_normalisation", "theory_chi2_reduced",
     "theory_dof", "elastic_parameters", "elastic_parameters_origin", "measured_tensor_comparison",
     # headline errors and baseline
-    "theory_r2_stderr", "theory_r2_null", "theory_r2_null_mean", "theory_null", "theory_thermal_share",
+    "theory_r2_stderr", "theory_r2_mean_stderr", "theory_r2_null", "theory_r2_null_mean", "theory_null", "theory_thermal_share",
     # thermal or frozen
     "thermal_inputs", "thermal_amplitude_ratio", "thermal_amplitude_ratio_stderr", "model_selection", "best_model",
     "best_family", "model_families", "model_selection_method", "model_selection_not_applicable",
@@ -42,6 +42,9 @@ def test_to_dict_gives_the_documented_summary_keys(square_analysis):
     assert d["elastic_parameters_origin"] == "fitted to the measured maps in the band; errors: jackknife over samples"
     assert d["theory_chi2_reduced"] == cmp.fit.redchi and d["theory_dof"] == cmp.fit.dof
     assert d["measured_tensor_comparison"] is None
+    # the mean R^2 has its own jackknife error, of the order of the components' (not their mean)
+    errs = np.array(list(d["theory_r2_stderr"].values()))
+    assert 0 < d["theory_r2_mean_stderr"] <= errs.max() + 1e-12
     assert set(cmp.to_tree()) == {"model", "coefficients", "maps", "selection", "xxxx", "yyyy", "xyxy", "xxyy", "xxxy", "yyxy"}
 
 

@@ -110,13 +110,18 @@ def _add_theory_parser(sub) -> None:
 # ---------------------------------------------------------------------- run / demo
 def _print_summary(summary: dict, out: Path) -> None:
     r2 = summary["theory_r2"]
-    print(f"{summary['system']}: {summary['n_particles']} particles, {summary['n_samples']} samples"
+    analysed = summary.get("n_particles_analysed", summary["n_particles"])
+    particles = (f"{summary['n_particles']} particles" if analysed == summary["n_particles"]
+                 else f"{analysed} of {summary['n_particles']} particles analysed")
+    print(f"{summary['system']}: {particles}, {summary['n_samples']} samples"
           + (f" ({summary['n_failed']} failed)" if summary.get("n_failed") else "")
           + (f" ({summary['n_excluded']} left out: all-zero stress, see summary.json)" if summary.get("n_excluded") else ""))
     err = summary.get("theory_r2_stderr") or {}
     print("R^2 vs theory (" + summary["theory_model"] + "): "
           + ", ".join(f"{k} {v:.3f}" + (f" +- {err[k]:.3f}" if err.get(k) is not None else "") for k, v in r2.items())
-          + f"; mean {summary['theory_r2_mean']:.3f}")
+          + f"; mean {summary['theory_r2_mean']:.3f}"
+          + (f" +- {summary['theory_r2_mean_stderr']:.3f}" if summary.get("theory_r2_mean_stderr") is not None
+             and np.isfinite(summary["theory_r2_mean_stderr"]) else ""))
     if summary.get("theory_r2_null_mean") is not None:
         print(f"null (stresses shuffled among particles): mean R^2 {summary['theory_r2_null_mean']:.3g}")
     if summary.get("best_model"):

@@ -58,6 +58,7 @@ SUMMARY_KEYS = (
     "elastic_parameters_origin",
     "measured_tensor_comparison",
     "theory_r2_stderr",
+    "theory_r2_mean_stderr",
     "theory_r2_null",
     "theory_r2_null_mean",
     "theory_null",
@@ -143,6 +144,8 @@ class Comparison:
     measured: MeasuredTensorComparison | None = None
     #: Jackknife error of each R^2 (NaN without a jackknife).
     r2_stderr: dict[str, float] | None = None
+    #: Jackknife error of the mean R^2 over the components (NaN without a jackknife).
+    r2_mean_stderr: float | None = None
     #: R^2 of the null profiles (shuffled stresses) against the same prediction; None if not computed.
     r2_null: dict[str, float] | None = None
     null_seed: int | None = None
@@ -188,6 +191,7 @@ class Comparison:
             "elastic_parameters_origin": self.elastic_parameters_origin,
             "measured_tensor_comparison": None if self.measured is None else self.measured.to_dict(),
             "theory_r2_stderr": self.r2_stderr,
+            "theory_r2_mean_stderr": self.r2_mean_stderr,
             "theory_r2_null": self.r2_null,
             "theory_r2_null_mean": None if self.r2_null is None else float(np.nanmean(list(self.r2_null.values()))),
             "theory_null": {"method": NULL_METHOD, "seed": self.null_seed, **({"note": self.null_note} if self.null_note else {})},
@@ -287,7 +291,8 @@ def compare_with_theory(
         # R^2 as above, of the left-out ensemble against its own fit (R^2 does not depend on
         # the common normalisation).
         r2_loo = compare_profiles(_binned(mean_map, res, res.band), _binned(f.correlations(res.qx, res.qy), res, res.band))
-        return {**f.derived, **f.params, **{f"r2:{n}": v for n, v in r2_loo.items()}}
+        return {**f.derived, **f.params, **{f"r2:{n}": v for n, v in r2_loo.items()},
+                "r2:mean": float(np.nanmean(list(r2_loo.values())))}
 
     jack = _jackknife(res, mask, refit)
     params: dict[str, float] = {}
@@ -345,6 +350,7 @@ def compare_with_theory(
         elastic_parameters=params,
         measured=measured,
         r2_stderr=r2_stderr,
+        r2_mean_stderr=jack.get("r2:mean", float("nan")),
         r2_null=r2_null,
         null_seed=null_seed,
         null_note=null_note,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -26,6 +26,7 @@ __all__ = [
     "plot_convergence",
     "plot_correlation_maps",
     "plot_pair_distribution",
+    "plot_pair_distributions",
     "plot_qcuts",
     "plot_real_space",
     "plot_theory",
@@ -333,6 +334,62 @@ def plot_pair_distribution(
         ax_snap.set_xticks([])
         ax_snap.set_yticks([])
         ax_snap.set_title("snapshot")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+@_styled
+def plot_pair_distributions(
+    panels: Mapping[str, Any],
+    *,
+    snapshot_size: float = 14.0,
+    title: str | None = None,
+) -> Figure:
+    """The paper's g(r) figure: one column per system (e.g. TLS, SLS, AE, TLE), g(r~) on top and
+    a ``snapshot_size`` x ``snapshot_size`` corner of its structure below (discs to scale; the
+    large discs of a bidisperse packing in a second colour).
+
+    ``panels`` maps a label to anything with ``gr_r``, ``gr_g`` and ``snapshot`` (``positions``,
+    optional ``radii``): an :class:`~stresscorr.analysis.AnalysisResult`.
+    """
+    from matplotlib.collections import EllipseCollection
+
+    labels = list(panels)
+    if not labels:
+        raise ValueError("plot_pair_distributions needs at least one panel")
+    n = len(labels)
+    fig = _figure(FULL_WIDTH, 0.5 * FULL_WIDTH * 2.0 / max(n, 2) * 2.2 + 0.6)
+    axes = fig.subplots(2, n, squeeze=False, height_ratios=[1, 1])
+    for k, label in enumerate(labels):
+        res = panels[label]
+        ax, ax_snap = axes[0, k], axes[1, k]
+        ax.plot(res.gr_r, res.gr_g, color="C0", lw=0.9)
+        ax.axhline(1.0, color="0.6", lw=0.6, ls=":")
+        ax.set_xlim(0, float(np.max(res.gr_r)))
+        ax.set_ylim(bottom=0)
+        ax.set_title(label)
+        ax.set_xlabel(r"$\tilde r$")
+        if k == 0:
+            ax.set_ylabel(r"$g(\tilde r)$")
+        snap = res.snapshot
+        pos = np.asarray(snap["positions"])
+        centre = 0.5 * (pos.min(axis=0) + pos.max(axis=0))
+        sel = np.all(np.abs(pos - centre) <= 0.5 * snapshot_size, axis=1)
+        p = pos[sel]
+        if snap.get("radii") is not None:
+            d = 2 * np.asarray(snap["radii"])[sel]
+            colours = np.where(d > 1.2 * np.median(d), "C1", "C0")
+            ax_snap.add_collection(EllipseCollection(
+                d, d, np.zeros_like(d), units="x", offsets=p, offset_transform=ax_snap.transData,
+                facecolors=colours, edgecolors="k", linewidths=0.2))
+        else:
+            ax_snap.plot(p[:, 0], p[:, 1], ".", ms=2)
+        ax_snap.set_xlim(centre[0] - 0.5 * snapshot_size, centre[0] + 0.5 * snapshot_size)
+        ax_snap.set_ylim(centre[1] - 0.5 * snapshot_size, centre[1] + 0.5 * snapshot_size)
+        ax_snap.set_aspect("equal")
+        ax_snap.set_xticks([])
+        ax_snap.set_yticks([])
     if title:
         fig.suptitle(title)
     return fig

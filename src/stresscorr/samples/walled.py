@@ -363,12 +363,16 @@ def fire_between_walls(
     lines += [f"{k + 1} {t} {x!r} {y!r} 0.0" for k, ((x, y), t) in enumerate(zip(positions.tolist(), types.tolist()))]
     (workdir / "jam.data").write_text("\n".join(lines) + "\n")
     minimize = "minimize 0.0 1e-10 200000 2000000"
+    # each wall stands a distance h behind its face with the cutoff grown by h: the same force
+    # (the overlap with the face), but a disc pushed a little past the face is not an error
+    h = 0.5 * c.diameter
     walls = []
     for group, radius in (("small", 0.5 * small), ("large", 0.5 * large)):
+        rc = num(radius + h)
         walls.append(
-            f"fix w{group} {group} wall/harmonic xlo {num(0.0)} 0.5 0.0 {num(radius)} "
-            f"xhi {num(side)} 0.5 0.0 {num(radius)} ylo {num(0.0)} 0.5 0.0 {num(radius)} "
-            f"yhi {num(side)} 0.5 0.0 {num(radius)}"
+            f"fix w{group} {group} wall/harmonic xlo {num(-h)} 0.5 0.0 {rc} "
+            f"xhi {num(side + h)} 0.5 0.0 {rc} ylo {num(-h)} 0.5 0.0 {rc} "
+            f"yhi {num(side + h)} 0.5 0.0 {rc}"
         )
     freeze = []
     if frozen is not None and np.any(frozen):
