@@ -336,7 +336,7 @@ def fire_between_walls(
 ) -> Packing:
     """Remove the overlaps of ``start`` (discs of two sizes, ``diameter`` and larger) by LAMMPS'
     FIRE: frictionless harmonic repulsion ``(k/2) delta^2`` between the discs and with fixed walls
-    at ``0`` and ``box_side`` (``fix wall/harmonic``, one per size), to a force norm of 1e-10.
+    at ``0`` and ``box_side`` (``fix wall/harmonic``, one per size), to a force norm of 1e-6.
     Discs where ``frozen`` is true do not move (``fix setforce 0``; the crystal of the TLE
     replica). Pair cutoffs use the two nominal diameters; the returned packing keeps the
     diameters of ``start``.
@@ -362,7 +362,9 @@ def fire_between_walls(
     ]
     lines += [f"{k + 1} {t} {x!r} {y!r} 0.0" for k, ((x, y), t) in enumerate(zip(positions.tolist(), types.tolist()))]
     (workdir / "jam.data").write_text("\n".join(lines) + "\n")
-    minimize = "minimize 0.0 1e-10 200000 2000000"
+    # to a force norm of 1e-6 (overlaps ~1e-6 d, nothing against the contacts' forces that
+    # follow): 1e-10 took 86,500 FIRE iterations on the AE packing, which is unjammed at 71.1 d
+    minimize = "minimize 0.0 1e-6 100000 1000000"
     # each wall stands a distance h behind its face with the cutoff grown by h: the same force
     # (the overlap with the face), but a disc pushed a little past the face is not an error
     h = 0.5 * c.diameter
