@@ -232,6 +232,11 @@ def _steps_paragraph(runs: list[Mapping[str, Any]], simulation: Mapping[str, Any
                  f"{len(runs)} samples; the convergence figure shows each sample's checkpoints.")
     else:
         text += " Fixed protocol (<code>stop_when_converged = false</code>)."
+    if simulation.get("preparation", "damped") == "quasistatic":
+        text += (f" Before the relaxation, a quasistatic compression (<code>preparation = \"quasistatic\"</code>) "
+                 f"from a nearest-neighbour distance of {_fmt(simulation.get('quasistatic_start', 1.0))} d to the final "
+                 f"box in {_fmt(simulation.get('quasistatic_steps', '?'))} steps of "
+                 f"{_fmt(simulation.get('quasistatic_relax_steps', '?'))} damped steps each.")
     return f"<p>{text}</p>"
 
 

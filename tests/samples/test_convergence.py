@@ -371,3 +371,7 @@ def test_report_says_how_many_steps():
     assert "1,500&ndash;2,500 (mean 2,000) steps" in text and "NVE stage 1,000 steps" in text
     assert "the relaxation's rule held for 2, the NVE average's for 1 of 2 samples" in text
     assert "Fixed protocol" in _steps_paragraph(runs, {"stop_when_converged": False})
+    assert "quasistatic" not in _steps_paragraph(runs, {"preparation": "damped"})
+    quasi = _steps_paragraph(runs, {"preparation": "quasistatic", "quasistatic_start": 1.0, "quasistatic_steps": 20,
+                                    "quasistatic_relax_steps": 500})
+    assert "distance of 1 d to the final box in 20 steps of 500 damped steps each" in quasi

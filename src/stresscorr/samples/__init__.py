@@ -7,6 +7,8 @@
 * :mod:`.lattices`, :mod:`.packings`: triangular and square crystals with quenched disorder,
   jammed bidisperse amorphous packings (:class:`Packing`).
 * :mod:`.jamming`: the amorphous preparation run by LAMMPS' FIRE.
+* :mod:`.preparations`: how a sample reaches its final density (``preparation``: damped or
+  quasistatic), registered by name (:data:`PREPARATIONS`).
 * :mod:`.lammps_input`: the LAMMPS script as a list of strings, and the data file.
 * :mod:`.process`: the child process that runs one LAMMPS input (:mod:`.runner` is its script).
 * :func:`run_sample` (:mod:`.driver`): one sample in a child LAMMPS process -> :class:`~stresscorr.Sample`.
@@ -23,16 +25,19 @@ from .jamming import jam_with_lammps
 from .lammps_input import build_lammps_input, write_data_file
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 from .packings import amorphous_packing, build_packing
+from .preparations import PREPARATIONS, Preparation
 from .systems import AREA_RULES, AreaRule, System, get_system, register_system
 
 __all__ = [
     "AREA_RULES",
+    "PREPARATIONS",
     "SYSTEMS",
     "AreaRule",
     "ElasticResult",
     "EnsembleResult",
     "FailedSample",
     "Packing",
+    "Preparation",
     "SimulationConfig",
     "SimulationError",
     "System",

@@ -20,7 +20,11 @@ paper does not state are exposed and documented here:
   force-balanced stress field in (see docs/simulation.md: without it a perfect lattice shows only
   thermal sound waves),
 * the lattice ``spacing``, chosen below the diameter so that the adhesive JKR contacts are under
-  compression (0.97 d for the triangular lattice, 0.98 d for the square lattice).
+  compression (0.97 d for the triangular lattice, 0.98 d for the square lattice),
+* how the final density is reached (``preparation``): all at once (``"damped"``, the default) or
+  by ``quasistatic_steps`` small compressions of the box from touching neighbours, each followed
+  by ``quasistatic_relax_steps`` damped steps (``"quasistatic"``; docs/simulation.md,
+  "Preparation protocols").
 """
 
 from __future__ import annotations
@@ -33,15 +37,23 @@ from typing import Any
 
 import numpy as np
 
+from . import preparations as _preparations
 from . import systems as _systems
 from .systems import AREA_RULES, AreaRule, System
 
-__all__ = ["SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig"]
+__all__ = ["SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig", "preparation_choices"]
 
 #: ``[simulation] sampling``: one final configuration per seed, or thermal (Langevin) snapshots.
 SAMPLINGS = ("final", "thermal")
 #: ``[simulation] stress``: LAMMPS' stress/atom virial, or the symmetric stress from the contacts.
 STRESS_SOURCES = ("lammps", "contacts")
+
+
+def preparation_choices() -> tuple[str, ...]:
+    """``[simulation] preparation``: the names of the registry
+    :data:`stresscorr.samples.preparations.PREPARATIONS` (live: a protocol registered later shows
+    up)."""
+    return tuple(_preparations.PREPARATIONS)
 
 class _SystemDefaults(Mapping):
     """Read-only view ``name -> {field: default}`` of the registered systems (live: a system
@@ -198,6 +210,24 @@ class SimulationConfig:
     snapshot_every : int
         Steps between two snapshots; check the measured decorrelation (sample metadata
         ``decorrelation``, a warning above :data:`stresscorr.samples.thermal.DECORRELATION_THRESHOLD`).
+    preparation : {"damped", "quasistatic"}
+        How the final density is reached (:data:`stresscorr.samples.preparations.PREPARATIONS`;
+        docs/simulation.md, "Preparation protocols"). ``"damped"`` (default): the packing starts
+        at the final density and relaxes (the protocol above, bit-identical to earlier versions).
+        ``"quasistatic"`` (lattices only): the packing starts expanded affinely (box and
+        positions times ``quasistatic_start / spacing``; by default nearest neighbours just
+        touch), and ``change_box ... remap`` compresses it to the final box in
+        ``quasistatic_steps`` equal strain increments, each followed by
+        ``quasistatic_relax_steps`` steps of ``fix viscous relax_gamma``; then the damped
+        relaxation and the NVE stage as with ``"damped"``.
+    quasistatic_steps : int
+        Compression steps of the quasistatic preparation (>= 1).
+    quasistatic_relax_steps : int
+        Damped steps after each compression step (>= 1).
+    quasistatic_start : float
+        Nearest-neighbour distance of the expanded lattice the quasistatic preparation starts
+        from, in units of ``d``: 1 (default) is touching neighbours; between ``spacing`` and 1 it
+        starts partly compressed (all contacts closed when the disorder is small enough).
     """
 
     system: str = "triangular"
@@ -248,6 +278,10 @@ class SimulationConfig:
     equilibration_steps: int = 6000
     n_snapshots: int = 40
     snapshot_every: int = 300
+    preparation: str = "damped"
+    quasistatic_steps: int = 20
+    quasistatic_relax_steps: int = 500
+    quasistatic_start: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, str) or self.system not in _systems.SYSTEMS:
@@ -321,6 +355,12 @@ class SimulationConfig:
         need(self.equilibration_steps >= 0, "equilibration_steps", ">= 0")
         need(self.n_snapshots >= 1, "n_snapshots", ">= 1")
         need(self.snapshot_every >= 1, "snapshot_every", ">= 1")
+        preparations = preparation_choices()
+        need(isinstance(self.preparation, str) and self.preparation in preparations, "preparation",
+             f"one of {list(preparations)}")
+        need(self.quasistatic_steps >= 1, "quasistatic_steps", ">= 1")
+        need(self.quasistatic_relax_steps >= 1, "quasistatic_relax_steps", ">= 1")
+        need(0 < self.quasistatic_start <= 1.5, "quasistatic_start", "in (0, 1.5] (units of the diameter)")
         if self.stress == "contacts":
             need(self.contacts, "contacts", "true with stress = 'contacts' (the stress is rebuilt from them)")
             need(self.average_steps == 0, "average_steps",
@@ -334,6 +374,7 @@ class SimulationConfig:
         system.check(self, need)
         need(self.area_method in system.area_methods, "area_method",
              f"one of {list(system.area_methods)} for the {system.name} system")
+        _preparations.PREPARATIONS[self.preparation].check(self, need)
 
     # ------------------------------------------------------------------ dict round trip
     @classmethod

@@ -46,6 +46,7 @@ from .lammps_input import (
     write_data_file,
 )
 from .lattices import Packing
+from .preparations import PREPARATIONS, preparation_steps
 from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
 
@@ -84,12 +85,19 @@ def check_packing(packing: Packing, config: SimulationConfig, seed: int | None =
 
 
 def prepare_sample(config: SimulationConfig, seed: int, workdir: str | Path) -> Packing:
-    """Write ``sample.data`` and ``in.lammps`` of sample ``seed`` into ``workdir``."""
+    """Write ``sample.data`` and ``in.lammps`` of sample ``seed`` into ``workdir``.
+
+    Returns the packing at the final density; the data file holds the preparation's initial
+    packing (:data:`~stresscorr.samples.preparations.PREPARATIONS`: the same for ``"damped"``,
+    expanded for ``"quasistatic"``)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     packing = config.system_strategy.prepare_packing(config, sample_rng(seed), workdir, seed=seed)
     check_packing(packing, config, seed)
-    write_data_file(packing, workdir / DATA_FILE, density=config.density)
+    # the data file holds what the preparation protocol starts from (expanded for quasistatic);
+    # the sample keeps the packing at the final density (its box and cell area)
+    initial = PREPARATIONS[config.preparation].initial_packing(config, packing)
+    write_data_file(initial, workdir / DATA_FILE, density=config.density)
     (workdir / INPUT_FILE).write_text("\n".join(build_lammps_input(config, seed)) + "\n")
     return packing
 
@@ -187,8 +195,9 @@ def run_sample(
         ``system``, ``config`` (dict), ``pressure`` (``-(sxx + syy)/2`` of the area-weighted
         mean stress), ``stress_source``, ``wall_s``, ``lammps_wall_s``, ``n_atom_steps``,
         ``stresscorr_version``, ``lammps_version`` (e.g. 20250722), ``workdir``,
-        ``relax_steps_used`` and ``n_steps_used`` (the steps the two stages ran: the fixed
-        counts, or where a convergence-controlled run stopped) and, with
+        ``preparation_steps`` (the steps of the ``preparation`` protocol before the relaxation:
+        0 for ``"damped"``), ``relax_steps_used`` and ``n_steps_used`` (the steps the two stages
+        ran: the fixed counts, or where a convergence-controlled run stopped) and, with
         ``stop_when_converged``, ``convergence`` (:func:`~stresscorr.samples.convergence.read_trace`:
         per stage the steps, whether the rule held, the checkpoints).
 
@@ -236,10 +245,11 @@ def run_sample(
         except ValueError as exc:
             raise bad_output(exc) from exc
     relax_used, nve_used = steps_used(config, trace)
+    prep_used = preparation_steps(config)
     if config.stress == "contacts":
         final["stress"] = _contact_stress(final, contacts)
     mean = np.average(final["stress"], axis=0, weights=final["areas"])
-    n_steps = relax_used + nve_used
+    n_steps = prep_used + relax_used + nve_used
     if config.stress == "contacts":
         source = "instantaneous, last step, symmetric stress from the contacts"
     elif not config.average_steps:
@@ -263,6 +273,7 @@ def run_sample(
         "workdir": str(workdir),
         "relax_steps_used": int(relax_used),
         "n_steps_used": int(nve_used),
+        "preparation_steps": int(prep_used),
     }
     if trace is not None:
         metadata["convergence"] = trace
@@ -351,7 +362,7 @@ def run_sample_frames(
         "stress_source": source,
         "lammps_wall_s": float(status["wall_s"]),
         "wall_s": time.perf_counter() - t0,
-        "n_atom_steps": int(packing.n_particles * (relax_used + nve_used)),
+        "n_atom_steps": int(packing.n_particles * (preparation_steps(config) + relax_used + nve_used)),
         "stresscorr_version": __version__,
         "lammps_version": status.get("lammps_version"),
         "workdir": str(workdir),

@@ -6,9 +6,9 @@ velocities (``change_box ... remap``, ``displace_atoms``) would hide the strain 
 tangential history, which is integrated from relative velocities, and the shear modulus would come
 out too soft (field notes).
 
-Protocol, one LAMMPS child process per strain case, all from the identical damped preparation of
-the sample (``relax_steps`` of ``fix viscous``, stopped when converged by the sample's own rule
-with ``stop_when_converged``; no thermal velocities):
+Protocol, one LAMMPS child process per strain case, all from the identical preparation of the
+sample (its ``preparation`` protocol, then ``relax_steps`` of ``fix viscous``, stopped when
+converged by the sample's own rule with ``stop_when_converged``; no thermal velocities):
 
 1. prepare (triclinic box, so that simple shear can tilt it) once, ``write_restart``; every case
    starts with ``read_restart`` (the granular contact history is in the restart file),
@@ -36,7 +36,13 @@ import numpy as np
 
 from .config import SimulationConfig
 from .driver import prepare_sample
-from .lammps_input import RELAX_RULES, lammps_number, relax_commands, setup_commands
+from .lammps_input import (
+    RELAX_RULES,
+    lammps_number,
+    preparation_commands,
+    relax_commands,
+    setup_commands,
+)
 from .process import run_child
 from .runner import INPUT_FILE
 
@@ -114,11 +120,14 @@ def preparation_input(config: SimulationConfig) -> list[str]:
 
 
 def _preparation(config: SimulationConfig) -> list[str]:
-    """The sample's damped relaxation: fixed, or stopped when converged by the sample's own rule
-    (``stop_when_converged``; its checkpoints go to ``convergence.txt`` in the case's folder)."""
+    """The sample's preparation (``preparation``: e.g. the quasistatic compression from the
+    expanded data file) and damped relaxation: fixed, or stopped when converged by the sample's
+    own rule (``stop_when_converged``; its checkpoints go to ``convergence.txt`` in the case's
+    folder)."""
+    cmds = preparation_commands(config)
     if config.stop_when_converged:
-        return RELAX_RULES[config.system_strategy.stopping_rules[0]](config, trace_file="convergence.txt")
-    return relax_commands(config)
+        return cmds + RELAX_RULES[config.system_strategy.stopping_rules[0]](config, trace_file="convergence.txt")
+    return cmds + relax_commands(config)
 
 
 def _read_stress(path: Path) -> np.ndarray:

@@ -11,7 +11,11 @@ The protocol (2D discs, periodic box, LAMMPS ``lj`` units):
 2. ``pair_style granular``: JKR normal contact with viscoelastic damping, Mindlin tangential
    friction, SDS rolling resistance; ``nve/sphere disc`` + ``enforce2d``.
 3. Damped preparation: ``relax_steps`` steps with ``fix viscous relax_gamma`` (freezes the
-   force-balanced stress of the quenched disorder in; skipped when 0).
+   force-balanced stress of the quenched disorder in; skipped when 0). Before it, the config's
+   ``preparation`` (:data:`PREPARATIONS`) may add commands that bring the packing of the data
+   file to the final density: none for ``"damped"`` (the packing is written at the final
+   density), the stepwise compression of :func:`quasistatic_commands` for ``"quasistatic"``
+   (the data file then holds the expanded packing of :func:`quasistatic_packing`).
 4. ``velocity create`` at ``temperature`` (zero total momentum and angular momentum), then
    ``n_steps`` NVE steps. ``fix halt`` stops a run whose kinetic energy exceeds
    ``max_kinetic_energy`` per particle; ``thermo_modify lost error`` stops on lost atoms.
@@ -32,7 +36,8 @@ What depends on the system comes from its :class:`~stresscorr.samples.systems.Sy
 (:class:`~stresscorr.samples.systems.AreaRule`: its computes and dump columns).
 
 The pieces :func:`setup_commands` (system, contact model, integrator, guards; from a data file or
-a restart file) and :func:`relax_commands` are shared with :mod:`~stresscorr.samples.elastic`.
+a restart file), :func:`preparation_commands` and :func:`relax_commands` are shared with
+:mod:`~stresscorr.samples.elastic`.
 
 ``compute stress/atom NULL virial`` is stress times area, tension positive, with the pair
 virial split half and half between the two discs of each contact; its columns 1, 2, 4 are
@@ -50,6 +55,15 @@ from ..io.lammps_dump import GRANULAR_CONTACT_COLUMNS
 from .config import SimulationConfig
 from .lammps_text import lammps_number
 from .lattices import Packing
+from .preparations import (
+    PREPARATIONS,
+    Preparation,
+    preparation_commands,
+    preparation_steps,
+    quasistatic_box_steps,
+    quasistatic_commands,
+    quasistatic_packing,
+)
 
 __all__ = [
     "ATOM_COLUMNS",
@@ -57,6 +71,8 @@ __all__ = [
     "CONTACTS_FILE",
     "DATA_FILE",
     "FINAL_FILE",
+    "PREPARATIONS",
+    "Preparation",
     "RELAX_RULES",
     "SAMPLING_RULES",
     "TRACE_COLUMNS",
@@ -71,6 +87,11 @@ __all__ = [
     "converged_relax_commands",
     "lammps_number",
     "lammps_seed",
+    "preparation_commands",
+    "preparation_steps",
+    "quasistatic_box_steps",
+    "quasistatic_commands",
+    "quasistatic_packing",
     "relax_commands",
     "setup_commands",
     "write_data_file",
@@ -176,6 +197,7 @@ def build_lammps_input(
     c = config
     cmds = [f"# stresscorr sample: {c.system}, seed {int(seed)}"]
     cmds += setup_commands(c, data_file=data_file)
+    cmds += preparation_commands(c)
     if c.sampling == "thermal":
         if c.stop_when_converged:
             relax_rule, sampling_rule = _stopping_rules(c)
