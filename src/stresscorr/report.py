@@ -74,7 +74,10 @@ def write_report(
     parts.append(f"<h1>Stress-stress correlations: {html.escape(str(s.get('system', '')))}</h1>")
     parts.append(
         f"<p class='small'>stresscorr {html.escape(str(s.get('stresscorr_version', '?')))} &middot; "
-        f"{s.get('n_particles', '?')} particles &middot; {s.get('n_samples', '?')} samples"
+        + (f"{s['n_particles_analysed']} of {s.get('n_particles', '?')} particles analysed"
+           if s.get("n_particles_analysed") not in (None, s.get("n_particles"))
+           else f"{s.get('n_particles', '?')} particles")
+        + f" &middot; {s.get('n_samples', '?')} samples"
         + (f" ({s['n_failed']} failed)" if s.get("n_failed") else "")
         + f" &middot; {html.escape(str(s.get('created', '')))}</p>"
     )
@@ -106,7 +109,8 @@ def write_report(
     parts.append(
         "<table><tr><th>component</th><th>R<sup>2</sup></th><th>&plusmn; (jackknife)</th><th>null (shuffled)</th>"
         f"<th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
-        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th><th></th>"
+        f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th>"
+        f"<th class='num'>{_fmt(cmp.r2_mean_stderr) if cmp.r2_mean_stderr is not None else ''}</th>"
         f"<th class='num'>{_fmt(null_mean) if null_mean is not None else ''}</th><th></th></tr></table>"
     )
     null = s.get("theory_null") or {}
@@ -226,12 +230,24 @@ def _steps_paragraph(runs: list[Mapping[str, Any]], simulation: Mapping[str, Any
             f"({len(runs)} samples).")
     if simulation.get("stop_when_converged"):
         stopped = {stage: sum(bool(r.get(f"{stage}_converged")) for r in runs) for stage in ("relax", "nve")}
+        averaged = any(r.get("nve_converged") is not None for r in runs)
         text += (f" Each stage stopped when converged (<code>stop_when_converged = true</code>; at most "
                  f"{_fmt(simulation.get('relax_steps', '?'))} and {_fmt(simulation.get('n_steps', '?'))} steps): "
-                 f"the relaxation's rule held for {stopped['relax']}, the NVE average's for {stopped['nve']} of "
-                 f"{len(runs)} samples; the convergence figure shows each sample's checkpoints.")
+                 f"the relaxation's rule held for {stopped['relax']}"
+                 + (f", the NVE average's for {stopped['nve']}" if averaged else "")
+                 + f" of {len(runs)} samples"
+                 + ("" if averaged else " (the NVE stage records the last step: no average, no rule)")
+                 + "; the convergence figure shows each sample's checkpoints.")
     else:
         text += " Fixed protocol (<code>stop_when_converged = false</code>)."
+    if simulation.get("wall_compression"):
+        text += (f" Before the relaxation, four granular walls compressed the box by "
+                 f"{100 * float(simulation['wall_compression']):.2f}% of its side in "
+                 f"{_fmt(simulation.get('compression_steps', '?'))} quasi-static steps"
+                 + (f", from the jamming onset (walls closed until their pressure exceeded "
+                    f"{_fmt(simulation['compression_onset_pressure'])})" if simulation.get("compression_onset_pressure") else "")
+                 + " (each sample's <code>compression.txt</code>: wall forces per step); the analysis keeps the "
+                   "particles away from the walls, as for experimental data.")
     if simulation.get("preparation", "damped") == "quasistatic":
         text += (f" Before the relaxation, a quasistatic compression (<code>preparation = \"quasistatic\"</code>) "
                  f"from a nearest-neighbour distance of {_fmt(simulation.get('quasistatic_start', 1.0))} d to the final "

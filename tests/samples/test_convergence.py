@@ -375,3 +375,11 @@ def test_report_says_how_many_steps():
     quasi = _steps_paragraph(runs, {"preparation": "quasistatic", "quasistatic_start": 1.0, "quasistatic_steps": 20,
                                     "quasistatic_relax_steps": 500})
     assert "distance of 1 d to the final box in 20 steps of 500 damped steps each" in quasi
+    # a walled replica: no NVE average (no rule to count), and the walls' compression is named
+    held = [dict(r, nve_converged=None) for r in runs]
+    walled = _steps_paragraph(held, {"stop_when_converged": True, "relax_steps": 5000, "n_steps": 500,
+                                     "wall_compression": 0.0104, "compression_steps": 10,
+                                     "compression_onset_pressure": 1.0})
+    assert "the relaxation's rule held for 2 of 2 samples (the NVE stage records the last step" in walled
+    assert "NVE average" not in walled
+    assert "compressed the box by 1.04% of its side in 10 quasi-static steps, from the jamming onset" in walled
