@@ -12,10 +12,11 @@ Runs (each resumable: an existing run directory is reused, stage by stage):
 
 The cost is decomposed by re-analysing the same samples:
 
-* ``periodic``: the periodic run as it is (no window);
+* ``periodic``: the periodic run as it is (no window, its own band);
+* ``periodic, replica's band``: the same with the replica's band and mean subtraction;
 * ``+ window``: the periodic samples seen as bounded data, through the replica's analysed square
-  (a centred square of the replica's interior size, Hann window): what the finite domain and its
-  window cost;
+  (a centred square of the replica's interior size, or the whole box if smaller; Hann window, the
+  replica's band and mean): what the finite domain and its window cost;
 * ``replica, no mask`` (TLE only): the walled samples without the psi_6 mask;
 * ``replica``: the preset as it runs (walls, compression, interior, window, mask).
 
@@ -114,8 +115,13 @@ def main(argv: list[str] | None = None) -> dict:
         side = float(np.mean([np.ptp(f.positions, axis=0).min() for f in selected]))
         per_cfg = config_of(periodic)
         per_samples = samples_of(works[periodic])
-        window_cfg = parse_config({**per_cfg.to_dict(), "analysis": {**per_cfg.analysis, "window": "hann"}})
+        # the replica's estimator settings (band above the window's lobe, mean per particle)
+        band_cfg = parse_config({**per_cfg.to_dict(), "analysis": {
+            **per_cfg.analysis, "q_band": rep_cfg.analysis["q_band"], "mean": rep_cfg.analysis["mean"]}})
+        window_cfg = parse_config({**band_cfg.to_dict(), "analysis": {**band_cfg.analysis, "window": "hann"}})
+        side = min(side, *per_samples[0].box)
         rows[f"{periodic} periodic"] = score(per_samples, per_cfg)
+        rows[f"{periodic} periodic, replica's band"] = score(per_samples, band_cfg)
         rows[f"{periodic} + window ({side:.1f} square)"] = score([interior_square(f, side) for f in per_samples], window_cfg)
         if rep_cfg.data["crystal_threshold"] is not None:
             rows[f"{replica} replica, no mask"] = score(selected, rep_cfg)

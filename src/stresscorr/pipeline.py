@@ -31,7 +31,7 @@ from .analysis import AnalysisResult, analyze_samples, show_progress
 from .comparison import compare_with_theory
 from .config import RunConfig
 from .elastic_cache import load_elastic, measured_elastic_tensor
-from .errors import RunError
+from .errors import InputError, RunError
 from .figures import FIGURES, make_figures
 from .locking import LOCK_NAME, DirectoryLock
 from .results import digest, versions, write_json
@@ -127,6 +127,13 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
+    if not sim.system_strategy.periodic:
+        if config.theory["measure_elastic"]:
+            raise InputError(f"{config.source}: [theory] measure_elastic needs a periodic system (the small strains "
+                             f"are applied to the periodic box); the walled system {sim.system!r} has walls")
+        if not config.data["exclude_walls"]:
+            log(f"stresscorr: warning: [data] exclude_walls = false for the walled system {sim.system!r}: the discs "
+                "at the walls miss their wall contacts in the stress and their Voronoi cells reach the LAMMPS box")
     seeds = config.seeds()
     result = run_ensemble(
         sim, seeds, out_dir, workers=config.run["workers"], progress=show_progress(progress), log=log

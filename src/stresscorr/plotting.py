@@ -359,7 +359,7 @@ def plot_pair_distributions(
     if not labels:
         raise ValueError("plot_pair_distributions needs at least one panel")
     n = len(labels)
-    fig = _figure(FULL_WIDTH, 0.5 * FULL_WIDTH * 2.0 / max(n, 2) * 2.2 + 0.6)
+    fig = _figure(FULL_WIDTH, FULL_WIDTH / max(n, 2) * 1.9 + 0.5)  # a g(r) panel over a square snapshot
     axes = fig.subplots(2, n, squeeze=False, height_ratios=[1, 1])
     for k, label in enumerate(labels):
         res = panels[label]

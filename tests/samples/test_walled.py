@@ -49,6 +49,11 @@ def test_walled_systems_defaults_are_the_papers_experiments():
     (dict(system="walled-amorphous", wall_compression=0.3), r"^wall_compression must be < 0\.2"),
     (dict(system="walled-triangular", n_y=7), r"^n_y must be even and >= 2 \(got 7\)$"),
     (dict(system="walled-amorphous", compression_steps=0), r"^compression_steps must be >= 1 \(got 0\)$"),
+    # a closing phase moves the walls by compression steps: none without a compression
+    (dict(system="walled-amorphous", wall_compression=0.0, compression_onset_pressure=1.0),
+     r"^wall_compression must be > 0 with compression_onset_pressure > 0"),
+    (dict(system="walled-amorphous", sampling="thermal"), r"^sampling must be 'final' for a walled system"),
+    (dict(system="walled-triangular", box_side=40.0), r"^box_side must be >= 57\.56\d*: the 48 x 60 crystal"),
 ])
 def test_bad_walled_values_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -163,3 +168,31 @@ def test_a_small_walled_compression_runs(tmp_path):
     assert "velocity all create" not in (tmp_path / "s" / "in.lammps").read_text()
     # the relaxation after the compression counts its own steps (a maximum)
     assert 0 < s.metadata["relax_steps_used"] <= c.relax_steps
+
+
+@pytest.mark.lammps
+def test_the_closing_phase_relaxes_first_then_steps_to_the_onset(tmp_path):
+    from stresscorr.samples.driver import run_sample
+
+    c = SimulationConfig(**{**AE, "compression_onset_pressure": 40.0})
+    s = run_sample(c, 9, tmp_path / "s")
+    log = s.metadata["compression"]
+    k = np.array(log["k"])
+    closing = np.flatnonzero(k == 0)
+    assert len(closing) >= 3 and closing.tolist() == list(range(len(closing)))
+    shift = np.array(log["wall_shift"])
+    pressure = np.array(log["wall_pressure"])
+    step = 0.5 * c.box_side * c.wall_compression / c.compression_steps
+    # the first pass relaxes with the walls at rest, each further pass moves them one compression step
+    assert shift[0] == 0.0
+    np.testing.assert_allclose(np.diff(shift[closing]), step, rtol=1e-9)
+    # it stops at the first relaxed state above the onset: the zero of compression
+    assert pressure[closing[-1]] >= 40.0 and np.all(pressure[closing[:-1]] < 40.0)
+    # then the compression, of the side there, in compression_steps equal steps
+    onset = shift[closing[-1]]
+    du = 0.5 * (c.box_side - 2 * onset) * c.wall_compression / c.compression_steps
+    np.testing.assert_allclose(shift[len(closing):], onset + du * np.arange(1, c.compression_steps + 1), rtol=1e-9)
+    lo, hi = final_walls(c, log)
+    assert s.box == pytest.approx((hi - lo, hi - lo)) and lo == pytest.approx(shift[-1])
+    with pytest.raises(ValueError, match="need the compression log"):
+        final_walls(c)

@@ -162,12 +162,12 @@ class SimulationConfig:
         where the kinetic energy per particle is below ``relax_kinetic_tolerance`` and the
         largest two-step-averaged force below ``compression_force_tolerance |P| d``.
     compression_onset_pressure : float
-        Walled systems: when > 0, the compression starts with a closing phase: steps of the
-        compression's size, each relaxed like one, until the relaxed packing's mean normal wall
-        pressure exceeds this (or the walls have moved 10% of the side in). That is the packing's
-        zero of compression (it has just jammed), and ``wall_compression`` is relative to the side
-        there: the crystal replica, which starts at zero pressure with gaps between crystal and
-        shell. 0: the compression starts at ``box_side``.
+        Walled systems: when > 0, the compression starts with a closing phase: a relaxation with
+        the walls at rest, then steps of one compression step each, every one relaxed like a
+        compression step, until the relaxed packing's mean normal wall pressure exceeds this (or
+        the walls have moved 10% of the side in). That is the packing's zero of compression, and
+        ``wall_compression`` is relative to the side there. 0: the compression starts at
+        ``box_side``.
     compression_force_tolerance : float
         The force tolerance of the relaxation after each compression (and closing) step, in
         units of ``|P| d`` (looser than ``relax_force_tolerance``, which the final state meets).

@@ -360,6 +360,10 @@ class WalledSystem(System):
         need(config.box_side > 0, "box_side", f"> 0 for the walled system {self.name!r}")
         need(config.area_method == "voronoi", "area_method", "'voronoi' for a walled system")
         need(config.n_mpi == 1, "n_mpi", "1 for a walled system (one wall fix per plane region)")
+        need(config.wall_compression > 0 or config.compression_onset_pressure == 0, "wall_compression",
+             "> 0 with compression_onset_pressure > 0 (the closing phase moves the walls by compression steps)")
+        need(config.sampling == "final", "sampling",
+             "'final' for a walled system (the thermal sampling has no wall compression)")
 
     def commands(self, config: SimulationConfig) -> list[str]:
         return _walled.wall_commands(config, contact_model(config)) + _walled.snapshot_setup(config)
@@ -432,6 +436,10 @@ class WalledTriangularSystem(WalledSystem):
         need(config.n_x >= 2, "n_x", ">= 2")
         need(config.n_y >= 2 and config.n_y % 2 == 0, "n_y", "even and >= 2")
         need(0.5 < config.spacing <= 1.5, "spacing", "in (0.5, 1.5] (units of the diameter)")
+        width, height = config.n_x * config.spacing, config.n_y * config.spacing * np.sqrt(3) / 2
+        need(max(width, height) + 4 * config.size_ratio <= config.box_side, "box_side",
+             f">= {max(width, height) + 4 * config.size_ratio:g}: the {config.n_x} x {config.n_y} crystal "
+             f"({width:g} x {height:g} diameters) and two layers of large discs on each side")
 
     def max_particles(self, config: SimulationConfig) -> int:
         big = config.size_ratio * config.diameter

@@ -87,13 +87,13 @@ WALLS = (
 )
 #: One line per compression step.
 COMPRESSION_FILE = "compression.txt"
-#: Columns of :data:`COMPRESSION_FILE`: step number, compression reached (relative to
-#: ``box_side``), timesteps of the step, kinetic energy per particle and largest force over
+#: Columns of :data:`COMPRESSION_FILE`: step number, compression reached (relative to the side
+#: at the zero of compression: ``box_side``, or the side where the closing phase ended), timesteps of the step, kinetic energy per particle and largest force over
 #: ``|P| d`` at its end, the virial pressure of the discs, each wall's total force on the discs
 #: along its normal (positive = pushing in), and the wall pressure (mean normal wall force over
 #: the wall length, force per length), and how far each wall has moved in. Rows ``k = 0`` are the
-#: steps of the closing phase (``compression_onset_pressure > 0``); the last of them is
-#: compression 0 by definition.
+#: passes of the closing phase (``compression_onset_pressure > 0``: the first with the walls at
+#: rest, then one compression step each); the last of them is compression 0 by definition.
 COMPRESSION_COLUMNS = ("k", "compression", "steps", "ke", "max_force", "pressure",
                        "f_xlo", "f_xhi", "f_ylo", "f_yhi", "wall_pressure", "wall_shift")
 
@@ -105,6 +105,9 @@ def final_walls(config: SimulationConfig, record: dict[str, list[float]] | None 
     side = config.box_side * config.diameter
     if record is not None and record["wall_shift"]:
         shift = record["wall_shift"][-1]
+    elif config.compression_onset_pressure > 0:
+        raise ValueError("with compression_onset_pressure > 0 the final walls depend on the closing phase: "
+                         "they need the compression log (compression.txt)")
     else:
         shift = 0.5 * side * config.wall_compression
     return shift, side - shift
@@ -140,6 +143,9 @@ def compression_commands(config: SimulationConfig, *, compression_file: str = CO
     ramp = c.compression_ramp_steps
     speed = 0.5 * side * c.wall_compression / k_steps / ramp  # wall speed, length per timestep
     every = max(2, (c.converge_every // 5) // 2 * 2)  # even: the two-step force average
+    # a multiple of the check interval: the computes the log reads after a run are current only
+    # on a step the halt check evaluated them
+    run_steps = -(-(ramp + c.compression_relax_steps) // every) * every
     title = " ".join(("#",) + COMPRESSION_COLUMNS)
     row = ("$(step-v_s0) $(v_cke) $(v_cforce) $(v_cp) $(v_cfxlo) $(v_cfxhi) $(v_cfylo) $(v_cfyhi) "
            "$(v_cpw) $(v_wu)")
@@ -163,23 +169,27 @@ def compression_commands(config: SimulationConfig, *, compression_file: str = CO
         f'print "{title}" file {compression_file} screen no',
     ]
     if c.compression_onset_pressure > 0:
-        # closing: steps of twice the compression's size, each relaxed like one, until the relaxed
-        # packing's wall pressure exceeds the onset (a LAMMPS loop: the count is not known ahead)
-        dclose = 2 * 0.5 * side * c.wall_compression / k_steps  # two compression steps
+        # closing: first a relaxation with the walls where they are, then steps of the
+        # compression's size, each relaxed like one, until the relaxed packing's normal wall
+        # pressure exceeds the onset (a LAMMPS loop: the count is not known ahead). Every pass
+        # is a row k = 0 of the log; the last one is the zero of compression.
+        dclose = 0.5 * side * c.wall_compression / k_steps
         max_shift = 0.5 * side * 0.2
         cmds += [
             "variable uon equal 0.0",
+            "variable dc equal 0.0",
             "label close",
             "variable s0 equal $(step)",
-            f"variable wu equal v_uon+{num(dclose)}*((step-v_s0)/{num(ramp)}*(step-v_s0<{num(ramp)})"
+            f"variable wu equal v_uon+v_dc*((step-v_s0)/{num(ramp)}*(step-v_s0<{num(ramp)})"
             f"+(step-v_s0>={num(ramp)}))",
             f"variable cdone equal (step-v_s0>={num(ramp)})&&(v_cke<{num(c.relax_kinetic_tolerance)})"
             f"&&(v_cforce<{num(c.compression_force_tolerance)})",
             f"fix chalt all halt {every} v_cdone == 1 error continue message no",
-            f"run {num(ramp + c.compression_relax_steps)}",
+            f"run {num(run_steps)}",
             "unfix chalt",
             f'print "0 0.0 {row}" append {compression_file} screen no',
             "variable uon equal $(v_wu)",
+            f"variable dc equal {num(dclose)}",
             f'if "$(v_cpw) < {num(c.compression_onset_pressure)} && $(v_uon) < {num(max_shift)}" '
             'then "jump SELF close"',
         ]
@@ -197,7 +207,7 @@ def compression_commands(config: SimulationConfig, *, compression_file: str = CO
             f"variable cdone equal (step-v_s0>={num(ramp)})&&(v_cke<{num(c.relax_kinetic_tolerance)})"
             f"&&(v_cforce<{num(c.compression_force_tolerance)})",
             f"fix chalt all halt {every} v_cdone == 1 error continue message no",
-            f"run {num(ramp + c.compression_relax_steps)}",
+            f"run {num(run_steps)}",
             "unfix chalt",
             f'print "{k} {num(k * c.wall_compression / k_steps)} {row}" append {compression_file} screen no',
         ]
@@ -400,6 +410,7 @@ def fire_between_walls(
     ]
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
     run_child(c.replace(n_mpi=1), seed, workdir, timeout)
+    _check_minimisation(workdir / LOG_FILE, seed)
     try:
         frame = read_dump_frame(workdir / "jammed.dump", "ATOMS")
         t = frame.table
@@ -415,6 +426,25 @@ def fire_between_walls(
     order = np.argsort(t.int_column("id"))
     relaxed = np.column_stack([t.column("x"), t.column("y")])[order]
     return Packing(relaxed, start.diameters.copy(), (side, side), None)
+
+
+def _check_minimisation(log: Path, seed: int | None) -> None:
+    """Warn when LAMMPS' FIRE stopped on its iteration limit, not on the force tolerance."""
+    import warnings
+
+    from .errors import SimulationWarning
+
+    try:
+        text = log.read_text()
+    except OSError:
+        return
+    for line in text.splitlines():
+        if line.strip().startswith("Stopping criterion ="):
+            criterion = line.split("=", 1)[1].strip()
+            if criterion != "force tolerance":
+                warnings.warn(f"sample seed {seed}: the walled FIRE preparation stopped on '{criterion}', not on "
+                              f"its force tolerance ({log}); the packing starts with overlaps left",
+                              SimulationWarning, stacklevel=3)
 
 
 def read_compression(path: str | Path) -> dict[str, list[float]]:
