@@ -196,3 +196,18 @@ def test_the_closing_phase_relaxes_first_then_steps_to_the_onset(tmp_path):
     assert s.box == pytest.approx((hi - lo, hi - lo)) and lo == pytest.approx(shift[-1])
     with pytest.raises(ValueError, match="need the compression log"):
         final_walls(c)
+
+
+@pytest.mark.lammps
+def test_snapshots_at_chosen_compression_steps(tmp_path):
+    from stresscorr.io.lammps_dump import read_dump_frame
+    from stresscorr.samples.driver import run_sample
+
+    c = SimulationConfig(**{**AE, "compression_snapshot_every": 2})
+    run_sample(c, 9, tmp_path / "s")
+    written = sorted(p.name for p in (tmp_path / "s").glob("compress*.dump"))
+    assert written == ["compress.2.dump", "compress.4.dump", "compress_contacts.2.dump", "compress_contacts.4.dump"]
+    atoms = read_dump_frame(tmp_path / "s" / "compress.2.dump", "ATOMS")
+    assert len(atoms.table) == c.n_particles and atoms.table.has("c_stress[1]")
+    contacts = read_dump_frame(tmp_path / "s" / "compress_contacts.4.dump", "ENTRIES")
+    assert len(contacts.table) > c.n_particles  # a jammed packing: more than one contact per disc
