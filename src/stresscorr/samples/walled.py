@@ -373,7 +373,8 @@ def fire_between_walls(
     lines += [f"{k + 1} {t} {x!r} {y!r} 0.0" for k, ((x, y), t) in enumerate(zip(positions.tolist(), types.tolist()))]
     (workdir / "jam.data").write_text("\n".join(lines) + "\n")
     # to a force norm of 1e-6 (overlaps ~1e-6 d, nothing against the contacts' forces that
-    # follow): 1e-10 took 86,500 FIRE iterations on the AE packing, which is unjammed at 71.1 d
+    # follow); an unjammed packing near jamming (AE at 71.1 d) relaxes slowly: 29,000-92,000
+    # iterations (docs/simulation.md)
     minimize = "minimize 0.0 1e-6 100000 1000000"
     # each wall stands a distance h behind its face with the cutoff grown by h: the same force
     # (the overlap with the face), but a disc pushed a little past the face is not an error
