@@ -133,7 +133,7 @@ def test_final_walls_and_the_compression_log(tmp_path):
     assert lo == pytest.approx(0.5 * 12.5 * c.wall_compression) and hi == pytest.approx(12.5 - lo)
     path = tmp_path / "compression.txt"
     rows = ["# " + " ".join(COMPRESSION_COLUMNS)]
-    rows += [" ".join(str(v) for v in [k, 0.004 * k, 700, 1e-8, 2e-3, 10.0 * k, 1, 2, 3, 4, 11.0 * k, 0.03 * k])
+    rows += [" ".join(str(v) for v in [k, 0.004 * k, 700, 1e-8, 2e-3, 10.0 * k, 1, 2, 3, 4, 11.0 * k, 0.03 * k, 10.0 * k])
              for k in range(1, 4)]
     path.write_text("\n".join(rows) + "\n")
     record = read_compression(path)
@@ -165,6 +165,10 @@ def test_a_small_walled_compression_runs(tmp_path):
     inside = (hi - lo) ** 2
     pressure = -0.5 * np.sum((s.stress[:, 0] + s.stress[:, 1]) * s.areas) / inside
     assert pressure == pytest.approx(log["pressure"][-1], rel=0.02)
+    # force balance of the box: after each relaxed step the boundary virial of all wall forces
+    # (normal and tangential) is the discs' virial; the normal load alone is larger (wall friction)
+    np.testing.assert_allclose(log["boundary_pressure"], log["pressure"], rtol=0.03)
+    assert log["wall_pressure"][-1] > 1.05 * log["pressure"][-1]
     assert "velocity all create" not in (tmp_path / "s" / "in.lammps").read_text()
     # the relaxation after the compression counts its own steps (a maximum)
     assert 0 < s.metadata["relax_steps_used"] <= c.relax_steps

@@ -91,11 +91,14 @@ COMPRESSION_FILE = "compression.txt"
 #: at the zero of compression: ``box_side``, or the side where the closing phase ended), timesteps of the step, kinetic energy per particle and largest force over
 #: ``|P| d`` at its end, the virial pressure of the discs, each wall's total force on the discs
 #: along its normal (positive = pushing in), and the wall pressure (mean normal wall force over
-#: the wall length, force per length), and how far each wall has moved in. Rows ``k = 0`` are the
+#: the wall length, force per length), how far each wall has moved in, and the pressure of the
+#: boundary virial of all wall forces (normal and tangential, at the disc centres), which equals
+#: the discs' virial pressure in a static packing (frictional walls carry load in shear, so the
+#: normal wall pressure alone is larger). Rows ``k = 0`` are the
 #: passes of the closing phase (``compression_onset_pressure > 0``: the first with the walls at
 #: rest, then one compression step each); the last of them is compression 0 by definition.
 COMPRESSION_COLUMNS = ("k", "compression", "steps", "ke", "max_force", "pressure",
-                       "f_xlo", "f_xhi", "f_ylo", "f_yhi", "wall_pressure", "wall_shift")
+                       "f_xlo", "f_xhi", "f_ylo", "f_yhi", "wall_pressure", "wall_shift", "boundary_pressure")
 
 
 def final_walls(config: SimulationConfig, record: dict[str, list[float]] | None = None) -> tuple[float, float]:
@@ -148,7 +151,7 @@ def compression_commands(config: SimulationConfig, *, compression_file: str = CO
     run_steps = -(-(ramp + c.compression_relax_steps) // every) * every
     title = " ".join(("#",) + COMPRESSION_COLUMNS)
     row = ("$(step-v_s0) $(v_cke) $(v_cforce) $(v_cp) $(v_cfxlo) $(v_cfxhi) $(v_cfylo) $(v_cfyhi) "
-           "$(v_cpw) $(v_wu)")
+           "$(v_cpw) $(v_wu) $(v_cpb)")
     cmds = [
         f"fix cvisc all viscous {num(c.relax_gamma)}",
         f"fix cf2 all ave/atom 1 2 {every} fx fy",
@@ -166,6 +169,13 @@ def compression_commands(config: SimulationConfig, *, compression_file: str = CO
         "variable cfylo equal c_cwall[3]",
         "variable cfyhi equal -c_cwall[4]",
         "variable cpw equal (v_cfxlo+v_cfxhi+v_cfylo+v_cfyhi)/(4*v_cside)",
+        # the boundary virial of all wall forces, normal and tangential, at the disc centres:
+        # in a static packing it is minus the contact virial, so cpb equals cp (the check that the
+        # walls' load is all there)
+        "variable cbx atom x*(f_wxlo[2]+f_wxhi[2]+f_wylo[2]+f_wyhi[2])",
+        "variable cby atom y*(f_wxlo[3]+f_wxhi[3]+f_wylo[3]+f_wyhi[3])",
+        "compute cbv all reduce sum v_cbx v_cby",
+        "variable cpb equal -0.5*(c_cbv[1]+c_cbv[2])/(v_cside*v_cside)",
         f'print "{title}" file {compression_file} screen no',
     ]
     if c.compression_onset_pressure > 0:
