@@ -421,7 +421,7 @@ class WalledAmorphousSystem(WalledSystem):
 class WalledTriangularSystem(WalledSystem):
     """The crystal experiment (TLE): a triangular crystal of ``n_x * n_y`` (48 x 60 = 2,880) discs,
     1% polydisperse, in a shell of large discs (ratio 1.4) out to the walls of a 69.3-diameter box,
-    from zero pressure compressed by 1.04%."""
+    from rest (touching mean diameters) compressed by 1.04%."""
 
     name = "walled-triangular"
     description = "triangular crystal in a shell of large discs between four walls (the TLE replica)"

@@ -34,10 +34,12 @@ Packings (numpy and a LAMMPS child, before the granular run):
       ``n_x * n_y`` discs (spacing ``spacing d``, polydispersity as the periodic lattices) at the
       centre, in a disordered shell of large discs (``size_ratio d``) out to the walls: random
       positions at area fraction :data:`SHELL_FRACTION`, relaxed by the same FIRE with the
-      crystal held fixed. The shell is amorphous (its ``|psi_6|`` is low: the psi_6 mask of the
-      analysis keeps the crystal) and meets the crystal along irregular grain boundaries; at zero
-      pressure, up to the crystal's polydispersity. The walls' closing phase
-      (``compression_onset_pressure``) takes it to its jamming onset before the compression.
+      crystal held fixed. The shell is disordered (its ``|psi_6|`` spreads over [0, 1] while the
+      crystal's is above 0.9: the psi_6 mask of the analysis keeps the crystal) and meets the
+      crystal along irregular grain boundaries. Touching mean diameters with 1% polydispersity
+      leave half of the crystal's bonds overlapping, so the packing at rest is at a small pressure
+      (P ~ 3 against ~40 after the compression; docs/simulation.md), not zero. The walls' closing
+      phase (``compression_onset_pressure``) takes a looser packing to its jamming onset first.
 """
 
 from __future__ import annotations
@@ -135,16 +137,16 @@ def wall_commands(config: SimulationConfig, model: str) -> list[str]:
 
 def compression_commands(config: SimulationConfig, *, compression_file: str = COMPRESSION_FILE) -> list[str]:
     """The quasi-static compression (module docstring): with ``compression_onset_pressure > 0``
-    first a closing run (the walls move in at the compression's speed until their normal pressure
-    exceeds it: the packing's zero of compression), then ``compression_steps`` runs, each moving
-    the walls one step and relaxing. Empty without compression."""
+    first a closing phase (a relaxation with the walls at rest, then one compression step per
+    pass, each relaxed, until the relaxed normal wall pressure exceeds it: the packing's zero of
+    compression), then ``compression_steps`` runs, each moving the walls one step and relaxing.
+    Empty without compression."""
     c = config
     if c.wall_compression == 0 and c.compression_onset_pressure == 0:
         return []
     side = c.box_side * c.diameter
     k_steps = c.compression_steps
     ramp = c.compression_ramp_steps
-    speed = 0.5 * side * c.wall_compression / k_steps / ramp  # wall speed, length per timestep
     every = max(2, (c.converge_every // 5) // 2 * 2)  # even: the two-step force average
     # a multiple of the check interval: the computes the log reads after a run are current only
     # on a step the halt check evaluated them
