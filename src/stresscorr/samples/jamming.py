@@ -33,7 +33,7 @@ from .runner import INPUT_FILE, LOG_FILE
 if TYPE_CHECKING:
     from .config import SimulationConfig
 
-__all__ = ["jam_with_lammps", "jamming_input"]
+__all__ = ["harmonic_pair_commands", "jam_with_lammps", "jamming_input", "write_atomic_data"]
 
 JAM_DATA = "jam.data"
 JAMMED_DUMP = "jammed.dump"
@@ -60,12 +60,7 @@ def jamming_input(
         "boundary p p p",
         "atom_style atomic",
         f"read_data {JAM_DATA}",
-        "pair_style harmonic/cut",
-        f"pair_coeff 1 1 0.5 {num(small)}",
-        f"pair_coeff 1 2 0.5 {num(0.5 * (small + large))}",
-        f"pair_coeff 2 2 0.5 {num(large)}",
-        f"neighbor {num(0.3 * small)} bin",
-        "neigh_modify delay 0 every 1 check yes",
+        *harmonic_pair_commands(small, large),
         "fix e2d all enforce2d",
         "timestep 0.02",
         "min_style fire",
@@ -94,16 +89,31 @@ def jamming_input(
     ]
 
 
-def _write_atomic_data(start: Packing, small: float, path: Path) -> None:
-    lx, ly = start.box
+def harmonic_pair_commands(small: float, large: float) -> list[str]:
+    """``pair_style harmonic/cut`` between discs of diameters ``small`` (type 1) and ``large``
+    (type 2), ``K = 1/2`` (the force is the overlap), cutoffs the sums of the radii; neighbour list."""
+    return [
+        "pair_style harmonic/cut",
+        f"pair_coeff 1 1 0.5 {num(small)}",
+        f"pair_coeff 1 2 0.5 {num(0.5 * (small + large))}",
+        f"pair_coeff 2 2 0.5 {num(large)}",
+        f"neighbor {num(0.3 * small)} bin",
+        "neigh_modify delay 0 every 1 check yes",
+    ]
+
+
+def write_atomic_data(positions: np.ndarray, types: np.ndarray, bounds: tuple[tuple[float, float], tuple[float, float]],
+                      path: Path, *, what: str) -> None:
+    """A two-type ``atom_style atomic`` data file (unit masses) of a frictionless preparation;
+    ``bounds`` is ``((xlo, xhi), (ylo, yhi))``, ``what`` names the preparation in its title."""
+    (xlo, xhi), (ylo, yhi) = bounds
     lines = [
-        "LAMMPS data file written by stresscorr (amorphous preparation)", "",
-        f"{start.n_particles} atoms", "2 atom types", "",
-        f"0.0 {num(lx)} xlo xhi", f"0.0 {num(ly)} ylo yhi", "-0.5 0.5 zlo zhi", "",
+        f"LAMMPS data file written by stresscorr ({what})", "",
+        f"{len(positions)} atoms", "2 atom types", "",
+        f"{num(xlo)} {num(xhi)} xlo xhi", f"{num(ylo)} {num(yhi)} ylo yhi", "-0.5 0.5 zlo zhi", "",
         "Masses", "", "1 1.0", "2 1.0", "", "Atoms # atomic", "",
     ]
-    types = np.where(start.diameters == small, 1, 2)
-    for k, ((x, y), t) in enumerate(zip(start.positions.tolist(), types.tolist())):
+    for k, ((x, y), t) in enumerate(zip(np.asarray(positions).tolist(), np.asarray(types).tolist())):
         lines.append(f"{k + 1} {t} {x!r} {y!r} 0.0")
     path.write_text("\n".join(lines) + "\n")
 
@@ -129,7 +139,9 @@ def jam_with_lammps(
                               size_ratio=config.size_ratio, small_fraction=config.small_fraction)
     small, large = config.diameter, config.diameter * config.size_ratio
     disc_area = float(np.pi / 4 * np.sum(start.diameters**2))
-    _write_atomic_data(start, small, workdir / JAM_DATA)
+    lx, ly = start.box
+    write_atomic_data(start.positions, np.where(start.diameters == small, 1, 2), ((0.0, lx), (0.0, ly)),
+                      workdir / JAM_DATA, what="amorphous preparation")
     cmds = jamming_input(disc_area, small, large, jamming_pressure=config.jamming_pressure,
                          extra_compression=config.extra_compression)
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")

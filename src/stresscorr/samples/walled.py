@@ -53,6 +53,7 @@ from ..io.errors import DataFormatError
 from ..io.lammps_dump import read_dump_frame
 from .errors import SimulationError
 from .lammps_text import lammps_number as num
+from .jamming import harmonic_pair_commands, write_atomic_data
 from .lattices import Packing, apply_disorder, triangular_lattice
 from .packings import random_bidisperse
 from .process import run_child
@@ -373,17 +374,10 @@ def fire_between_walls(
     workdir.mkdir(parents=True, exist_ok=True)
     side = c.box_side * c.diameter
     small, large = c.diameter, c.diameter * c.size_ratio
-    positions = start.positions
     types = np.where(start.diameters < 0.5 * (small + large), 1, 2)
     margin = BOX_MARGIN * c.diameter
-    lines = [
-        "LAMMPS data file written by stresscorr (walled preparation)", "",
-        f"{start.n_particles} atoms", "2 atom types", "",
-        f"{num(-margin)} {num(side + margin)} xlo xhi", f"{num(-margin)} {num(side + margin)} ylo yhi",
-        "-0.5 0.5 zlo zhi", "", "Masses", "", "1 1.0", "2 1.0", "", "Atoms # atomic", "",
-    ]
-    lines += [f"{k + 1} {t} {x!r} {y!r} 0.0" for k, ((x, y), t) in enumerate(zip(positions.tolist(), types.tolist()))]
-    (workdir / "jam.data").write_text("\n".join(lines) + "\n")
+    write_atomic_data(start.positions, types, ((-margin, side + margin), (-margin, side + margin)),
+                      workdir / "jam.data", what="walled preparation")
     # to a force norm of 1e-6 (overlaps ~1e-6 d, nothing against the contacts' forces that
     # follow); an unjammed packing near jamming (AE at 71.1 d) relaxes slowly: 29,000-92,000
     # iterations (docs/simulation.md)
@@ -407,11 +401,7 @@ def fire_between_walls(
         "# stresscorr walled preparation: frictionless FIRE between fixed walls",
         "units lj", "dimension 2", "boundary f f p", "atom_style atomic", "read_data jam.data",
         "group small type 1", "group large type 2",
-        "pair_style harmonic/cut",
-        f"pair_coeff 1 1 0.5 {num(small)}",
-        f"pair_coeff 1 2 0.5 {num(0.5 * (small + large))}",
-        f"pair_coeff 2 2 0.5 {num(large)}",
-        f"neighbor {num(0.3 * small)} bin", "neigh_modify delay 0 every 1 check yes",
+        *harmonic_pair_commands(small, large),
         *walls,
         "fix_modify wsmall energy yes", "fix_modify wlarge energy yes",
         *freeze,
