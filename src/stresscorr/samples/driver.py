@@ -174,6 +174,52 @@ def read_contacts(path: str | Path, ids: np.ndarray, diameters: np.ndarray) -> C
         raise SimulationError(str(exc), kind="bad output") from exc
 
 
+class _Run:
+    """One LAMMPS run of sample ``seed`` (written, run in a child process) and what both
+    :func:`run_sample` and :func:`run_sample_frames` read back from it, each failure a
+    :class:`SimulationError` with the seed and the log."""
+
+    def __init__(self, config: SimulationConfig, seed: int, workdir: str | Path, timeout: float | None) -> None:
+        self.config, self.seed = config, seed
+        self.workdir = Path(workdir).resolve()
+        self.t0 = time.perf_counter()
+        self.packing = prepare_sample(config, seed, self.workdir)
+        self.status = run_child(config, seed, self.workdir, timeout)
+        self.log_path = self.workdir / LOG_FILE
+
+    def bad_output(self, exc: Exception) -> SimulationError:
+        message = exc.message if isinstance(exc, SimulationError) else str(exc)
+        return SimulationError(message, seed=self.seed, log_path=self.log_path, kind="bad output")
+
+    def read_frame(self, atoms_file: str, contacts_file: str, *, record: dict | None = None,
+                   lost: str = "") -> tuple[dict, Contacts | None]:
+        """:func:`read_final` of ``atoms_file`` (every atom there) and, with ``contacts``, its contacts."""
+        c, packing = self.config, self.packing
+        try:
+            final = read_final(self.workdir / atoms_file, c, packing.cell_area, record)
+        except (OSError, ValueError, SimulationError) as exc:
+            raise self.bad_output(exc) from exc
+        if len(final["ids"]) != packing.n_particles:
+            raise SimulationError(f"{packing.n_particles - len(final['ids'])} atoms lost{lost}", seed=self.seed,
+                                  log_path=self.log_path, kind="lost atoms")
+        contacts = None
+        if c.contacts:
+            try:
+                contacts = read_contacts(self.workdir / contacts_file, final["ids"], final["diameters"])
+            except (OSError, ValueError, SimulationError) as exc:
+                raise self.bad_output(exc) from exc
+        return final, contacts
+
+    def trace(self) -> dict | None:
+        """The convergence trace (``stop_when_converged``), else None."""
+        if not self.config.stop_when_converged:
+            return None
+        try:
+            return read_trace(self.workdir / TRACE_FILE, self.config)
+        except ValueError as exc:
+            raise self.bad_output(exc) from exc
+
+
 def run_sample(
     config: SimulationConfig,
     seed: int,
@@ -219,44 +265,17 @@ def run_sample(
         raise ValueError("sampling = 'thermal' gives several frames per seed: use run_sample_frames")
     from .. import __version__
 
-    workdir = Path(workdir).resolve()
-    t0 = time.perf_counter()
-    packing = prepare_sample(config, seed, workdir)
-    status = run_child(config, seed, workdir, timeout)
-    log_path = workdir / LOG_FILE
-
-    def bad_output(exc: Exception) -> SimulationError:
-        message = exc.message if isinstance(exc, SimulationError) else str(exc)
-        return SimulationError(message, seed=seed, log_path=log_path, kind="bad output")
-
+    run = _Run(config, seed, workdir, timeout)
+    workdir, t0, packing, status = run.workdir, run.t0, run.packing, run.status
     record = None
     compression = workdir / COMPRESSION_FILE
     if not config.system_strategy.periodic and compression.is_file():
         try:
             record = read_compression(compression)
         except (OSError, ValueError) as exc:
-            raise bad_output(exc) from exc
-    try:
-        final = read_final(workdir / FINAL_FILE, config, packing.cell_area, record)
-    except (OSError, ValueError, SimulationError) as exc:
-        raise bad_output(exc) from exc
-    if len(final["ids"]) != packing.n_particles:
-        raise SimulationError(
-            f"{packing.n_particles - len(final['ids'])} atoms lost", seed=seed,
-            log_path=log_path, kind="lost atoms",
-        )
-    contacts = None
-    if config.contacts:
-        try:
-            contacts = read_contacts(workdir / CONTACTS_FILE, final["ids"], final["diameters"])
-        except (OSError, ValueError, SimulationError) as exc:
-            raise bad_output(exc) from exc
-    trace = None
-    if config.stop_when_converged:
-        try:
-            trace = read_trace(workdir / TRACE_FILE, config)
-        except ValueError as exc:
-            raise bad_output(exc) from exc
+            raise run.bad_output(exc) from exc
+    final, contacts = run.read_frame(FINAL_FILE, CONTACTS_FILE, record=record)
+    trace = run.trace()
     relax_used, nve_used = steps_used(config, trace)
     prep_used = preparation_steps(config)
     if config.stress == "contacts":
@@ -339,39 +358,14 @@ def run_sample_frames(
     from .. import __version__
     from .thermal import snapshot_decorrelation
 
-    workdir = Path(workdir).resolve()
-    t0 = time.perf_counter()
-    packing = prepare_sample(config, seed, workdir)
-    status = run_child(config, seed, workdir, timeout)
-    log_path = workdir / LOG_FILE
-
-    def bad_output(exc: Exception) -> SimulationError:
-        message = exc.message if isinstance(exc, SimulationError) else str(exc)
-        return SimulationError(message, seed=seed, log_path=log_path, kind="bad output")
-
-    trace = None
-    if config.stop_when_converged:
-        try:
-            trace = read_trace(workdir / TRACE_FILE, config)
-        except ValueError as exc:
-            raise bad_output(exc) from exc
+    run = _Run(config, seed, workdir, timeout)
+    workdir, t0, packing, status = run.workdir, run.t0, run.packing, run.status
+    trace = run.trace()
     relax_used = steps_used(config, trace)[0]
     nve_used = config.equilibration_steps + (config.n_snapshots - 1) * config.snapshot_every
     raw = []
     for step, atoms_file, contacts_file in snapshot_files(config):
-        try:
-            final = read_final(workdir / atoms_file, config, packing.cell_area)
-        except (OSError, ValueError, SimulationError) as exc:
-            raise bad_output(exc) from exc
-        if len(final["ids"]) != packing.n_particles:
-            raise SimulationError(f"{packing.n_particles - len(final['ids'])} atoms lost (snapshot at step {step})",
-                                  seed=seed, log_path=log_path, kind="lost atoms")
-        contacts = None
-        if config.contacts:
-            try:
-                contacts = read_contacts(workdir / contacts_file, final["ids"], final["diameters"])
-            except (OSError, ValueError, SimulationError) as exc:
-                raise bad_output(exc) from exc
+        final, contacts = run.read_frame(atoms_file, contacts_file, lost=f" (snapshot at step {step})")
         if config.stress == "contacts":
             final["stress"] = _contact_stress(final, contacts)
         raw.append((step, final, contacts))
