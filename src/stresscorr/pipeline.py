@@ -283,6 +283,17 @@ def _run_stages(
     else:
         system = config.run["name"]
 
+    dim, sample_iter = _dimension(config, sample_iter, samples)
+    if dim == 3:
+        from .pipeline3d import run_3d_stages
+
+        if config.theory["measure_elastic"]:
+            raise InputError(f"{config.source}: [theory] measure_elastic is built for 2D samples; a 3D run fits the "
+                             "shape of the tensor (isotropic, cubic) instead: set measure_elastic = false")
+        return run_3d_stages(config, out_dir, stages, sample_iter, n_total=n_total, inputs_digest=inputs_digest,
+                             seeds=seeds, failed=failed, timings=timings, system=system, progress=progress,
+                             log=log, screening=screening)
+
     results_path = out_dir / "results.h5"
     corr_digest = digest([config.analysis, inputs_digest, versions()["stresscorr"]])
     t0 = time.perf_counter()
@@ -306,6 +317,21 @@ def _run_stages(
         timings["elastic"] = time.perf_counter() - t0
     return finish_run(config, out_dir, res, seeds=seeds, failed=failed, timings=timings, log=log,
                       system=system, elastic=elastic)
+
+
+def _dimension(config: RunConfig, sample_iter, samples) -> tuple[int, Any]:
+    """The dimension of the run's samples and the sample iterator (the first frame peeked at
+    for data files, put back in front)."""
+    import itertools
+
+    if samples is None and config.run["source"] == "simulation":
+        return config.simulation_config().space.dim, sample_iter
+    iterator = iter(sample_iter)
+    try:
+        first = next(iterator)
+    except StopIteration:
+        return 2, iter(())
+    return first.dim, itertools.chain([first], iterator)
 
 
 def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:

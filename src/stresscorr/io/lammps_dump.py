@@ -145,6 +145,7 @@ class DumpFrame:
     line: int  # line of "ITEM: TIMESTEP"
     item: str = "ATOMS"  # "ATOMS" (dump custom) or "ENTRIES" (dump local)
     tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)  # xy, xz, yz of a triclinic box (bounds: the cell's)
+    z_bounds: tuple[float, float] = (0.0, 0.0)  # z lo hi (of the cell)
 
     @property
     def path(self) -> str:
@@ -261,7 +262,7 @@ def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Ite
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
             yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item,
-                            tuple(float(v) for v in tilts))
+                            tuple(float(v) for v in tilts), (float(bounds[2, 0]), float(bounds[2, 1])))
 
 
 def _unique_timesteps(frames: Sequence[DumpFrame]) -> list[DumpFrame]:

@@ -39,6 +39,7 @@ import numpy as np
 
 from . import preparations as _preparations
 from . import systems as _systems
+from .space import Space, get_space
 from .systems import AREA_RULES, AreaRule, System
 
 __all__ = ["NORMAL_MODELS", "SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig", "preparation_choices"]
@@ -51,7 +52,7 @@ STRESS_SOURCES = ("lammps", "contacts")
 NORMAL_MODELS = ("jkr", "hertz")
 #: Values of the ``None``-defaulted fields that a system's ``defaults`` may leave out: adhesive
 #: contacts and no walls, as in the periodic systems.
-_FALLBACKS = {"normal_model": "jkr", "box_side": 0.0, "wall_compression": 0.0, "compression_onset_pressure": 0.0}
+_FALLBACKS = {"n_z": 0, "normal_model": "jkr", "box_side": 0.0, "wall_compression": 0.0, "compression_onset_pressure": 0.0}
 
 
 def preparation_choices() -> tuple[str, ...]:
@@ -105,6 +106,9 @@ class SimulationConfig:
     n_x, n_y : int
         Lattice sites per row and number of rows (crystals). A periodic triangular lattice needs
         an even ``n_y``. Paper: 160 x 140 = 22,400 (triangular), 100 x 100 (square).
+    n_z : int
+        3D lattices: cubic cells along z (``n_x``, ``n_y``, ``n_z`` count cubic cells of the fcc
+        lattice, 4 sites each); 0 for the 2D systems.
     n_particles : int
         Number of discs of the amorphous packing (paper's experiment: 2710 + 1355 = 4065).
     diameter : float
@@ -271,6 +275,7 @@ class SimulationConfig:
     system: str = "triangular"
     n_x: int | None = None
     n_y: int | None = None
+    n_z: int | None = None
     n_particles: int = 4065
     diameter: float = 1.0
     spacing: float | None = None
@@ -428,6 +433,8 @@ class SimulationConfig:
             need(self.average_steps == 0, "average_steps",
                  "0 with sampling = 'thermal' (the snapshots are instantaneous stresses)")
         system = self.system_strategy
+        if system.dim == 2:
+            need(self.n_z == 0, "n_z", f"0 for the 2D {system.name} system")
         system.check(self, need)
         need(self.area_method in system.area_methods, "area_method",
              f"one of {list(system.area_methods)} for the {system.name} system")
@@ -482,6 +489,11 @@ class SimulationConfig:
     def system_strategy(self) -> System:
         """The registered :class:`~stresscorr.samples.systems.System` of ``system``."""
         return _systems.SYSTEMS[self.system]
+
+    @property
+    def space(self) -> Space:
+        """The :class:`~stresscorr.samples.space.Space` of the system's dimension (LAMMPS' 2D/3D text)."""
+        return get_space(self.system_strategy.dim)
 
     @property
     def area_rule(self) -> AreaRule:

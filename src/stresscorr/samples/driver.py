@@ -71,17 +71,17 @@ def check_packing(packing: Packing, config: SimulationConfig, seed: int | None =
     SimulationError
         ``kind="impossible box"``, with the offending numbers.
     """
-    lx, ly = packing.box
     dmax = float(packing.diameters.max())
-    if min(lx, ly) < 2 * dmax:
+    measure = "area" if packing.dim == 2 else "volume"
+    if min(packing.box) < 2 * dmax:
         raise SimulationError(
-            f"box {lx:g} x {ly:g} is smaller than two disc diameters ({2 * dmax:g})",
+            f"box {' x '.join(f'{v:g}' for v in packing.box)} is smaller than two particle diameters ({2 * dmax:g})",
             seed=seed, kind="impossible box",
         )
-    phi = packing.area_fraction()
+    phi = packing.packing_fraction()
     if phi > 1.2:
         raise SimulationError(
-            f"area fraction {phi:.3f} > 1.2: the discs overlap too much for a contact model "
+            f"{measure} fraction {phi:.3f} > 1.2: the particles overlap too much for a contact model "
             f"(spacing {config.spacing!r} too small?)", seed=seed, kind="impossible box",
         )
 
@@ -124,12 +124,13 @@ def read_final(path: str | Path, config: SimulationConfig, cell_area: float | No
     except DataFormatError as exc:  # a missing file is a DataFileNotFoundError
         raise SimulationError(str(exc), kind="bad output") from exc
     t = frame.table
+    space = config.space
     if config.average_steps > 0:
-        stress_columns = ["f_avgstress[1]", "f_avgstress[2]", "f_avgstress[3]"]
+        stress_columns = list(space.per_atom("f_avgstress"))
     else:
-        stress_columns = ["c_stress[1]", "c_stress[2]", "c_stress[4]"]
+        stress_columns = list(space.stress_columns)
     area = config.area_rule
-    needed = ["id", "x", "y", "diameter", "c_stress[1]", "c_stress[2]", "c_stress[4]"]
+    needed = ["id", *space.axes, "diameter", *space.stress_columns]
     needed += [c for c in stress_columns if c not in needed] + list(area.dump_columns)
     for need in needed:
         if not t.has(need):
@@ -141,8 +142,9 @@ def read_final(path: str | Path, config: SimulationConfig, cell_area: float | No
     if not (np.all(np.isfinite(virial)) and np.all(areas > 0)):
         raise SimulationError(f"{path}: non-finite stress or non-positive area", kind="bad output")
     # the system's frame: the periodic box, or a walled system's final walls (and their domain)
-    lo, box, domain = config.system_strategy.sample_frame(config, frame.bounds, record)
-    positions = t.values[:, [t.names.index("x"), t.names.index("y")]] - lo
+    bounds = frame.bounds if space.dim == 2 else np.vstack([frame.bounds, [frame.z_bounds]])
+    lo, box, domain = config.system_strategy.sample_frame(config, bounds, record)
+    positions = t.values[:, [t.names.index(axis) for axis in space.axes]] - lo
     if config.system_strategy.periodic:
         positions = np.mod(positions, box)
     return {
@@ -153,7 +155,7 @@ def read_final(path: str | Path, config: SimulationConfig, cell_area: float | No
         "stress": virial / areas[:, None],
         "virial": virial,
         "areas": areas,
-        "box": (float(box[0]), float(box[1])),
+        "box": tuple(float(v) for v in box),
     }
 
 
@@ -295,7 +297,7 @@ def run_sample(
         "lammps_seed": lammps_seed(seed),
         "system": config.system,
         "config": config.to_dict(),
-        "pressure": float(-(mean[0] + mean[1]) / 2),
+        "pressure": float(-(mean[0] + mean[1]) / 2) if config.space.dim == 2 else float(-np.sum(mean[:3]) / 3),
         "stress_source": source,
         "lammps_wall_s": float(status["wall_s"]),
         "wall_s": time.perf_counter() - t0,

@@ -150,6 +150,8 @@ def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0,
     :meth:`~stresscorr.samples.systems.System.data_bounds`). Returns the path written.
     """
     path = Path(path)
+    if packing.dim == 3:
+        return _write_data_file_3d(packing, path, density=density, bounds=bounds)
     lx, ly = (float(v) for v in packing.box)
     (xlo, xhi), (ylo, yhi) = bounds if bounds is not None else ((0.0, lx), (0.0, ly))
     lines = [
@@ -168,6 +170,21 @@ def write_data_file(packing: Packing, path: str | Path, *, density: float = 1.0,
     rho = lammps_number(density)
     for k, ((x, y), d) in enumerate(zip(packing.positions.tolist(), packing.diameters.tolist())):
         lines.append(f"{k + 1} 1 {d!r} {rho} {x!r} {y!r} 0.0")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _write_data_file_3d(packing: Packing, path: Path, *, density: float, bounds=None) -> Path:
+    """:func:`write_data_file` of a 3D packing (spheres; ``bounds`` three ``(lo, hi)``)."""
+    if bounds is None:
+        bounds = tuple((0.0, float(v)) for v in packing.box)
+    lines = ["LAMMPS data file written by stresscorr", "", f"{packing.n_particles} atoms", "1 atom types", ""]
+    for (lo, hi), axis in zip(bounds, "xyz"):
+        lines.append(f"{lammps_number(float(lo))} {lammps_number(float(hi))} {axis}lo {axis}hi")
+    lines += ["", "Atoms # sphere", ""]
+    rho = lammps_number(density)
+    for k, ((x, y, z), d) in enumerate(zip(packing.positions.tolist(), packing.diameters.tolist())):
+        lines.append(f"{k + 1} 1 {d!r} {rho} {x!r} {y!r} {z!r}")
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -223,19 +240,20 @@ def build_lammps_input(
         cmds.append(f"velocity all create {lammps_number(c.temperature)} {lammps_seed(seed)} "
                     "dist gaussian mom yes rot yes")
     cmds.append("reset_timestep 0")
-    columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
+    columns = _atom_columns(c)
+    averaged = " " + " ".join(c.space.per_atom("f_avgstress"))
     if c.stop_when_converged:
         # the running time average is the store/state fix 'avgstress' (same dump columns)
         cmds += sampling_rule(c, trace_file=trace_file, first=c.relax_steps == 0)
         if c.average_steps > 0:
-            columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
+            columns += averaged
     elif c.average_steps > 0:
         n_repeat = c.average_steps // c.average_every
         cmds.append(
             f"fix avgstress all ave/atom {lammps_number(c.average_every)} {lammps_number(n_repeat)} "
-            f"{lammps_number(c.n_steps)} c_stress[1] c_stress[2] c_stress[4]"
+            f"{lammps_number(c.n_steps)} " + " ".join(c.space.stress_columns)
         )
-        columns += " f_avgstress[1] f_avgstress[2] f_avgstress[3]"
+        columns += averaged
     area = c.area_rule
     cmds += list(area.commands)
     columns += "".join(f" {name}" for name in area.dump_columns)
@@ -272,12 +290,12 @@ def setup_commands(
     c = config
     d = c.diameter
     if restart is not None:
-        cmds: list[str] = ["units lj", "dimension 2", "atom_style sphere", "comm_modify vel yes",
+        cmds: list[str] = ["units lj", c.space.dimension_command, "atom_style sphere", "comm_modify vel yes",
                            "newton off", f"read_restart {restart}"]
     else:
         cmds = [
             "units lj",
-            "dimension 2",
+            c.space.dimension_command,
             f"boundary {c.system_strategy.boundary}",
             "atom_style sphere",
             "comm_modify vel yes",
@@ -286,19 +304,18 @@ def setup_commands(
         ]
         if triclinic:
             cmds.append("change_box all triclinic")
-        cmds.append(f"set group all density/disc {lammps_number(c.density)}")
+        cmds.append(f"set group all {c.space.density_keyword} {lammps_number(c.density)}")
     cmds += [
         f"neighbor {lammps_number(c.neighbor_skin * d)} bin",
         "neigh_modify delay 0 every 1 check yes",
         "pair_style granular",
         f"pair_coeff * * {contact_model(c)}",
-        "fix integ all nve/sphere disc",
-        "fix e2d all enforce2d",
+        *c.space.integrator,
         *c.system_strategy.commands(c),
         f"timestep {lammps_number(c.timestep)}",
         "compute stress all stress/atom NULL virial",
         "variable ekin equal ke",
-        "thermo_style custom step atoms ke press pxx pyy pxy",
+        f"thermo_style custom step atoms ke press {c.space.thermo_pressure}",
         "thermo_modify lost error norm no flush yes",
         f"thermo {lammps_number(c.thermo_every)}",
     ]
@@ -321,34 +338,42 @@ def relax_commands(config: SimulationConfig) -> list[str]:
 
 
 # ------------------------------------------------------------------ convergence-controlled stages
-def _checkpoint_commands(c: SimulationConfig, tag: str, stress: tuple[str, str, str], prev: tuple[str, str, str]) -> list[str]:
+#: Suffixes of the checkpoint's per-component mean variables (``<tag>m<suffix>``).
+_MEAN_SUFFIXES = ("x", "y", "z", "4", "5", "6")
+
+
+def _checkpoint_commands(c: SimulationConfig, tag: str, stress: tuple[str, ...], prev: tuple[str, ...]) -> list[str]:
     """Variables of one stage's checkpoint (prefix ``tag``): kinetic energies per particle, the
     largest unbalanced force over ``|P| d``, the relative rms change ``rms(s - prev) /
-    rms(s - mean s)`` of the per-particle quantity ``stress`` (three atom-style references) since
-    ``prev``, and the virial pressure. Everything is evaluated in the run (on checkpoint steps),
-    so nothing needs to be current between runs."""
+    rms(s - mean s)`` of the per-particle quantity ``stress`` (atom-style references, one per
+    stress component of the dimension) since ``prev``, and the virial pressure. Everything is
+    evaluated in the run (on checkpoint steps), so nothing needs to be current between runs."""
     m = lammps_number(c.converge_every)
-    sx, sy, sz = stress
-    px, py, pz = prev
+    space = c.space
+    means = [f"v_{tag}m{_MEAN_SUFFIXES[k]}" for k in range(len(stress))]
+    force_sq = "+".join(f"f_{tag}f2[{k + 1}]^2" for k in range(space.dim))
+    normal = "+".join(means[k] for k in space.normal)
+    if space.dim == 2:
+        pressure = f"-0.5*({normal})*atoms/({space.measure})"
+    else:
+        pressure = f"-({normal})/{space.dim}*atoms/({space.measure})"
     return [
         # forces averaged over two consecutive steps: the contact model carries a period-2
         # oscillation of forces and torques (rolling resistance) that does not move the discs
-        f"fix {tag}f2 all ave/atom 1 2 {m} fx fy",
-        f"variable {tag}fm atom sqrt(f_{tag}f2[1]^2+f_{tag}f2[2]^2)",
+        f"fix {tag}f2 all ave/atom 1 2 {m} {' '.join(space.forces)}",
+        f"variable {tag}fm atom sqrt({force_sq})",
         f"compute {tag}fmax all reduce max v_{tag}fm",
-        f"compute {tag}mean all reduce ave {sx} {sy} {sz}",
-        f"variable {tag}mx equal c_{tag}mean[1]",
-        f"variable {tag}my equal c_{tag}mean[2]",
-        f"variable {tag}mz equal c_{tag}mean[3]",
-        f"variable {tag}dsq atom ({sx}-{px})^2+({sy}-{py})^2+({sz}-{pz})^2",
-        f"variable {tag}ssq atom ({sx}-v_{tag}mx)^2+({sy}-v_{tag}my)^2+({sz}-v_{tag}mz)^2",
+        f"compute {tag}mean all reduce ave {' '.join(stress)}",
+        *(f"variable {tag}m{_MEAN_SUFFIXES[k]} equal c_{tag}mean[{k + 1}]" for k in range(len(stress))),
+        f"variable {tag}dsq atom " + "+".join(f"({s}-{p})^2" for s, p in zip(stress, prev)),
+        f"variable {tag}ssq atom " + "+".join(f"({s}-{mv})^2" for s, mv in zip(stress, means)),
         f"compute {tag}sums all reduce sum v_{tag}dsq v_{tag}ssq",
         f"compute {tag}erot all erotate/sphere",
         f"variable {tag}step equal step",
         f"variable {tag}ke equal ke/atoms",
         f"variable {tag}erot equal c_{tag}erot/atoms",
-        # virial pressure of the stage's stress (stress x area summed over the box area)
-        f"variable {tag}p equal -0.5*(v_{tag}mx+v_{tag}my)*atoms/(lx*ly)",
+        # virial pressure of the stage's stress (stress x measure summed over the box measure)
+        f"variable {tag}p equal {pressure}",
         f"variable {tag}force equal c_{tag}fmax/(abs(v_{tag}p)*{lammps_number(c.diameter)}+1e-300)",
         f"variable {tag}change equal sqrt(c_{tag}sums[1]/(c_{tag}sums[2]+1e-300))",
     ]
@@ -384,8 +409,8 @@ def converged_relax_commands(config: SimulationConfig, *, trace_file: str = TRAC
         return []
     m = lammps_number(c.converge_every)
     cmds = [f"fix relax all viscous {lammps_number(c.relax_gamma)}"]
-    cmds += _checkpoint_commands(c, "r", ("c_stress[1]", "c_stress[2]", "c_stress[4]"),
-                                 ("f_rprev[1]", "f_rprev[2]", "f_rprev[3]"))
+    stress = c.space.stress_columns
+    cmds += _checkpoint_commands(c, "r", stress, c.space.per_atom("f_rprev"))
     cmds += [
         f"variable rdone equal (v_rke<{lammps_number(c.relax_kinetic_tolerance)})"
         f"&&(v_rforce<{lammps_number(c.relax_force_tolerance)})"
@@ -394,7 +419,7 @@ def converged_relax_commands(config: SimulationConfig, *, trace_file: str = TRAC
         # store/state then keeps this one
         _trace_fix("r", c, trace_file, first=True),
         f"fix rhalt all halt {m} v_rdone == 1 error continue message yes",
-        f"fix rprev all store/state {m} c_stress[1] c_stress[2] c_stress[4]",
+        f"fix rprev all store/state {m} {' '.join(stress)}",
         f"run {lammps_number(c.relax_steps)}",
         _stage_end("relax", trace_file),
         "unfix rhalt",
@@ -423,37 +448,43 @@ def converged_average_commands(config: SimulationConfig, *, trace_file: str = TR
     """
     c = config
     m = lammps_number(c.converge_every)
+    stress = c.space.stress_columns
     if c.average_steps == 0:
-        cmds = _checkpoint_commands(c, "a", ("c_stress[1]", "c_stress[2]", "c_stress[4]"),
-                                    ("f_aprev[1]", "f_aprev[2]", "f_aprev[3]"))
+        cmds = _checkpoint_commands(c, "a", stress, c.space.per_atom("f_aprev"))
         return cmds + [_trace_fix("a", c, trace_file, first),
-                       f"fix aprev all store/state {m} c_stress[1] c_stress[2] c_stress[4]"]
+                       f"fix aprev all store/state {m} {' '.join(stress)}"]
     n_repeat = c.converge_every // c.average_every
     min_steps = 2 * c.converge_every  # two blocks: the first comparison of two averages
+    # the running-mean variables: axx ayy axy in 2D, a1 ... a6 in 3D
+    running = ("v_axx", "v_ayy", "v_axy") if c.space.dim == 2 else tuple(f"v_a{k + 1}" for k in range(len(stress)))
     cmds = [
         f"fix blk all ave/atom {lammps_number(c.average_every)} {lammps_number(n_repeat)} {m} "
-        "c_stress[1] c_stress[2] c_stress[4]",
+        + " ".join(stress),
         f"variable nblk equal round(step/{m})+(step==0)",
-        "variable axx atom f_avgstress[1]+(f_blk[1]-f_avgstress[1])/v_nblk",
-        "variable ayy atom f_avgstress[2]+(f_blk[2]-f_avgstress[2])/v_nblk",
-        "variable axy atom f_avgstress[3]+(f_blk[3]-f_avgstress[3])/v_nblk",
+        *(f"variable {v[2:]} atom f_avgstress[{k + 1}]+(f_blk[{k + 1}]-f_avgstress[{k + 1}])/v_nblk"
+          for k, v in enumerate(running)),
     ]
-    cmds += _checkpoint_commands(c, "a", ("v_axx", "v_ayy", "v_axy"),
-                                 ("f_avgstress[1]", "f_avgstress[2]", "f_avgstress[3]"))
+    cmds += _checkpoint_commands(c, "a", running, c.space.per_atom("f_avgstress"))
     cmds += [
         f"variable adone equal (v_achange<{lammps_number(c.average_tolerance)})"
         f"&&(step>={lammps_number(min_steps)})",
         _trace_fix("a", c, trace_file, first),
         f"fix ahalt all halt {m} v_adone == 1 error continue message yes",
         # after the check: the running mean including this block
-        f"fix avgstress all store/state {m} v_axx v_ayy v_axy",
+        f"fix avgstress all store/state {m} {' '.join(running)}",
     ]
     return cmds
 
 
 # ------------------------------------------------------------------ thermal sampling
+def _atom_columns(c: SimulationConfig) -> str:
+    """The dump columns of every particle: id, type, diameter, position, velocity, stress/atom."""
+    s = c.space
+    return " ".join(("id type diameter",) + s.axes + s.velocities + s.stress_columns)
+
+
 def _thermal_columns(c: SimulationConfig) -> str:
-    columns = "id type diameter x y vx vy c_stress[1] c_stress[2] c_stress[4]"
+    columns = _atom_columns(c)
     return columns + "".join(f" {name}" for name in c.area_rule.dump_columns)
 
 

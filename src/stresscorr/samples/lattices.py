@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Packing", "apply_disorder", "square_lattice", "triangular_lattice"]
+__all__ = ["Packing", "apply_disorder", "fcc_lattice", "square_lattice", "triangular_lattice"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,25 +31,35 @@ class Packing:
 
     Parameters
     ----------
-    positions : ndarray, shape (N, 2)
+    positions : ndarray, shape (N, d)
     diameters : ndarray, shape (N,)
-    box : (float, float)
+    box : d floats
     cell_area : float or None
-        Area per lattice site (lattices), ``None`` for amorphous packings.
+        Area (2D) or volume (3D) per lattice site (lattices), ``None`` for amorphous packings.
     """
 
     positions: np.ndarray
     diameters: np.ndarray
-    box: tuple[float, float]
+    box: tuple[float, ...]
     cell_area: float | None = None
 
     @property
     def n_particles(self) -> int:
         return int(self.positions.shape[0])
 
+    @property
+    def dim(self) -> int:
+        return len(self.box)
+
     def area_fraction(self) -> float:
-        """Sum of disc areas over the box area."""
+        """Sum of disc areas over the box area (2D)."""
         return float(np.pi / 4 * np.sum(self.diameters**2) / (self.box[0] * self.box[1]))
+
+    def packing_fraction(self) -> float:
+        """Area fraction of discs (2D), volume fraction of spheres (3D)."""
+        if self.dim == 2:
+            return self.area_fraction()
+        return float(np.pi / 6 * np.sum(self.diameters**3) / float(np.prod(self.box)))
 
 
 def _check_lattice_args(n_x: int, n_y: int, spacing: float) -> None:
@@ -93,6 +103,23 @@ def square_lattice(n_x: int, n_y: int, spacing: float = 1.0, diameter: float = 1
     ix, iy = np.meshgrid(np.arange(n_x), np.arange(n_y), indexing="xy")
     pos = np.column_stack([(ix.ravel() + 0.5) * a, (iy.ravel() + 0.5) * a])
     return Packing(pos, np.full(len(pos), float(diameter)), (float(n_x * a), float(n_y * a)), float(a * a))
+
+
+def fcc_lattice(n_x: int, n_y: int, n_z: int, spacing: float = 1.0, diameter: float = 1.0) -> Packing:
+    """A perfect periodic face-centred cubic lattice of ``4 n_x n_y n_z`` equal spheres.
+
+    ``n_x, n_y, n_z`` cubic cells of side ``b = sqrt(2) a`` (``a`` = ``spacing``, the
+    nearest-neighbour distance), sites at ``(0,0,0), (1/2,1/2,0), (1/2,0,1/2), (0,1/2,1/2) b``
+    offset by ``b/4`` from the box corner (none on a face). Volume per site ``b^3 / 4 = a^3 / sqrt 2``.
+    """
+    _check_lattice_args(n_x, n_y, spacing)
+    _check_lattice_args(n_z, 1, spacing)
+    b = float(spacing) * np.sqrt(2.0)
+    basis = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]])
+    ix, iy, iz = np.meshgrid(np.arange(n_x), np.arange(n_y), np.arange(n_z), indexing="ij")
+    cells = np.column_stack([ix.ravel(), iy.ravel(), iz.ravel()]).astype(float)
+    pos = ((cells[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * b
+    return Packing(pos, np.full(len(pos), float(diameter)), (n_x * b, n_y * b, n_z * b), b**3 / 4.0)
 
 
 def apply_disorder(

@@ -105,6 +105,9 @@ def _no_check(config: SimulationConfig, need: Callable[[bool, str, str], None]) 
 
 
 def _lattice_only(config: SimulationConfig, need: Callable[[bool, str, str], None]) -> None:
+    if config.system_strategy.dim != 2:
+        raise ValueError(f"preparation = 'quasistatic' is built for the 2D lattices (got the {config.system_strategy.dim}D "
+                         f"system {config.system!r}); use preparation = 'damped'")
     if config.system_strategy.is_lattice:
         need(config.quasistatic_start > config.spacing, "quasistatic_start",
              f"> spacing = {config.spacing!r} with preparation = 'quasistatic' (it starts expanded)")

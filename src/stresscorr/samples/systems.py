@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 import numpy as np
 
 from .jamming import jam_with_lammps
-from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
+from .lattices import Packing, apply_disorder, fcc_lattice, square_lattice, triangular_lattice
 from .packings import amorphous_packing
 from . import walled as _walled
 from .lammps_text import contact_model
@@ -54,6 +54,7 @@ __all__ = [
     "SYSTEMS",
     "AmorphousSystem",
     "AreaRule",
+    "FccSystem",
     "LatticeArea",
     "LatticeSystem",
     "SquareSystem",
@@ -133,6 +134,9 @@ class System:
     defaults: ClassVar[Mapping[str, Any]] = {}
     #: The area rules (:data:`AREA_RULES` names) this system allows.
     area_methods: ClassVar[tuple[str, ...]] = tuple(AREA_RULES)
+    #: The dimension (2: discs in a plane; 3: spheres), which selects the config's
+    #: :class:`~stresscorr.samples.space.Space`.
+    dim: ClassVar[int] = 2
     #: LAMMPS ``boundary`` of the sample (x y z).
     boundary: ClassVar[str] = "p p p"
     #: Whether the sample's box is periodic (every axis of ``boundary`` in the plane is ``p``).
@@ -176,8 +180,8 @@ class System:
         return []
 
     def data_bounds(self, config: SimulationConfig, packing: Packing) -> tuple[tuple[float, float], tuple[float, float]]:
-        """``((xlo, xhi), (ylo, yhi))`` of the LAMMPS box of the data file: the packing's box."""
-        return (0.0, float(packing.box[0])), (0.0, float(packing.box[1]))
+        """``((xlo, xhi), (ylo, yhi)[, (zlo, zhi)])`` of the LAMMPS box of the data file: the packing's box."""
+        return tuple((0.0, float(v)) for v in packing.box)
 
     def sample_frame(self, config: SimulationConfig, bounds: np.ndarray,
                      record: dict | None = None) -> tuple[np.ndarray, tuple[float, float], dict | None]:
@@ -186,7 +190,7 @@ class System:
         positions are given relative to the corner; periodic systems: the LAMMPS box and no domain."""
         lo = bounds[:, 0]
         box = bounds[:, 1] - lo
-        return lo, (float(box[0]), float(box[1])), None
+        return lo, tuple(float(v) for v in box), None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -305,6 +309,40 @@ class SquareSystem(LatticeSystem):
 
     def perfect_lattice(self, n_x: int, n_y: int, spacing: float, diameter: float) -> Packing:
         return square_lattice(n_x, n_y, spacing, diameter)
+
+
+@register_system
+class FccSystem(LatticeSystem):
+    """Periodic face-centred cubic crystal of spheres (12 neighbours) in 3D: ``n_x n_y n_z`` cubic
+    cells of 4 sites, spacing 0.97 d, E = 1e5, the 2D systems' contact model
+    (:mod:`stresscorr.samples.space`: ``nve/sphere``, the six stress/atom components)."""
+
+    name = "fcc"
+    description = "periodic fcc lattice of spheres (3D) with quenched size disorder"
+    dim = 3
+    defaults = MappingProxyType({
+        "n_x": 10, "n_y": 10, "n_z": 10, "spacing": 0.97, "young_modulus": 1e5,
+        "polydispersity": 0.01, "area_method": "lattice",
+    })
+    area_methods = ("lattice",)
+
+    def perfect_lattice(self, n_x: int, n_y: int, spacing: float, diameter: float, n_z: int = 1) -> Packing:
+        return fcc_lattice(n_x, n_y, n_z, spacing, diameter)
+
+    def check_shape(self, config: SimulationConfig, need: Need) -> None:
+        need(config.n_z >= 2, "n_z", ">= 2 (cubic cells along z)")
+        need(not config.contacts, "contacts",
+             "false for a 3D system (the stress is LAMMPS' stress/atom; contact dumps are read in 2D only)")
+        need(config.stress == "lammps", "stress", "'lammps' for a 3D system")
+
+    def max_particles(self, config: SimulationConfig) -> int:
+        return 4 * config.n_x * config.n_y * config.n_z
+
+    def build_packing(self, config: SimulationConfig, rng: np.random.Generator) -> Packing:
+        perfect = fcc_lattice(config.n_x, config.n_y, config.n_z, config.spacing * config.diameter, config.diameter)
+        return apply_disorder(
+            perfect, rng, polydispersity=config.polydispersity, vacancy_fraction=config.vacancy_fraction
+        )
 
 
 @register_system

@@ -91,6 +91,33 @@ In 3D, for ``q`` along ``z``, this is the plane-stress covariance: ``C_xxxx = g 
 ``C_xxyy = g E nu / (1 - nu^2)``, ``C_xyxy = g mu``, every component with a ``z`` index 0.
 In 2D ``P = t t^T`` (``t`` the unit vector perpendicular to ``q``) and it reduces to
 ``g Y P_ij P_kl``, ``Y = 4 K mu / (K + mu)``: the Airy form.
+Frozen misfit: random dilation centres (any dimension)
+------------------------------------------------------
+A quenched solid whose particles do not fit their sites (a polydisperse crystal) holds the
+stress of a random **eigenstrain** ``e*(r)``: with total strain ``e = sym(grad u)`` the stress
+is ``sigma = C:(e - e*)``, and force balance ``q_j sigma_ij(q) = 0`` fixes ``u(q)`` for each
+``e*(q)``: ``(q C q)_ik u_k = -i q_j C_ijkl e*_kl``, so that
+
+.. math::  \sigma(q) = -K(n) : e^*(q), \qquad
+           K(n) = C - C : N(n) : C, \quad N_{klmn} = \mathrm{sym}_{kl}\mathrm{sym}_{mn}\,
+           n_l\,(n C n)^{-1}_{km}\, n_n ,
+
+``n = q / |q|`` (transverse by construction: ``n . K = 0``; it depends on the direction only).
+For a dilational misfit, ``e*_kl = delta_kl xi(r)`` with ``xi`` white of variance ``v``, the
+stress is ``sigma(q) = -s(n) xi(q)`` with ``s(n) = K(n) : 1`` (the stress of one dilation
+centre), and (:func:`misfit_stress_correlations`)
+
+.. math::  C_{ab}(q) = g\, s_a(n)\, s_b(n),
+
+``g = v`` (strain^2 x volume). One stress function per mode, in every dimension: rank one. For an
+isotropic solid ``s(n) = 2 mu (3 lambda + 2 mu) / (lambda + 2 mu) P(n)`` in 3D (``P`` the
+transverse projector), so ``C ∝ P_ij P_kl`` whatever the Poisson ratio; in 2D
+``s = Y A(q) / |q|^2`` (``A`` the Airy vector, ``Y = 4 K mu / (K + mu)``; in general
+``s = A / (A.S.A)`` for ``|q| = 1``), and ``C ∝ A A^T / (A.S.A)^2``, the Airy form for an isotropic solid (where ``A.S.A``
+is constant on the circle) but not for an anisotropic one. In 3D the stress-only ensemble
+above spreads the fluctuations over the whole 3-dimensional transverse space, the misfit model
+puts them on one direction of it: the two are told apart by the data (issue 14 measurements,
+docs/theory.md).
 """
 
 from __future__ import annotations
@@ -111,6 +138,8 @@ __all__ = [
     "angular_profiles",
     "isotropic_prefactor",
     "isotropic_stress_correlations",
+    "misfit_stress",
+    "misfit_stress_correlations",
     "quartic_coefficients",
     "quartic_correlations",
     "quartic_prediction",
@@ -483,3 +512,41 @@ def square_correlations(
     return _matrix_from_entries(
         d * s**4, d * c**4, d * s * s * c * c, d * s * s * c * c, -d * s**3 * c, -d * s * c**3
     )
+
+
+def misfit_stress(tensor: ElasticTensor | ElasticTensor3D, qx: np.ndarray, qy: np.ndarray,
+                  qz: np.ndarray | None = None) -> np.ndarray:
+    """``s(n) = K(n) : 1``, the stress of a unit dilation centre at wavevector ``q`` (module docstring,
+    Frozen misfit), plain components of the tensor's dimension, shape ``broadcast(q).shape + (n,)``;
+    0 at ``q = 0``. Transverse, ``n_i s_ij = 0``."""
+    tensor = _check_tensor(tensor)
+    q = _components(qx, qy, qz)
+    if len(q) != tensor.dim:
+        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
+    q = _wavevector_components(q)
+    dim = tensor.dim
+    vec = np.stack(q, axis=-1)
+    q2 = np.sum(vec * vec, axis=-1)
+    ok = q2 > 0
+    n = np.zeros_like(vec)
+    n[ok] = vec[ok] / np.sqrt(q2[ok])[:, None]
+    C = tensor.tensor
+    CI = np.einsum("ijkk->ij", C)  # C : 1
+    A = np.einsum("...j,ijkl,...l->...ik", n, C, n)
+    A[~ok] = np.eye(dim)
+    b = np.linalg.solve(A, np.einsum("...j,ij->...i", n, CI)[..., None])[..., 0]  # (nCn)^-1 (n . C:1)
+    strain = 0.5 * (b[..., :, None] * n[..., None, :] + n[..., :, None] * b[..., None, :])
+    sigma = CI - np.einsum("ijkl,...kl->...ij", C, strain)  # K : 1 = C:1 - C:(N:C:1)
+    out = np.stack([sigma[..., i, j] for i, j in notation(dim).pairs], axis=-1)
+    out[~ok] = 0.0
+    return out
+
+
+def misfit_stress_correlations(tensor: ElasticTensor | ElasticTensor3D, qx: np.ndarray, qy: np.ndarray,
+                               qz: np.ndarray | None = None, *, g: float = 1.0) -> np.ndarray:
+    """Correlations of the frozen stress of random dilation centres, ``C_ab = g s_a(n) s_b(n)``
+    (module docstring, Frozen misfit): plain components, shape ``broadcast(q).shape + (n, n)``, 0 at
+    ``q = 0``; ``g`` the variance of the dilational eigenstrain times the volume (area in 2D)."""
+    g = _check_g(g)
+    s = misfit_stress(tensor, qx, qy, qz)
+    return g * s[..., :, None] * s[..., None, :]

@@ -1,0 +1,206 @@
+"""The measurement of a 3D ensemble: the estimator over the samples, kept for the fit and the figures.
+
+:func:`analyze_samples_3d` is the 3D counterpart of :func:`stresscorr.analysis.analyze_samples`:
+one :class:`~stresscorr.correlation.StressCorrelation` on the ``(M, M, M)`` grid, and the same
+null baseline (the stresses shuffled among the particles, :func:`~stresscorr.analysis.shuffled_stresses`).
+What a 3D map needs differs from a 2D one, so the result differs too (:class:`Analysis3DResult`):
+
+* the 21 independent components at the **band modes** ``qa_min < |q| a <= qa_max`` of every
+  sample (``band_values``, ``(n_samples, n_band, 21)``; one of each pair ``q, -q``, whose
+  correlations are equal): the angular binning, the fit and the jackknife over samples are done
+  on them afterwards (:mod:`stresscorr.comparison3d`), so that choosing the bins needs no new pass
+  over the samples;
+* the mean map on three planes of the grid (``q_z = 0``, ``q_y = 0``, ``q_x = q_y``) for the
+  figures, not the full ``(M, M, M, 21)`` map;
+* the force-balance ratio ``R`` on the band (0 transverse, 1/3 white, 1 longitudinal).
+
+The result is a nested mapping in ``results.h5`` (:meth:`Analysis3DResult.to_tree`), which the
+pipeline reuses when the inputs and the ``[analysis]`` table are unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .analysis import NULL_SEED, _conform_box, shuffled_stresses, show_progress
+from .errors import InputError
+from .sample import Sample
+from .screening import Screening, emit, zero_stress_reason
+from .theory.notation import notation
+
+__all__ = ["Analysis3DResult", "analyze_samples_3d", "band_modes"]
+
+NAMES: tuple[str, ...] = notation(3).correlation_names
+
+
+def band_modes(q: tuple[np.ndarray, ...], spacing: float, band: tuple[float, float]) -> np.ndarray:
+    """Flat indices of the modes with ``qa_min < |q| a <= qa_max`` and one of each pair ``(q, -q)``
+    (the first in lexicographic order of the integer mode, ``q`` and ``-q`` carry the same ``C``)."""
+    qx, qy, qz = (np.asarray(c) for c in q)
+    qa = np.sqrt(qx * qx + qy * qy + qz * qz) * spacing
+    inside = (qa > band[0]) & (qa <= band[1])
+    # one of each pair: qz > 0, or qz == 0 and qy > 0, or qz == qy == 0 and qx > 0
+    tol = 1e-12 * float(np.max(np.abs(qa))) / spacing
+    half = (qz > tol) | ((np.abs(qz) <= tol) & ((qy > tol) | ((np.abs(qy) <= tol) & (qx > tol))))
+    return np.flatnonzero(inside & half)
+
+
+@dataclass
+class Analysis3DResult:
+    """A 3D ensemble's correlations, as :func:`analyze_samples_3d` leaves them.
+
+    Attributes
+    ----------
+    band_q : (n_band, 3) array
+        Cartesian wavevectors of the band modes.
+    band_values, null_values : (n_samples, n_band, 21) arrays
+        Per sample, the 21 correlations (storage order of ``notation(3)``) at the band modes, of
+        the samples and of their shuffled-stress null.
+    planes : dict name -> {"q1", "q2": (M, M) axes in q a, "values": (M, M, 21)}
+        The mean map on the grid planes ``qz0`` (``q_z = 0``), ``qy0`` and ``diag`` (``q_x = q_y``,
+        axes ``sqrt(2) q_x`` and ``q_z``).
+    """
+
+    spacing: float
+    box: tuple[float, ...]
+    n_modes: int
+    n_particles: int
+    n_samples: int
+    band: tuple[float, float]
+    band_q: np.ndarray
+    band_values: np.ndarray
+    null_values: np.ndarray
+    planes: dict[str, dict[str, np.ndarray]]
+    force_balance: float
+    force_balance_stderr: float
+    null_seed: int = NULL_SEED
+    screening: dict[str, Any] = field(default_factory=dict)
+    dim: int = 3
+
+    def to_tree(self) -> dict[str, Any]:
+        return {
+            "dim": 3, "spacing": self.spacing, "box": np.asarray(self.box), "n_modes": self.n_modes,
+            "n_particles": self.n_particles, "n_samples": self.n_samples, "band": np.asarray(self.band),
+            "band_q": self.band_q, "band_values": self.band_values, "null_values": self.null_values,
+            "planes": self.planes, "force_balance": self.force_balance,
+            "force_balance_stderr": self.force_balance_stderr, "null_seed": self.null_seed,
+            "screening": self.screening,
+        }
+
+    @classmethod
+    def from_tree(cls, tree: dict[str, Any]) -> "Analysis3DResult":
+        return cls(
+            spacing=float(tree["spacing"]), box=tuple(float(v) for v in np.asarray(tree["box"])),
+            n_modes=int(tree["n_modes"]), n_particles=int(tree["n_particles"]), n_samples=int(tree["n_samples"]),
+            band=tuple(float(v) for v in np.asarray(tree["band"])), band_q=np.asarray(tree["band_q"]),
+            band_values=np.asarray(tree["band_values"]), null_values=np.asarray(tree["null_values"]),
+            planes={k: {n: np.asarray(a) for n, a in v.items()} for k, v in tree["planes"].items()},
+            force_balance=float(tree["force_balance"]), force_balance_stderr=float(tree["force_balance_stderr"]),
+            null_seed=int(tree["null_seed"]), screening=dict(tree.get("screening") or {}),
+        )
+
+    @property
+    def mean_band(self) -> np.ndarray:
+        """The ensemble mean at the band modes, ``(n_band, 21)``."""
+        return self.band_values.mean(axis=0)
+
+
+def _plane_indices(M: int) -> dict[str, tuple]:
+    """Index tuples of the three planes through q = 0 of an ``(M, M, M)`` grid (mode 0 at M // 2)."""
+    c = M // 2
+    k = np.arange(M)
+    return {"qz0": (slice(None), slice(None), c), "qy0": (slice(None), c, slice(None)),
+            "diag": (k, k, slice(None))}
+
+
+def analyze_samples_3d(
+    samples: Iterable[Sample],
+    analysis: dict[str, Any],
+    *,
+    n_total: int | None = None,
+    progress: bool | None = None,
+    log: Callable[[str], None] | None = None,
+    screening: Screening | None = None,
+) -> Analysis3DResult:
+    """Run the 3D estimator over ``samples`` (``analysis``: the ``[analysis]`` table; its
+    ``n_modes``, ``eps``, ``mean``, ``q_band``). Samples with all-zero stress are left out with one
+    warning, as in 2D.
+
+    Raises
+    ------
+    InputError
+        If every sample has all-zero stress.
+    ValueError
+        If there is no sample, a sample is not 3D, or the boxes differ beyond the tolerance.
+    """
+    from tqdm import tqdm
+
+    from .correlation import StressCorrelation
+
+    screening = Screening() if screening is None else screening
+    band = tuple(float(v) for v in analysis["q_band"])
+    est = null_est = None
+    first, first_position = None, 0
+    modes = None
+    values, nulls = [], []
+    n_excluded = 0
+    sums = None
+    bar = tqdm(samples, total=n_total, desc="correlations", unit="sample", disable=not show_progress(progress), leave=False)
+    for position, sample in enumerate(bar):
+        if sample.dim != 3:
+            raise ValueError(f"sample {position} is {sample.dim}D; a 3D analysis takes 3D samples only")
+        reason = zero_stress_reason(sample)
+        if reason is not None:
+            screening.exclude(sample, position, reason)
+            n_excluded += 1
+            continue
+        if est is None:
+            first, first_position = sample, position
+            opts = dict(eps=analysis["eps"], mean=analysis["mean"], band=band, planes=(), finufft_opts={"nthreads": 1})
+            est = StressCorrelation(analysis["n_modes"], **opts)
+            null_est = StressCorrelation(analysis["n_modes"], **opts)
+            null_rng = np.random.default_rng(NULL_SEED)
+        sample, _ = _conform_box(sample, first, position, first_position)
+        est.compute(sample, reset=False)
+        null_est.compute(shuffled_stresses(sample, null_rng), reset=False)
+        if modes is None:
+            q = est.wavevectors
+            modes = band_modes(q, first.spacing, band)
+            if modes.size == 0:
+                raise ValueError(f"no grid mode in the band q a in {band} (n_modes = {est.n_modes})")
+            band_q = np.stack([c.reshape(-1)[modes] for c in q], axis=1)
+            planes_at = _plane_indices(est.n_modes)
+        values.append(est.correlations_at(modes, of="last"))
+        nulls.append(null_est.correlations_at(modes, of="last"))
+    if est is None:
+        if n_excluded:
+            raise InputError(f"no sample left to analyse: {screening.exclusions_text(n_excluded)}")
+        raise ValueError("no samples to analyse")
+    if n_excluded:
+        emit(screening.exclusions_text(est.n_samples + n_excluded, " and are left out of the averages"), log)
+    nt = notation(3)
+    mean = est.mean  # (M, M, M, 6, 6)
+    rows = np.array([i for i, _ in nt.correlation_pairs])
+    cols = np.array([j for _, j in nt.correlation_pairs])
+    planes = {}
+    a = first.spacing
+    for name, idx in planes_at.items():
+        qx, qy, qz = (c[idx] for c in est.wavevectors)
+        if name == "qz0":
+            q1, q2 = qx, qy
+        elif name == "qy0":
+            q1, q2 = qx, qz
+        else:
+            q1, q2 = np.sqrt(2.0) * qx, qz
+        planes[name] = {"q1": q1 * a, "q2": q2 * a, "values": mean[idx][..., rows, cols]}
+    fb = est.force_balance
+    return Analysis3DResult(
+        spacing=float(a), box=tuple(float(v) for v in first.box), n_modes=int(est.n_modes),
+        n_particles=int(first.n_particles), n_samples=int(est.n_samples), band=band, band_q=band_q,
+        band_values=np.stack(values), null_values=np.stack(nulls), planes=planes,
+        force_balance=float(fb.value), force_balance_stderr=float(fb.stderr), screening=screening.to_dict(),
+    )

@@ -1,0 +1,209 @@
+"""The main job's stages after the samples, for 3D samples: correlations, theory, figures, report.
+
+:func:`stresscorr.pipeline.run_pipeline` hands its samples here when they are 3D (a 3D system, or
+data files whose reader gives 3D frames); the samples stage, the lock, the stage records
+(``DIR/stages.json``) and the resumption rules are the 2D pipeline's. What differs:
+
+``correlations``  ``DIR/results.h5``: the band modes of every sample and of its shuffled null,
+                  the mean map on three planes of the grid, the force balance
+                  (:class:`~stresscorr.analysis3d.Analysis3DResult`)
+``theory``        the 3D models fitted on equal-solid-angle bins of the band, the best by AIC,
+                  jackknife errors, the null (:mod:`stresscorr.comparison3d`)
+``figures``       slices through q space, maps on the sphere, profiles on planar cuts
+                  (:mod:`stresscorr.plotting3d`)
+``report``        ``DIR/summary.json`` (``theory_r2`` with the 21 components ``xxxx`` ...
+                  ``xzxy``, ``theory_r2_mean``, its jackknife error, the null, the fits) and
+                  ``DIR/report.html``
+"""
+
+from __future__ import annotations
+
+import html
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from .analysis3d import NAMES, Analysis3DResult, analyze_samples_3d
+from .comparison3d import Comparison3D, compare_3d
+from .results import digest, read_tree, versions, write_json, write_tree
+from .screening import Screening
+
+__all__ = ["FIGURES_3D", "run_3d_stages"]
+
+#: The 3D figures: key -> (png name, caption).
+FIGURES_3D = {
+    "slices": ("slices.png", "Slices through q space (q_z = 0 and the (110) plane) of six components, "
+                             "measured (top) and the best model (bottom), in units of q a."),
+    "sphere": ("sphere.png", "The band's angular bins on the sphere (Mollweide projection; the lower "
+                             "hemisphere is the mirror q -> -q of the measured upper one), measured and best model."),
+    "profiles": ("profiles.png", "Profiles on great circles of the band: the bins of the q_z = 0 equator "
+                                 "and of the meridian phi = 0 / pi, measured (points, standard errors) and the best model."),
+}
+
+
+def _theory_on_planes(res: Analysis3DResult, cmp: Comparison3D) -> dict[str, np.ndarray]:
+    """The best fit evaluated on the planes of ``res`` (``(M, M, 21)`` each)."""
+    fit = cmp.fits[cmp.best]
+    out = {}
+    for name, plane in res.planes.items():
+        q1, q2 = plane["q1"] / res.spacing, plane["q2"] / res.spacing
+        zero = np.zeros_like(q1)
+        if name == "qz0":
+            q = np.stack([q1, q2, zero], -1)
+        elif name == "qy0":
+            q = np.stack([q1, zero, q2], -1)
+        else:
+            q = np.stack([q1 / np.sqrt(2.0), q1 / np.sqrt(2.0), q2], -1)
+        flat = q.reshape(-1, 3)
+        values = np.zeros((flat.shape[0], len(NAMES)))
+        nonzero = np.sum(flat * flat, axis=1) > 0
+        values[nonzero] = fit.params[0] * fit.model.unit_prediction(flat[nonzero], fit.params[1:])
+        out[name] = values.reshape(q1.shape + (len(NAMES),))
+    return out
+
+
+def run_3d_stages(
+    config, out_dir: Path, stages, sample_iter: Iterable, *, n_total: int | None, inputs_digest: str,
+    seeds: Sequence[int], failed: Sequence[dict], timings: dict[str, float], system: str,
+    progress: bool | None, log: Callable[[str], None], screening: Screening,
+) -> dict[str, Any]:
+    """The 3D stages (module docstring); returns the summary."""
+    from .pipeline import _provenance
+
+    results_path = out_dir / "results.h5"
+    corr_digest = digest([config.analysis, inputs_digest, versions()["stresscorr"], "3d"])
+    t0 = time.perf_counter()
+    res = None
+    if stages.fresh("correlations", corr_digest, [results_path]):
+        log(f"stresscorr: correlations up to date, reusing {results_path}")
+        res = Analysis3DResult.from_tree(read_tree(results_path)["analysis3d"])
+    if res is None:
+        stages.unmark("correlations")
+        res = analyze_samples_3d(sample_iter, config.analysis, n_total=n_total, progress=progress, log=log,
+                                 screening=screening)
+        write_tree(results_path, {"analysis3d": res.to_tree()}, attrs=_provenance(config, seeds, system))
+        stages.mark("correlations", corr_digest, [results_path])
+    timings["correlations"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    cmp = compare_3d(res)
+    timings["theory"] = time.perf_counter() - t0
+
+    from .samples.ensemble import sample_runs
+
+    runs = sample_runs(out_dir, seeds) if seeds and config.run["source"] == "simulation" else []
+    for r in runs:
+        r.pop("convergence", None)
+
+    t0 = time.perf_counter()
+    fig_dir = out_dir / "figures"
+    fig_digest = digest([stages.key("correlations"), "3d-figures"])
+    expected = [fig_dir / name for name, _ in FIGURES_3D.values()]
+    if not stages.fresh("figures", fig_digest, expected):
+        stages.unmark("figures")
+        written = make_figures_3d(res, cmp, fig_dir, title=config.run["name"])
+        stages.mark("figures", fig_digest, written)
+    else:
+        log("stresscorr: figures up to date")
+    timings["figures"] = time.perf_counter() - t0
+
+    summary = {
+        "system": system,
+        "name": config.run["name"],
+        "n_particles": res.n_particles,
+        "n_particles_analysed": res.n_particles,
+        "n_samples": res.n_samples,
+        "n_failed": len(failed),
+        "failed_samples": list(failed),
+        **Screening.from_dict(res.screening).to_dict(),
+        "force_balance_ratio": res.force_balance,
+        "force_balance_stderr": res.force_balance_stderr,
+        "force_balance_reference": 1.0 / 3.0,
+        **cmp.summary(),
+        "q_band": list(res.band),
+        "n_band_modes": int(res.band_q.shape[0]),
+        "spacing": res.spacing,
+        "box": list(res.box),
+        "stresscorr_version": versions()["stresscorr"],
+        "versions": dict(versions()),
+        "config": config.to_dict(),
+        "seeds": list(seeds),
+        "sample_steps": runs,
+        "timings": timings,
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+    t0 = time.perf_counter()
+    write_report_3d(out_dir, summary)
+    timings["report"] = time.perf_counter() - t0
+    write_json(out_dir / "summary.json", summary)
+    return summary
+
+
+def make_figures_3d(res: Analysis3DResult, cmp: Comparison3D, fig_dir: Path, *, title: str) -> list[Path]:
+    """Draw :data:`FIGURES_3D` into ``fig_dir``; returns the PNG paths."""
+    from . import plotting3d
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    theory = _theory_on_planes(res, cmp)
+    paths = []
+    fig = plotting3d.plot_plane_maps(res.planes, theory, title=title)
+    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "slices", formats=("png",)) if p.suffix == ".png"]
+    theta, phi = cmp.bins.centres()
+    shape = (cmp.bins.n_polar, cmp.bins.n_azimuth)
+    measured = {n: cmp.binned[:, k].reshape(shape) for k, n in enumerate(NAMES)}
+    predicted = {n: cmp.fits[cmp.best].predicted[:, k].reshape(shape) for k, n in enumerate(NAMES)}
+    fig = plotting3d.plot_hemisphere_maps(theta, phi, measured, predicted, title=title)
+    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "sphere", formats=("png",)) if p.suffix == ".png"]
+    stderr = {n: cmp.binned_stderr[:, k].reshape(shape) for k, n in enumerate(NAMES)}
+    fig = plotting3d.plot_great_circles(theta, phi, measured, predicted, stderr, title=title)
+    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "profiles", formats=("png",)) if p.suffix == ".png"]
+    return paths
+
+
+def _fmt(entry: dict | None, digits: int = 3) -> str:
+    if not entry or entry.get("value") is None:
+        return "-"
+    v, e = entry["value"], entry.get("stderr")
+    return f"{v:.{digits}g}" + (f" &plusmn; {e:.2g}" if e is not None and np.isfinite(e) else "")
+
+
+def write_report_3d(run_dir: Path, s: dict[str, Any]) -> Path:
+    """``run_dir/report.html`` of a 3D run: the scores, the fits, the figures."""
+    from .report import _CSS
+
+    esc = html.escape
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>stresscorr report: {esc(str(s['system']))}"
+             f"</title><style>{_CSS}</style></head><body>",
+             f"<h1>Stress-stress correlations in 3D: {esc(str(s['system']))}</h1>",
+             f"<p class='small'>stresscorr {esc(str(s['stresscorr_version']))} &middot; {s['n_particles']} particles "
+             f"&middot; {s['n_samples']} samples" + (f" ({s['n_failed']} failed)" if s.get("n_failed") else "")
+             + f" &middot; {esc(str(s['created']))}</p>",
+             "<h2>Agreement with elasticity theory</h2>"]
+    r2e = s.get("theory_r2_mean_stderr")
+    bins = s["angular_bins"]
+    parts.append(
+        f"<p>Best model (lowest AIC): <b>{esc(s['models'][s['theory_model']]['label'])}</b>. Mean R&sup2; over the 21 "
+        f"components: <b>{s['theory_r2_mean']:.3f}</b>" + (f" &plusmn; {r2e:.3f}" if r2e is not None else "")
+        + f" (null, shuffled stresses: {s['theory_r2_null_mean']:.3g}). Band {s['q_band'][0]:g} &lt; |q| a &le; "
+        f"{s['q_band'][1]:g}: {s['n_band_modes']} independent modes in {bins['n_polar']} x {bins['n_azimuth']} "
+        f"equal-solid-angle bins ({bins['modes_per_bin']:.1f} modes per bin). Force-balance ratio "
+        f"{s['force_balance_ratio']:.2g} (0 transverse, 1/3 white noise).</p>")
+    parts.append("<table><tr><th>model</th><th>AIC</th><th>mean R&sup2;</th><th>parameters</th></tr>")
+    for name, m in s["models"].items():
+        params = ", ".join(f"{k} = {v:.4g}" + (f" &plusmn; {m['stderr'][k]:.2g}" if k in m.get("stderr", {}) else "")
+                           for k, v in m["params"].items())
+        parts.append(f"<tr><td>{esc(m['label'])}</td><td>{m['aic']:.1f}</td><td>{m['theory_r2_mean']:.3f}</td>"
+                     f"<td>{params}</td></tr>")
+    parts.append("</table>")
+    parts.append("<table><tr>" + "".join(f"<th>{n}</th>" for n in NAMES) + "</tr><tr>"
+                 + "".join(f"<td>{s['theory_r2'][n]:.2f}</td>" for n in NAMES) + "</tr></table>")
+    for key, (name, caption) in FIGURES_3D.items():
+        parts.append(f"<figure><img src='figures/{name}' alt='{esc(key)}' style='max-width:100%'>"
+                     f"<figcaption>{esc(caption)}</figcaption></figure>")
+    parts.append("</body></html>")
+    path = run_dir / "report.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path
