@@ -76,7 +76,16 @@ LAMMPS' own xy
     contact torque on the particle (zero only in torque balance). xx and yy agree.
 Box
     ``ITEM: BOX BOUNDS``; ``pp`` in x and y means periodic, ``f``/``s``/``m`` in both
-    means a bounded domain; the z bounds are ignored.
+    means a bounded domain; the z bounds are ignored (in 2D).
+3D dumps (:class:`LammpsDumpReader`, ``dimension``)
+    A dump whose header has the z column of its positions (``x y z``, ``xu yu zu``, ``xs ys
+    zs``) is read in 3D: the box of the three bounds lines (triclinic ``xy xz yz`` as
+    below, all three tilts kept), ``pp pp pp`` or bounded in all three, and the Voigt
+    stress ``(xx, yy, zz, yz, xz, xy)`` = ``stress/atom`` columns ``[1] [2] [3] [6] [5]
+    [4]`` (LAMMPS' order is ``xx yy zz xy xz yz``) divided by the per-atom volume (the
+    ``volume`` column, or box volume / N), the same sign as in 2D. Contacts of the pair
+    layout carry 3D force vectors (``id1 id2 fx fy fz[, tx ty tz]``). ``dimension=2``
+    reads a 2D run that dumped ``z`` as before.
 Triclinic (sheared) boxes
     ``ITEM: BOX BOUNDS xy xz yz pp pp pp`` (``fix deform ... xy erate``, ``change_box all
     triclinic``): :func:`read_dump_frames` takes the three numbers of each bounds line
@@ -123,6 +132,8 @@ __all__ = [
 
 #: Columns the kinetic stress ``-m v_a v_b`` needs (``kinetic=True``).
 KINETIC_COLUMNS = ("mass", "vx", "vy")
+#: The same in 3D.
+KINETIC_COLUMNS_3D = ("mass", "vx", "vy", "vz")
 
 #: Why a triclinic dump is refused in 2D (``.format(xz=..., yz=...)``).
 TRICLINIC_REFUSAL = (
@@ -145,6 +156,8 @@ class DumpFrame:
     line: int  # line of "ITEM: TIMESTEP"
     item: str = "ATOMS"  # "ATOMS" (dump custom) or "ENTRIES" (dump local)
     tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)  # xy, xz, yz of a triclinic box (bounds: the cell's)
+    z_bounds: tuple[float, float] = (-0.5, 0.5)  # zlo zhi (the cell's; only a 3D reading uses them)
+    z_flag: str = "pp"  # the third periodicity flag
 
     @property
     def path(self) -> str:
@@ -225,6 +238,7 @@ def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Ite
             elif any(w in ("xy", "xz", "yz") for w in words):
                 raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS xy xz yz ...' for a triclinic box, got {text!r}")
             flags = tuple(words[:2]) if len(words) >= 2 else ("pp", "pp")
+            z_flag = words[2] if len(words) >= 3 else "pp"
             bounds = np.zeros((3, 2))
             tilts = np.zeros(3)
             width = 3 if triclinic else 2
@@ -261,7 +275,7 @@ def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Ite
                 rows.append((nxt[0], nxt[1].strip()))
             table = parse_rows(name, rows, columns, delimiter=None)
             yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item,
-                            tuple(float(v) for v in tilts))
+                            tuple(float(v) for v in tilts), (float(bounds[2, 0]), float(bounds[2, 1])), z_flag)
 
 
 def _unique_timesteps(frames: Sequence[DumpFrame]) -> list[DumpFrame]:
@@ -369,26 +383,48 @@ def granular_contacts(
     return Contacts(i, j, force, branch_i, branch_j)
 
 
-def _stress_computes(columns: Sequence[str]) -> list[str]:
-    """The ``c_<name>`` of every compute whose ``[1] [2] [4]`` are all among ``columns``."""
+#: The ``compute stress/atom`` components of each dimension, in the package's order:
+#: 2D ``(xx, yy, xy)`` = ``[1] [2] [4]``; 3D Voigt ``(xx, yy, zz, yz, xz, xy)`` = ``[1] [2] [3] [6] [5] [4]``
+#: (LAMMPS' order is ``xx yy zz xy xz yz``).
+STRESS_COMPONENTS: dict[int, tuple[int, ...]] = {2: (1, 2, 4), 3: (1, 2, 3, 6, 5, 4)}
+
+#: The position columns a dump may give, per dimension (wrapped, unwrapped, scaled).
+POSITION_COLUMNS: dict[int, tuple[tuple[str, ...], ...]] = {
+    2: (("x", "y"), ("xu", "yu"), ("xs", "ys")),
+    3: (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")),
+}
+
+
+def _components_text(dim: int) -> str:
+    return ", ".join(f"[{k}]" for k in sorted(STRESS_COMPONENTS[dim]))
+
+
+def _stress_computes(columns: Sequence[str], dim: int = 2) -> list[str]:
+    """The ``c_<name>`` of every compute whose components (``[1] [2] [4]`` in 2D, ``[1]`` to ``[6]``
+    in 3D) are all among ``columns``."""
     out = []
     for col in columns:
         m = re.fullmatch(r"(c_\w+)\[1\]", col)
-        if m and f"{m.group(1)}[2]" in columns and f"{m.group(1)}[4]" in columns:
+        if m and all(f"{m.group(1)}[{k}]" in columns for k in STRESS_COMPONENTS[dim]):
             out.append(m.group(1))
     return out
 
 
-def _triple(compute: str) -> tuple[str, str, str]:
-    return (f"{compute}[1]", f"{compute}[2]", f"{compute}[4]")
+def _triple(compute: str, dim: int = 2) -> tuple[str, ...]:
+    """The stress columns of a compute in the package's component order (:data:`STRESS_COMPONENTS`)."""
+    return tuple(f"{compute}[{k}]" for k in STRESS_COMPONENTS[dim])
 
 
-def _resolve_stress(spec: Sequence[str] | None, fr: DumpFrame, *, has_contacts: bool) -> tuple[tuple[str, str, str], ...]:
-    """The stress x area columns, as ``(xx, yy, xy)`` triples to add, from ``stress_columns``
-    (or detected) against the header of ``fr``; ``()``: none (the stress comes from contacts)."""
+def _resolve_stress(
+    spec: Sequence[str] | None, fr: DumpFrame, *, has_contacts: bool, dim: int = 2
+) -> tuple[tuple[str, ...], ...]:
+    """The stress x area (x volume in 3D) columns, as groups in the package's component order
+    (``(xx, yy, xy)`` triples in 2D, Voigt sixes in 3D) to add, from ``stress_columns`` (or
+    detected) against the header of ``fr``; ``()``: none (the stress comes from contacts)."""
     cols = fr.table.names
+    size = len(STRESS_COMPONENTS[dim])
     if spec is None:
-        computes = _stress_computes(cols)
+        computes = _stress_computes(cols, dim)
         if len(computes) > 1:
             raise DataFormatError(
                 fr.path, fr.line,
@@ -397,35 +433,49 @@ def _resolve_stress(spec: Sequence[str] | None, fr: DumpFrame, *, has_contacts: 
                 "split into pair and fix parts)",
             )
         if computes:
-            return (_triple(computes[0]),)
+            return (_triple(computes[0], dim),)
         if not has_contacts:
             raise DataFormatError(
                 fr.path, fr.line,
-                f"no per-atom stress columns (c_<name>[1], [2], [4]) in {list(cols)} and no dump local "
+                f"no per-atom stress columns (c_<name>{_components_text(dim)}) in {list(cols)} and no dump local "
                 "contact file: pass stress_columns=... or a dump local file",
             )
         return ()
-    triples: list[tuple[str, str, str]] = []
+    groups: list[tuple[str, ...]] = []
     pending: list[str] = []
     for entry in spec:
         if entry in cols or entry.endswith("]") or pending:
             pending.append(entry)  # a column (a missing one is reported with the others below)
-            if len(pending) == 3:
-                triples.append(tuple(pending))
+            if len(pending) == size:
+                groups.append(tuple(pending))
                 pending = []
-        elif all(c in cols for c in _triple(entry)):
-            triples.append(_triple(entry))
+        elif all(c in cols for c in _triple(entry, dim)):
+            groups.append(_triple(entry, dim))
         else:
             raise DataFormatError(
                 fr.path, fr.line,
                 f"stress_columns entry {entry!r} is neither a column nor a compute with columns "
-                f"{entry}[1], [2], [4] in {list(cols)}",
+                f"{entry}{_components_text(dim)} in {list(cols)}",
             )
     if pending:
+        if dim == 2:
+            raise ValueError(
+                f"stress_columns must name columns in threes (xx, yy, xy of each part) or computes, got {list(spec)!r}"
+            )
         raise ValueError(
-            f"stress_columns must name columns in threes (xx, yy, xy of each part) or computes, got {list(spec)!r}"
+            "stress_columns of a 3D dump must name columns in sixes (xx, yy, zz, yz, xz, xy of each part, the "
+            f"package's Voigt order: c_s[1] c_s[2] c_s[3] c_s[6] c_s[5] c_s[4]) or computes, got {list(spec)!r}"
         )
-    return tuple(triples)
+    return tuple(groups)
+
+
+def _frame_dimension(fr: DumpFrame) -> int:
+    """3 when the header has the z column of one of its x y position pairs (``z``, ``zu``, ``zs``), else 2."""
+    t = fr.table
+    for cols in POSITION_COLUMNS[3]:
+        if all(t.has(c) for c in cols):
+            return 3
+    return 2
 
 
 class LammpsDumpReader(FrameReader):
@@ -463,6 +513,27 @@ class LammpsDumpReader(FrameReader):
         is momentum flux, white in ``q`` and not transverse, of order ``k_B T`` per particle
         area, and a ``stress/atom`` compute *without* ``virial`` already contains it
         (turning this on would count it twice).
+    volume : str, optional
+        The 3D name of ``area``: a per-atom volume column (``c_vor[1]`` of ``voronoi/atom`` in
+        3D); default box volume / N. Give ``area`` or ``volume``, not both.
+    dimension : {None, 2, 3}
+        ``None`` (default): a dump is 3D when its header has the z column of its positions
+        (``x y z``, ``xu yu zu`` or ``xs ys zs``), else 2D (every frame must agree). ``2``
+        reads a 2D run that dumped ``z`` as 2D (the z column and bounds ignored, as before);
+        ``3`` requires the z columns.
+
+    3D dumps
+        Positions ``x y z`` (``xu yu zu``, ``xs ys zs``), the three bounds lines (triclinic
+        ``xy xz yz`` too: the :class:`~stresscorr.box.Box` with ``tilt=(xy, xz, yz)``),
+        ``pp pp pp`` or all three bounded. The stress x volume of ``compute stress/atom``
+        has LAMMPS' components ``[1]..[6] = xx yy zz xy xz yz``; the sample's Voigt stress
+        ``(xx, yy, zz, yz, xz, xy)`` is ``[1] [2] [3] [6] [5] [4]`` divided by the volume
+        (same sign as in 2D: ``stress/atom`` is tension positive). A compute name stands for
+        those six columns; explicit ``stress_columns`` name six columns per part *in the
+        package's Voigt order*. ``kinetic`` needs ``mass vx vy vz``. Contacts: the pair
+        layout with 3D force vectors, ``id1 id2 fx fy fz[, tx ty tz]`` (5 or 8 columns;
+        the default takes the first five, or all eight when the header has exactly eight);
+        the contact point on the line of centres as in 2D.
     """
 
     format_name = "lammps-dump"
@@ -477,14 +548,24 @@ class LammpsDumpReader(FrameReader):
         contact_columns: Sequence[str] | None = None,
         duplicate_rtol: float = 1e-6,
         kinetic: bool = False,
+        volume: str | None = None,
+        dimension: int | None = None,
     ) -> None:
         duplicate_rtol = check_rtol("duplicate_rtol", duplicate_rtol)
         if stress_columns is not None:
             stress_columns = check_column_names("stress_columns", stress_columns, None)
         if contact_columns is not None:
-            contact_columns = check_column_names("contact_columns", contact_columns, (4, 6))
+            contact_columns = check_column_names("contact_columns", contact_columns, (4, 5, 6, 8))
         if area is not None and not isinstance(area, str):
             raise TypeError(f"area must be the name of a per-atom area column, got {area!r}")
+        if volume is not None:
+            if not isinstance(volume, str):
+                raise TypeError(f"volume must be the name of a per-atom volume column, got {volume!r}")
+            if area is not None:
+                raise ValueError(f"give area or volume, not both (got area={area!r}, volume={volume!r}): they name the one per-atom measure column")
+            area = volume
+        if dimension is not None and (isinstance(dimension, bool) or dimension not in (2, 3)):
+            raise ValueError(f"dimension must be None, 2 or 3, got {dimension!r}")
         if not isinstance(kinetic, (bool, np.bool_)):
             raise TypeError(f"kinetic must be True or False, got {kinetic!r}")
         if not paths:
@@ -509,22 +590,80 @@ class LammpsDumpReader(FrameReader):
         self._frames_data = sorted(_unique_timesteps(atom_frames), key=lambda fr: fr.timestep)
         self._local_frames = {fr.timestep: fr for fr in _unique_timesteps(local_frames)}
         self.files = list(dict.fromkeys(fr.path for fr in atom_frames)) + list(dict.fromkeys(fr.path for fr in local_frames))
+        first = self._frames_data[0]
+        self._dim = self._dimension_of(self._frames_data, dimension)
         for fr in self._frames_data:
-            self._check_frame(fr, area, kinetic)
+            if self._dim == 3:
+                self._check_frame_3d(fr, area, kinetic)
+            else:
+                self._check_frame(fr, area, kinetic)
         self._area = area
         self._kinetic = bool(kinetic)
-        first = self._frames_data[0]
-        self._stress_columns = _resolve_stress(stress_columns, first, has_contacts=bool(local_frames))
+        self._stress_columns = _resolve_stress(stress_columns, first, has_contacts=bool(local_frames), dim=self._dim)
         needed = [c for triple in self._stress_columns for c in triple]
         for fr in self._frames_data:
             missing = [c for c in needed if not fr.table.has(c)]
             if missing:
                 raise DataFormatError(fr.path, fr.line, f"timestep {fr.timestep}: no stress column(s) {missing} in {list(fr.table.names)}")
-        self._atoms = [self._atoms_of(fr) for fr in self._frames_data]
+        atoms_of = self._atoms_3d if self._dim == 3 else self._atoms_of
+        self._atoms = [atoms_of(fr) for fr in self._frames_data]
         self._contacts: list[Contacts | None] = [None] * len(self._frames_data)
         self._frame_local: list[str | None] = [None] * len(self._frames_data)
         if local_frames:
             self._read_local(contact_columns, duplicate_rtol)
+
+    @staticmethod
+    def _dimension_of(frames: Sequence[DumpFrame], dimension: int | None) -> int:
+        """The dimension of the reading: ``dimension``, or that of the first frame's header
+        (:func:`_frame_dimension`), which every frame must share."""
+        if dimension == 2:
+            return 2
+        dims = [_frame_dimension(fr) for fr in frames]
+        if dimension == 3:
+            for fr, d in zip(frames, dims):
+                if d != 3:
+                    raise DataFormatError(
+                        fr.path, fr.line, f"timestep {fr.timestep}: dimension=3 needs x y z, xu yu zu or xs ys zs "
+                        f"columns; got {list(fr.table.names)}",
+                    )
+            return 3
+        for fr, d in zip(frames, dims):
+            if d != dims[0]:
+                first = frames[0]
+                raise DataFormatError(
+                    fr.path, fr.line, f"timestep {fr.timestep} is {d}D (its positions are {list(fr.table.names)}) but "
+                    f"timestep {first.timestep} of {first.path} is {dims[0]}D: one reading is 2D or 3D "
+                    "(dimension=2 reads a 2D run that dumped z as 2D)",
+                )
+        return dims[0]
+
+    @staticmethod
+    def _check_frame_3d(fr: DumpFrame, area: str | None, kinetic: bool) -> None:
+        """:meth:`_check_frame` of a 3D frame."""
+        t, name = fr.table, fr.path
+        if not t.has("id"):
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
+        if len(t) == 0:
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
+        if area is not None and not t.has(area):
+            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no volume column {area!r} in {list(t.names)}")
+        if kinetic:
+            missing = [c for c in KINETIC_COLUMNS_3D if not t.has(c)]
+            if missing:
+                raise DataFormatError(
+                    name, fr.line, f"timestep {fr.timestep}: the kinetic stress of a 3D dump needs the columns vx vy vz "
+                    f"mass (dump custom ... vx vy vz mass); no {' '.join(missing)} in {list(t.names)}",
+                )
+        flags = (*fr.flags, fr.z_flag)
+        periodic = [f == "pp" for f in flags]
+        if len(set(periodic)) != 1:
+            raise DataFormatError(name, fr.line, f"mixed periodicity {flags} is not supported (pp pp pp, or bounded in all three)")
+        bounds = np.vstack([fr.bounds, fr.z_bounds])
+        if np.any(bounds[:, 1] <= bounds[:, 0]):
+            raise DataFormatError(name, fr.line, f"empty box {bounds.tolist()}")
+        lx, ly, lz = (float(v) for v in bounds[:, 1] - bounds[:, 0])
+        if not (lx * ly * lz >= np.finfo(float).tiny and np.isfinite(lx * ly * lz)):
+            raise DataFormatError(name, fr.line, f"box {bounds.tolist()} has no usable float64 volume")
 
     @staticmethod
     def _check_frame(fr: DumpFrame, area: str | None, kinetic: bool) -> None:
@@ -640,6 +779,39 @@ class LammpsDumpReader(FrameReader):
         return {"ids": ids[order], "xy": xy[order], "radii": self._radii(t, order), "rows": order, "periodic": periodic,
                 "origin": cell.origin, "box": cell.lengths, "cell": cell}
 
+    def _atoms_3d(self, fr: DumpFrame) -> dict:
+        """:meth:`_atoms_of` of a 3D frame: positions in (wrapped into) the cell, orthogonal or triclinic."""
+        t = fr.table
+        ids = t.int_column("id")
+        order = np.argsort(ids, kind="stable")
+        rep = np.flatnonzero(np.diff(ids[order]) == 0)
+        if rep.size:
+            raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
+        lo = np.array([fr.bounds[0, 0], fr.bounds[1, 0], fr.z_bounds[0]])
+        hi = np.array([fr.bounds[0, 1], fr.bounds[1, 1], fr.z_bounds[1]])
+        periodic = fr.flags[0] == "pp"
+        cell = Box(tuple(float(v) for v in hi - lo), origin=tuple(float(v) for v in lo), periodic=periodic,
+                   tilt=fr.tilt)
+        wrapped, unwrapped, scaled = POSITION_COLUMNS[3]
+        if all(t.has(c) for c in wrapped):
+            xyz = np.column_stack([t.column(c) for c in wrapped])
+        elif all(t.has(c) for c in unwrapped):
+            xyz = np.column_stack([t.column(c) for c in unwrapped])
+        else:  # scaled coordinates are the fractional coordinates of the cell (tilted or not)
+            xyz = cell.cartesian(np.column_stack([t.column(c) for c in scaled]))
+        if periodic:
+            xyz = cell.wrap(xyz)
+        else:
+            outside = ~cell.contains(xyz)
+            if np.any(outside):
+                k = int(np.argmax(outside))
+                raise t.error(
+                    k, f"atom id {int(ids[k])} at {tuple(xyz[k].tolist())} lies outside the box {cell.extent_text()} "
+                    f"of timestep {fr.timestep}",
+                )
+        return {"ids": ids[order], "xy": xyz[order], "radii": self._radii(t, order), "rows": order, "periodic": periodic,
+                "origin": cell.origin, "box": cell.lengths, "cell": cell}
+
     def _read_local(self, columns: Sequence[str] | None, rtol: float) -> None:
         local = self._local_frames
         local_files = list(dict.fromkeys(lf.path for lf in local.values()))
@@ -651,13 +823,16 @@ class LammpsDumpReader(FrameReader):
             self._frame_local[k] = lf.path
             t = lf.table
             name = lf.path
+            d = self._dim
+            short, full = (4, 6) if d == 2 else (5, 8)
             if columns is not None:
                 names = tuple(columns)
             else:
-                names = t.names if len(t.names) == 6 else t.names[:4]
-            if len(names) not in (4, 6) or any(not t.has(c) for c in names):
+                names = t.names if len(t.names) == full else t.names[:short]
+            if len(names) not in (short, full) or any(not t.has(c) for c in names):
+                what = "id1, id2, fx, fy[, tx, ty]" if d == 2 else "id1, id2, fx, fy, fz[, tx, ty, tz] of a 3D dump"
                 raise DataFormatError(
-                    name, lf.line, f"contact columns {names} (id1, id2, fx, fy[, tx, ty]) not all in {list(t.names)}"
+                    name, lf.line, f"contact columns {names} ({what}) not all in {list(t.names)}"
                 )
             atoms = self._atoms[k]
             ids = atoms["ids"]
@@ -670,10 +845,11 @@ class LammpsDumpReader(FrameReader):
             i, j = look[:, 0], look[:, 1]
             if np.any(i == j):
                 raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
-            force = np.column_stack([t.column(names[2]), t.column(names[3])])
-            if len(names) == 6:
-                force = force + np.column_stack([t.column(names[4]), t.column(names[5])])
-            keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy"), reversed_sign=-1.0, rtol=rtol)
+            force = np.column_stack([t.column(c) for c in names[2:2 + d]])
+            if len(names) == full:
+                force = force + np.column_stack([t.column(c) for c in names[2 + d:2 + 2 * d]])
+            keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy", "fz")[:d],
+                                      reversed_sign=-1.0, rtol=rtol)
             rows = np.flatnonzero(keep)
             i, j, force = i[keep], j[keep], force[keep]
             if atoms["radii"] is None:
@@ -706,7 +882,10 @@ class LammpsDumpReader(FrameReader):
             areas = fr.table.column(self._area)[atoms["rows"]]
             if np.any(areas <= 0):
                 k = int(np.argmax(areas <= 0))
-                raise fr.table.error(int(atoms["rows"][k]), f"area column {self._area!r} must be > 0, got {float(areas[k])!r}")
+                what = "volume" if self._dim == 3 else "area"
+                raise fr.table.error(int(atoms["rows"][k]), f"{what} column {self._area!r} must be > 0, got {float(areas[k])!r}")
+        elif self._dim == 3:
+            areas = np.full(n, atoms["cell"].volume / n)
         else:
             areas = np.full(n, box[0] * box[1] / n)
         contacts = self._contacts[index]
@@ -719,7 +898,11 @@ class LammpsDumpReader(FrameReader):
                     moment = moment + part
         else:
             moment = stress_from_contacts(n, contacts, 1.0)
-        if self._kinetic:
+        if self._kinetic and self._dim == 3:
+            m, vx, vy, vz = (fr.table.column(c)[rows] for c in KINETIC_COLUMNS_3D)
+            with np.errstate(over="ignore"):
+                moment = moment - m[:, None] * np.column_stack([vx * vx, vy * vy, vz * vz, vy * vz, vx * vz, vx * vy])
+        elif self._kinetic:
             m, vx, vy = (fr.table.column(c)[rows] for c in KINETIC_COLUMNS)
             with np.errstate(over="ignore"):
                 moment = moment - m[:, None] * np.column_stack([vx * vx, vy * vy, vx * vy])
@@ -730,12 +913,15 @@ class LammpsDumpReader(FrameReader):
             k = int(np.argmax(bad))
             raise fr.table.error(
                 int(rows[k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
+                if self._dim == 2 else
+                f"stress x volume / volume overflows float64 (volume {float(areas[k])!r}): a corrupt volume?"
             )
         cell = atoms["cell"] if "cell" in atoms else Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
         files = [fr.path] + ([self._frame_local[index]] if self._frame_local[index] else [])
         columns = [c for triple in self._stress_columns for c in triple]
+        measure = {"volumes": areas} if self._dim == 3 else {"areas": areas}
         return Sample(
-            atoms["xy"], stress, cell, areas=areas, radii=atoms["radii"], contacts=contacts,
+            atoms["xy"], stress, cell, **measure, radii=atoms["radii"], contacts=contacts,
             metadata={"format": self.format_name, "frame": fr.timestep, "timestep": fr.timestep,
                       "files": files, "ids": atoms["ids"].tolist(),
                       "stress_columns": columns or None, "kinetic": self._kinetic},
