@@ -7,7 +7,14 @@ format                    paths                                    reader
 ``"generic"``             ``(particles.csv[, contacts.csv])``       :class:`~.generic.GenericReader`
 ``"lammps-dump"``         ``(snap.*.dump[, contacts.*.dump])``      :class:`~.lammps_dump.LammpsDumpReader`
 ``"npz"``                 ``(sample_0000.npz, ...)``                :class:`~.npz.NpzReader`
+``"gsd"``                 ``(trajectory.gsd)``                      :class:`~.gsd.GsdReader`
+``"extxyz"``              ``(frames.xyz)``                          :class:`~.extxyz.ExtxyzReader`
 ========================  =======================================  =========================
+
+``"gsd"`` (HOOMD-blue) and ``"extxyz"`` (ASE) need optional packages, ``gsd`` and ``ase``
+(``pip install stresscorr[formats]``); they are registered either way, and reading one
+without its package raises :class:`~stresscorr.io._optional.MissingDependencyError` (an
+:class:`ImportError`) saying what to install.
 
 A path that is not a file and holds a shell wildcard (``*``, ``?``, ``[...]``) stands for
 the files it matches (:func:`expand_paths`), so a quoted pattern (``'snap.*.dump'``) works
@@ -25,7 +32,7 @@ import re
 from collections.abc import Sequence
 
 from ..sample import Sample
-from . import pegs, generic, lammps_dump, npz  # noqa: F401  (registers the readers, in this order)
+from . import pegs, generic, lammps_dump, npz, gsd, extxyz  # noqa: F401  (registers the readers, in this order)
 from .base import FORMATS, FrameReader
 from .errors import DataFileNotFoundError
 
