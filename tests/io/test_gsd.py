@@ -107,7 +107,7 @@ def test_no_virials_and_bad_values(tmp_path):
     w = np.ones((2, 6))
     w[1, 3] = np.nan
     bad = write(tmp_path / "nan.gsd", [(0, HOOMD_BOX, pos, {KEY: w}, {})])
-    with pytest.raises(DataFormatError, match=r"frame 0 \(step 0\): log entry .* of particle 1 is not a finite number"):
+    with pytest.raises(DataFormatError, match=r"frame 0 \(step 0\): log entry .* of particle 1 is not finite: 'nan'"):
         open_frames(bad, format="gsd")
     not_gsd = tmp_path / "x.gsd"
     not_gsd.write_text("hello")

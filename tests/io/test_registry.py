@@ -9,7 +9,7 @@ from stresscorr.io.base import FrameReader
 
 
 def test_builtin_formats_are_registered_in_order():
-    assert list(FORMATS)[:4] == ["pegs", "generic", "lammps-dump", "npz"]
+    assert list(FORMATS)[:6] == ["pegs", "generic", "lammps-dump", "npz", "gsd", "extxyz"]
     assert FORMATS["npz"] is NpzReader
 
 

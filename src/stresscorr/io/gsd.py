@@ -210,8 +210,10 @@ def _finite(name: str, where: str, what: str, values: np.ndarray) -> None:
     bad = ~np.isfinite(values) | (np.abs(values) > MAX_MAGNITUDE)
     if np.any(bad):
         p, c = np.argwhere(bad)[0]
-        raise DataFormatError(name, None, f"{where}: {what} of particle {int(p)} is not a finite number "
-                              f"(|value| <= {MAX_MAGNITUDE:g}): {values[p, c]!r}")
+        v = float(values[p, c])
+        raise DataFormatError(name, None, f"{where}: {what} of particle {int(p)} is not finite: {str(v).lower()!r}"
+                              if not np.isfinite(v) else
+                              f"{where}: {what} of particle {int(p)} is out of range: {v!r} (|value| > {MAX_MAGNITUDE:g})")
 
 
 def read_gsd(path: str | os.PathLike, **options) -> list[Sample]:
