@@ -221,5 +221,7 @@ def test_3d_contacts_and_stress_from_them(tmp_path):
 def test_3d_contacts_bad_columns(tmp_path):
     paths, _ = contact_files(tmp_path, with_stress=True)
     with pytest.raises(DataFormatError, match=r"contact columns .* \(id1, id2, fx, fy, fz\[, tx, ty, tz\] of a 3D dump\)") as info:
-        open_frames(paths, format="lammps-dump", contact_columns=["c_pa[1]", "c_pa[2]", "c_pf[1]", "c_pf[2]"])
+        open_frames(paths, format="lammps-dump", contact_columns=["c_pa[1]", "c_pa[2]", "c_pf[1]", "c_pf[2]", "c_pf[9]"])
     assert info.value.path == str(paths[1])
+    with pytest.raises(ValueError, match=r"^contact_columns must name 5 or 8 columns, got 4"):
+        open_frames(paths, format="lammps-dump", contact_columns=["c_pa[1]", "c_pa[2]", "c_pf[1]", "c_pf[2]"])

@@ -555,7 +555,7 @@ class LammpsDumpReader(FrameReader):
         if stress_columns is not None:
             stress_columns = check_column_names("stress_columns", stress_columns, None)
         if contact_columns is not None:
-            contact_columns = check_column_names("contact_columns", contact_columns, (4, 5, 6, 8))
+            contact_columns = check_column_names("contact_columns", contact_columns, None)  # counts: once the dimension is known
         if area is not None and not isinstance(area, str):
             raise TypeError(f"area must be the name of a per-atom area column, got {area!r}")
         if volume is not None:
@@ -597,6 +597,8 @@ class LammpsDumpReader(FrameReader):
                 self._check_frame_3d(fr, area, kinetic)
             else:
                 self._check_frame(fr, area, kinetic)
+        if contact_columns is not None:
+            check_column_names("contact_columns", contact_columns, (4, 6) if self._dim == 2 else (5, 8))
         self._area = area
         self._kinetic = bool(kinetic)
         self._stress_columns = _resolve_stress(stress_columns, first, has_contacts=bool(local_frames), dim=self._dim)
