@@ -202,5 +202,5 @@ def test_run_refuses_a_data_option_of_another_format(tmp_path, capsys):
     assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err == ("stresscorr: error: runs.toml: [data] px_to_m = 2.0: format 'lammps-dump' does not "
                                        "take the option 'px_to_m' (its options are stress_columns, area, "
-                                       "contact_columns, duplicate_rtol, kinetic)\n")
+                                       "contact_columns, duplicate_rtol, kinetic, volume, dimension)\n")
     assert not (tmp_path / "o").exists()

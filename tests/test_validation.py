@@ -270,7 +270,7 @@ def test_readers(tmp_path, fmt, files, options, exc, message):
 
 
 READER_ARGUMENT_CASES = [
-    ("unknown format", lambda: open_frames("x", format="xyz"), ValueError, r"^unknown format 'xyz'; valid formats: 'pegs', 'generic', 'lammps-dump', 'npz'$"),
+    ("unknown format", lambda: open_frames("x", format="xyz"), ValueError, r"^unknown format 'xyz'; valid formats: 'pegs', 'generic', 'lammps-dump', 'npz', 'gsd', 'extxyz'$"),
     ("paths None", lambda: open_frames(None, format="pegs"), TypeError, r"^paths must be a file path or a sequence of file paths \(str or os.PathLike\), got None$"),
     ("wrong number of paths", lambda: open_frames("a", format="pegs"), ValueError, r"^format 'pegs' takes 2 file\(s\) \(particle_positions, Adjacency_list\), got 1"),
 ]
@@ -386,7 +386,7 @@ CONFIG_CASES = [
     pytest.param({"run": {"workers": 100}}, r"^runs.toml: \[run\] workers must be an integer in \[1, 64\] \(got 100\)$", id="out of range"),
     pytest.param({"run": {"seeds": [1, 1]}}, r"^runs.toml: \[run\] seeds must be distinct \(got \[1, 1\]\)$", id="seeds repeated"),
     pytest.param({"run": {"source": "data"}}, r"^runs.toml: \[data\] paths must be given when \[run\] source = 'data'$", id="data without paths"),
-    pytest.param({"data": {"format": "x"}}, r"^runs.toml: \[data\] format must be one of 'pegs', 'generic', 'lammps-dump', 'npz' \(got 'x'\)$", id="unknown format"),
+    pytest.param({"data": {"format": "x"}}, r"^runs.toml: \[data\] format must be one of 'pegs', 'generic', 'lammps-dump', 'npz', 'gsd', 'extxyz' \(got 'x'\)$", id="unknown format"),
     pytest.param({"analysis": {"n_modes": 2}}, r"^runs.toml: \[analysis\] n_modes must be an integer in \[4, 4096\] \(got 2\)$", id="n_modes too small"),
     pytest.param({"analysis": {"q_band": [1, 0]}}, r"^runs.toml: \[analysis\] q_band must satisfy 0 <= low < high \(got \[1, 0\]\)$", id="q_band reversed"),
     pytest.param({"analysis": {"window": "x"}}, r"^runs.toml: \[analysis\] window must be one of 'auto', 'none', 'hann', 'tukey' \(got 'x'\)$", id="unknown window"),

@@ -10,8 +10,10 @@ What a 3D map needs differs from a 2D one, so the result differs too (:class:`An
   correlations are equal): the angular binning, the fit and the jackknife over samples are done
   on them afterwards (:mod:`stresscorr.comparison3d`), so that choosing the bins needs no new pass
   over the samples;
-* the mean map on three planes of the grid (``q_z = 0``, ``q_y = 0``, ``q_x = q_y``) for the
-  figures, not the full ``(M, M, M, 21)`` map;
+* the mean map on the grid (``grid_mean``, ``(M, M, M, 21)``, with the grid's ``q``) for the
+  slices through q space (``M <= 64`` keeps it under 45 MB);
+* the band's profiles on the planar cuts of :data:`~stresscorr.correlation.estimator.PLANES`
+  (``(001)``, ``(110)``, ``(111)``) with their standard errors;
 * the force-balance ratio ``R`` on the band (0 transverse, 1/3 white, 1 longitudinal).
 
 The result is a nested mapping in ``results.h5`` (:meth:`Analysis3DResult.to_tree`), which the
@@ -60,9 +62,12 @@ class Analysis3DResult:
     band_values, null_values : (n_samples, n_band, 21) arrays
         Per sample, the 21 correlations (storage order of ``notation(3)``) at the band modes, of
         the samples and of their shuffled-stress null.
-    planes : dict name -> {"q1", "q2": (M, M) axes in q a, "values": (M, M, 21)}
-        The mean map on the grid planes ``qz0`` (``q_z = 0``), ``qy0`` and ``diag`` (``q_x = q_y``,
-        axes ``sqrt(2) q_x`` and ``q_z``).
+    q_grid : (3, M, M, M) array
+        The grid's Cartesian wavevectors (``indexing='ij'``).
+    grid_mean : (M, M, M, 21) array
+        The ensemble mean on the grid.
+    cuts : dict cut label -> {"normal": (3,), "psi": (n_theta,), "mean", "stderr": (n_theta, 21)}
+        The planar cuts of the band.
     """
 
     spacing: float
@@ -74,7 +79,9 @@ class Analysis3DResult:
     band_q: np.ndarray
     band_values: np.ndarray
     null_values: np.ndarray
-    planes: dict[str, dict[str, np.ndarray]]
+    q_grid: np.ndarray
+    grid_mean: np.ndarray
+    cuts: dict[str, dict[str, np.ndarray]]
     force_balance: float
     force_balance_stderr: float
     null_seed: int = NULL_SEED
@@ -86,7 +93,7 @@ class Analysis3DResult:
             "dim": 3, "spacing": self.spacing, "box": np.asarray(self.box), "n_modes": self.n_modes,
             "n_particles": self.n_particles, "n_samples": self.n_samples, "band": np.asarray(self.band),
             "band_q": self.band_q, "band_values": self.band_values, "null_values": self.null_values,
-            "planes": self.planes, "force_balance": self.force_balance,
+            "q_grid": self.q_grid, "grid_mean": self.grid_mean, "cuts": self.cuts, "force_balance": self.force_balance,
             "force_balance_stderr": self.force_balance_stderr, "null_seed": self.null_seed,
             "screening": self.screening,
         }
@@ -98,7 +105,8 @@ class Analysis3DResult:
             n_modes=int(tree["n_modes"]), n_particles=int(tree["n_particles"]), n_samples=int(tree["n_samples"]),
             band=tuple(float(v) for v in np.asarray(tree["band"])), band_q=np.asarray(tree["band_q"]),
             band_values=np.asarray(tree["band_values"]), null_values=np.asarray(tree["null_values"]),
-            planes={k: {n: np.asarray(a) for n, a in v.items()} for k, v in tree["planes"].items()},
+            q_grid=np.asarray(tree["q_grid"]), grid_mean=np.asarray(tree["grid_mean"]),
+            cuts={k: {n: np.asarray(a) for n, a in v.items()} for k, v in tree["cuts"].items()},
             force_balance=float(tree["force_balance"]), force_balance_stderr=float(tree["force_balance_stderr"]),
             null_seed=int(tree["null_seed"]), screening=dict(tree.get("screening") or {}),
         )
@@ -107,14 +115,6 @@ class Analysis3DResult:
     def mean_band(self) -> np.ndarray:
         """The ensemble mean at the band modes, ``(n_band, 21)``."""
         return self.band_values.mean(axis=0)
-
-
-def _plane_indices(M: int) -> dict[str, tuple]:
-    """Index tuples of the three planes through q = 0 of an ``(M, M, M)`` grid (mode 0 at M // 2)."""
-    c = M // 2
-    k = np.arange(M)
-    return {"qz0": (slice(None), slice(None), c), "qy0": (slice(None), c, slice(None)),
-            "diag": (k, k, slice(None))}
 
 
 def analyze_samples_3d(
@@ -160,9 +160,10 @@ def analyze_samples_3d(
             continue
         if est is None:
             first, first_position = sample, position
-            opts = dict(eps=analysis["eps"], mean=analysis["mean"], band=band, planes=(), finufft_opts={"nthreads": 1})
+            opts = dict(eps=analysis["eps"], mean=analysis["mean"], band=band, n_theta=analysis["n_theta"],
+                        finufft_opts={"nthreads": 1})
             est = StressCorrelation(analysis["n_modes"], **opts)
-            null_est = StressCorrelation(analysis["n_modes"], **opts)
+            null_est = StressCorrelation(analysis["n_modes"], planes=(), **opts)
             null_rng = np.random.default_rng(NULL_SEED)
         sample, _ = _conform_box(sample, first, position, first_position)
         est.compute(sample, reset=False)
@@ -173,7 +174,6 @@ def analyze_samples_3d(
             if modes.size == 0:
                 raise ValueError(f"no grid mode in the band q a in {band} (n_modes = {est.n_modes})")
             band_q = np.stack([c.reshape(-1)[modes] for c in q], axis=1)
-            planes_at = _plane_indices(est.n_modes)
         values.append(est.correlations_at(modes, of="last"))
         nulls.append(null_est.correlations_at(modes, of="last"))
     if est is None:
@@ -182,25 +182,19 @@ def analyze_samples_3d(
         raise ValueError("no samples to analyse")
     if n_excluded:
         emit(screening.exclusions_text(est.n_samples + n_excluded, " and are left out of the averages"), log)
-    nt = notation(3)
-    mean = est.mean  # (M, M, M, 6, 6)
-    rows = np.array([i for i, _ in nt.correlation_pairs])
-    cols = np.array([j for _, j in nt.correlation_pairs])
-    planes = {}
+    grid_mean = est.correlations_at(np.arange(est.n_modes**3)).reshape((est.n_modes,) * 3 + (len(NAMES),))
+    cuts = {}
+    for normal, prof in est.planar_cuts().items():
+        label = "(" + "".join(str(int(round(v))) for v in normal) + ")"
+        cuts[label] = {"normal": np.asarray(normal, dtype=float), "psi": prof.theta,
+                       "mean": np.stack([prof.values[n] for n in NAMES], -1),
+                       "stderr": np.stack([prof.stderr[n] for n in NAMES], -1)}
     a = first.spacing
-    for name, idx in planes_at.items():
-        qx, qy, qz = (c[idx] for c in est.wavevectors)
-        if name == "qz0":
-            q1, q2 = qx, qy
-        elif name == "qy0":
-            q1, q2 = qx, qz
-        else:
-            q1, q2 = np.sqrt(2.0) * qx, qz
-        planes[name] = {"q1": q1 * a, "q2": q2 * a, "values": mean[idx][..., rows, cols]}
     fb = est.force_balance
     return Analysis3DResult(
         spacing=float(a), box=tuple(float(v) for v in first.box), n_modes=int(est.n_modes),
         n_particles=int(first.n_particles), n_samples=int(est.n_samples), band=band, band_q=band_q,
-        band_values=np.stack(values), null_values=np.stack(nulls), planes=planes,
+        band_values=np.stack(values), null_values=np.stack(nulls), q_grid=np.stack(est.wavevectors),
+        grid_mean=grid_mean, cuts=cuts,
         force_balance=float(fb.value), force_balance_stderr=float(fb.stderr), screening=screening.to_dict(),
     )

@@ -131,7 +131,8 @@ def _print_summary(summary: dict, out: Path) -> None:
         deltas = [m["delta_aic"] for m in summary.get("model_selection", []) if m.get("family") == rival]
         behind = f"; every purely {rival} model >= {min(deltas):.0f} AIC behind" if deltas else ""
         print(f"best model: {summary['best_model']} ({best}){behind}")
-    print(f"force-balance ratio {summary['force_balance_ratio']:.3g} (0 balanced, 0.5 random)")
+    reference = summary.get('force_balance_reference', 0.5)
+    print(f"force-balance ratio {summary['force_balance_ratio']:.3g} (0 balanced, {reference:.2g} random)")
     for k, v in summary.get("elastic_parameters", {}).items():
         print(f"  {k}: {v:.6g}")
     print(f"wrote {out / 'summary.json'}, {out / 'results.h5'}, {out / 'report.html'}, {out / 'figures'}/")

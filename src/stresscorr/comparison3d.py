@@ -70,6 +70,17 @@ class SphereBins:
             out = out / self.counts[None, :, None]
         return out.reshape(lead + (self.n_bins, flat.shape[-1]))
 
+    def full_sphere(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta_edges, theta, phi, grid)`` of bin values ``(n_bins,)`` on the whole sphere:
+        the lower hemisphere is the mirror ``q -> -q`` of the upper one (``C(-q) = C(q)``):
+        ``grid`` is ``(2 n_polar, n_azimuth)``."""
+        upper = np.asarray(values, dtype=float).reshape(self.n_polar, self.n_azimuth)
+        lower = np.roll(upper[::-1], self.n_azimuth // 2, axis=1)  # (pi - theta, phi + pi)
+        edges = np.arccos(np.linspace(1.0, -1.0, 2 * self.n_polar + 1))
+        theta = np.arccos(0.5 * (np.cos(edges[:-1]) + np.cos(edges[1:])))
+        phi = (np.arange(self.n_azimuth) + 0.5) * (2.0 * np.pi / self.n_azimuth)
+        return edges, theta, phi, np.concatenate([upper, lower])
+
     def centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Polar and azimuthal bin centres, ``(n_polar,)`` and ``(n_azimuth,)``."""
         cos_edges = np.linspace(1.0, 0.0, self.n_polar + 1)
@@ -190,6 +201,8 @@ class Comparison3D:
             "models": {
                 name: {"label": f.model.label, "aic": f.aic, "chi2": f.chi2, "n_data": f.n_data,
                        "params": f.values, "theory_r2_mean": float(np.nanmean(f.r2)),
+                       "at_bounds": [n for n, v, (lo, hi) in zip(f.model.shape_names, f.params[1:], f.model.shape_bounds)
+                                     if min(v - lo, hi - v) <= 1e-3 * (hi - lo)],
                        "stderr": self.jackknife.get(name, {})}
                 for name, f in self.fits.items()
             },

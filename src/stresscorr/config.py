@@ -174,6 +174,16 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "stress_columns": (None, lambda v: None if v is None else _names(v)),
         "area": (None, lambda v: None if v is None else _name(v)),
         "kinetic": (None, lambda v: None if v is None else _bool(v)),
+        # 3D LAMMPS dumps: the per-particle volume column, and the dimension forced (docs/formats.md).
+        "volume": (None, lambda v: None if v is None else _name(v)),
+        "dimension": (None, lambda v: None if v is None else _int(2, 3)(v)),
+        # GSD (HOOMD-blue): the logged per-particle virial(s) and its sign convention.
+        "virial_key": (None, lambda v: None if v is None else (_name(v) if isinstance(v, str) else _names(v))),
+        "virial_sign": (None, _float(-1.0, maximum=1.0, optional=True)),
+        # Extended XYZ (ASE): the per-atom stress array, what it holds, and a per-atom volume array.
+        "stress_key": (None, lambda v: None if v is None else _name(v)),
+        "stress_kind": (None, lambda v: None if v is None else _choice("stress", "stress_volume", "virial", "share")(v)),
+        "volume_key": (None, lambda v: None if v is None else _name(v)),
     },
     "analysis": {
         "n_modes": (64, _n_modes),
@@ -205,7 +215,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
 
 
 #: ``[data]`` keys that are options of the format's reader (the others apply to every format).
-READER_OPTIONS = ("px_to_m", "frames", "stress_columns", "area", "kinetic")
+READER_OPTIONS = ("px_to_m", "frames", "stress_columns", "area", "kinetic", "volume", "dimension", "virial_key",
+                  "virial_sign", "stress_key", "stress_kind", "volume_key")
 
 
 def _model_choices() -> tuple[str, ...]:

@@ -122,11 +122,17 @@ def _file_digest(paths: Sequence[Path]) -> list[str]:
     return out
 
 
+_ELASTIC_3D = ("{source}: [theory] measure_elastic is built for 2D samples; a 3D run fits the shape of the "
+               "tensor (stress-only and misfit models, isotropic and cubic) instead: set measure_elastic = false")
+
+
 def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
     from .io.npz import load_frames
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
+    if sim.space.dim == 3 and config.theory["measure_elastic"]:  # refused before any sample is run
+        raise InputError(_ELASTIC_3D.format(source=config.source))
     if not sim.system_strategy.periodic:
         if config.theory["measure_elastic"]:
             raise InputError(f"{config.source}: [theory] measure_elastic needs a periodic system (the small strains "
@@ -288,8 +294,7 @@ def _run_stages(
         from .pipeline3d import run_3d_stages
 
         if config.theory["measure_elastic"]:
-            raise InputError(f"{config.source}: [theory] measure_elastic is built for 2D samples; a 3D run fits the "
-                             "shape of the tensor (isotropic, cubic) instead: set measure_elastic = false")
+            raise InputError(_ELASTIC_3D.format(source=config.source))
         return run_3d_stages(config, out_dir, stages, sample_iter, n_total=n_total, inputs_digest=inputs_digest,
                              seeds=seeds, failed=failed, timings=timings, system=system, progress=progress,
                              log=log, screening=screening)

@@ -39,30 +39,20 @@ FIGURES_3D = {
                              "measured (top) and the best model (bottom), in units of q a."),
     "sphere": ("sphere.png", "The band's angular bins on the sphere (Mollweide projection; the lower "
                              "hemisphere is the mirror q -> -q of the measured upper one), measured and best model."),
-    "profiles": ("profiles.png", "Profiles on great circles of the band: the bins of the q_z = 0 equator "
-                                 "and of the meridian phi = 0 / pi, measured (points, standard errors) and the best model."),
+    "profiles": ("profiles.png", "The band on three planar cuts, (001), (110) and (111): C against the angle psi in "
+                                 "the plane, measured (points, standard errors) and the best model binned on the same "
+                                 "modes (lines)."),
 }
 
 
-def _theory_on_planes(res: Analysis3DResult, cmp: Comparison3D) -> dict[str, np.ndarray]:
-    """The best fit evaluated on the planes of ``res`` (``(M, M, 21)`` each)."""
+def _theory_on_grid(res: Analysis3DResult, cmp: Comparison3D) -> np.ndarray:
+    """The best fit on the grid of ``res``, ``(M, M, M, 21)`` (0 at ``q = 0``)."""
     fit = cmp.fits[cmp.best]
-    out = {}
-    for name, plane in res.planes.items():
-        q1, q2 = plane["q1"] / res.spacing, plane["q2"] / res.spacing
-        zero = np.zeros_like(q1)
-        if name == "qz0":
-            q = np.stack([q1, q2, zero], -1)
-        elif name == "qy0":
-            q = np.stack([q1, zero, q2], -1)
-        else:
-            q = np.stack([q1 / np.sqrt(2.0), q1 / np.sqrt(2.0), q2], -1)
-        flat = q.reshape(-1, 3)
-        values = np.zeros((flat.shape[0], len(NAMES)))
-        nonzero = np.sum(flat * flat, axis=1) > 0
-        values[nonzero] = fit.params[0] * fit.model.unit_prediction(flat[nonzero], fit.params[1:])
-        out[name] = values.reshape(q1.shape + (len(NAMES),))
-    return out
+    flat = res.q_grid.reshape(3, -1).T
+    values = np.zeros((flat.shape[0], len(NAMES)))
+    nonzero = np.sum(flat * flat, axis=1) > 0
+    values[nonzero] = fit.params[0] * fit.model.unit_prediction(flat[nonzero], fit.params[1:])
+    return values.reshape(res.grid_mean.shape)
 
 
 def run_3d_stages(
@@ -145,21 +135,44 @@ def run_3d_stages(
 def make_figures_3d(res: Analysis3DResult, cmp: Comparison3D, fig_dir: Path, *, title: str) -> list[Path]:
     """Draw :data:`FIGURES_3D` into ``fig_dir``; returns the PNG paths."""
     from . import plotting3d
+    from .correlation.estimator import _longest_edge
+    from .correlation.profiles import PlanarBinning
+    from .box import Box
 
     fig_dir.mkdir(parents=True, exist_ok=True)
-    theory = _theory_on_planes(res, cmp)
+    theory = _theory_on_grid(res, cmp)
+    label = "theory"
+    model = cmp.fits[cmp.best].model.label
     paths = []
-    fig = plotting3d.plot_plane_maps(res.planes, theory, title=title)
-    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "slices", formats=("png",)) if p.suffix == ".png"]
-    theta, phi = cmp.bins.centres()
-    shape = (cmp.bins.n_polar, cmp.bins.n_azimuth)
-    measured = {n: cmp.binned[:, k].reshape(shape) for k, n in enumerate(NAMES)}
-    predicted = {n: cmp.fits[cmp.best].predicted[:, k].reshape(shape) for k, n in enumerate(NAMES)}
-    fig = plotting3d.plot_hemisphere_maps(theta, phi, measured, predicted, title=title)
-    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "sphere", formats=("png",)) if p.suffix == ".png"]
-    stderr = {n: cmp.binned_stderr[:, k].reshape(shape) for k, n in enumerate(NAMES)}
-    fig = plotting3d.plot_great_circles(theta, phi, measured, predicted, stderr, title=title)
-    paths += [p for p in plotting3d.save_figure(fig, fig_dir / "profiles", formats=("png",)) if p.suffix == ".png"]
+
+    def save(fig, stem):
+        return [p for p in plotting3d.save_figure(fig, fig_dir / stem, formats=("png",)) if p.suffix == ".png"]
+
+    qx, qy, qz = res.q_grid
+    fig = plotting3d.plot_q_slices(qx, qy, qz, res.grid_mean, theory, spacing=res.spacing,
+                                   labels=("measured", label), title=f"{title}: slices through q space (theory: {model})")
+    paths += save(fig, "slices")
+    measured, predicted = {}, {}
+    for k, n in enumerate(NAMES):
+        edges, theta, phi, measured[n] = cmp.bins.full_sphere(cmp.binned[:, k])
+        predicted[n] = cmp.bins.full_sphere(cmp.fits[cmp.best].predicted[:, k])[3]
+    fig = plotting3d.plot_sphere_maps(theta, phi, measured, predicted, theta_edges=edges, labels=("measured", label),
+                                      title=f"{title}: band {res.band[0]:g} < |q| a <= {res.band[1]:g} on the sphere (theory: {model})")
+    paths += save(fig, "sphere")
+    # the theory on the planar cuts: the best fit binned on the same modes as the measurement
+    q = tuple(res.q_grid)
+    half_width = 0.5 * 2.0 * np.pi / _longest_edge(Box(res.box))
+    cuts, theory_cuts, stderr, psi = {}, {}, {}, None
+    for name, cut in res.cuts.items():
+        binning = PlanarBinning(q, res.spacing, res.band, len(cut["psi"]), cut["normal"], half_width)
+        th = binning.apply_map(theory)
+        psi = cut["psi"]
+        cuts[name] = {n: cut["mean"][:, k] for k, n in enumerate(NAMES)}
+        stderr[name] = {n: cut["stderr"][:, k] for k, n in enumerate(NAMES)}
+        theory_cuts[name] = {n: th[:, k] for k, n in enumerate(NAMES)}
+    if cuts:
+        fig = plotting3d.plot_profiles_3d(psi, cuts, theory_cuts, stderr=stderr, title=f"{title}: planar cuts of the band (theory: {model})")
+        paths += save(fig, "profiles")
     return paths
 
 
@@ -194,12 +207,16 @@ def write_report_3d(run_dir: Path, s: dict[str, Any]) -> Path:
     parts.append("<table><tr><th>model</th><th>AIC</th><th>mean R&sup2;</th><th>parameters</th></tr>")
     for name, m in s["models"].items():
         params = ", ".join(f"{k} = {v:.4g}" + (f" &plusmn; {m['stderr'][k]:.2g}" if k in m.get("stderr", {}) else "")
-                           for k, v in m["params"].items())
+                           + (" (at its bound)" if k in m.get("at_bounds", ()) else "") for k, v in m["params"].items())
         parts.append(f"<tr><td>{esc(m['label'])}</td><td>{m['aic']:.1f}</td><td>{m['theory_r2_mean']:.3f}</td>"
                      f"<td>{params}</td></tr>")
     parts.append("</table>")
-    parts.append("<table><tr>" + "".join(f"<th>{n}</th>" for n in NAMES) + "</tr><tr>"
-                 + "".join(f"<td>{s['theory_r2'][n]:.2f}</td>" for n in NAMES) + "</tr></table>")
+    parts.append("<p>R&sup2; of the best model, per component:</p><table>")
+    for k in range(0, len(NAMES), 7):
+        row = NAMES[k:k + 7]
+        parts.append("<tr>" + "".join(f"<th>{n}</th>" for n in row) + "</tr><tr>"
+                     + "".join(f"<td>{s['theory_r2'][n]:.3f}</td>" for n in row) + "</tr>")
+    parts.append("</table>")
     for key, (name, caption) in FIGURES_3D.items():
         parts.append(f"<figure><img src='figures/{name}' alt='{esc(key)}' style='max-width:100%'>"
                      f"<figcaption>{esc(caption)}</figcaption></figure>")

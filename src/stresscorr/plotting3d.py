@@ -464,6 +464,7 @@ def plot_sphere_maps(
     projection: str = "mollweide",
     labels: Sequence[str] = ("measured", "theory"),
     title: str | None = None,
+    theta_edges: np.ndarray | None = None,
 ) -> Figure:
     """Maps of ``C(theta, phi)`` on the sphere, equal-area projection (module docstring).
 
@@ -481,6 +482,8 @@ def plot_sphere_maps(
     projection : {"mollweide", "hammer"}
     labels : (str, str)
         Names of the two rows.
+    theta_edges : (n_polar + 1,) array, optional
+        The polar bin edges (default: midpoints of the centres), e.g. of equal-solid-angle bins.
     """
     if projection not in ("mollweide", "hammer"):
         raise ValueError(f"projection must be 'mollweide' or 'hammer', got {projection!r}")
@@ -488,7 +491,7 @@ def plot_sphere_maps(
     phi = np.asarray(phi, float)
     shape = (theta.size, phi.size)
     names = _components(components)
-    lat_edges = np.pi / 2 - _edges(theta, 0.0, np.pi)  # decreasing with theta: north pole = +q_z
+    lat_edges = np.pi / 2 - (_edges(theta, 0.0, np.pi) if theta_edges is None else np.asarray(theta_edges, float))  # decreasing with theta: north pole = +q_z
     lon_edges = _edges(phi, 0.0, 2 * np.pi) - np.pi
     LON, LAT = np.meshgrid(lon_edges, lat_edges)  # (n_polar + 1, n_azimuth + 1): rows theta, columns phi
     rows = {"measured": values} if theory is None else {"measured": values, "theory": theory}

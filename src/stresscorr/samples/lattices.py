@@ -119,7 +119,7 @@ def fcc_lattice(n_x: int, n_y: int, n_z: int, spacing: float = 1.0, diameter: fl
     ix, iy, iz = np.meshgrid(np.arange(n_x), np.arange(n_y), np.arange(n_z), indexing="ij")
     cells = np.column_stack([ix.ravel(), iy.ravel(), iz.ravel()]).astype(float)
     pos = ((cells[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * b
-    return Packing(pos, np.full(len(pos), float(diameter)), (n_x * b, n_y * b, n_z * b), b**3 / 4.0)
+    return Packing(pos, np.full(len(pos), float(diameter)), (float(n_x * b), float(n_y * b), float(n_z * b)), float(b**3 / 4.0))
 
 
 def apply_disorder(
