@@ -58,12 +58,3 @@ def test_3d_data_files_take_the_3d_path(samples, tmp_path):
     raw = {**CONFIG, "run": {"name": "files-3d", "source": "data"}, "data": {"format": "npz", "paths": paths}}
     s = run_pipeline(parse_config(raw, source="t.toml"), tmp_path / "out", log=lambda m: None, progress=False)
     assert s["dim"] == 3 and s["n_samples"] == 6 and s["theory_r2_mean"] > 0.8
-
-
-def test_measure_elastic_refused_in_3d(samples, tmp_path):
-    from stresscorr.errors import InputError
-
-    raw = {**CONFIG, "theory": {"measure_elastic": True}}
-    raw["simulation"] = {"system": "fcc", "n_x": 2, "n_y": 2, "n_z": 2, "contacts": False}
-    with pytest.raises(InputError, match="measure_elastic is built for 2D"):
-        run_pipeline(parse_config(raw, source="t.toml"), tmp_path, log=lambda m: None, progress=False)

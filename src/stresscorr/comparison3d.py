@@ -35,7 +35,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .analysis3d import NAMES, Analysis3DResult
-from .theory.models3d import MODELS_3D, Model3D, ScaledModel3D
+from .theory.models3d import MODELS_3D, Model3D, ScaledMisfitModel3D, ScaledModel3D
 from .theory.tensors3d import ElasticTensor3D
 
 __all__ = ["MODES_PER_BIN", "Comparison3D", "Fit3D", "SphereBins", "compare_3d", "fit_3d", "sphere_bins"]
@@ -238,7 +238,7 @@ def compare_3d(res: Analysis3DResult, *, models: Sequence[str] = tuple(MODELS_3D
     weights = _weights(per_sample)
     chosen: list[Model3D] = [MODELS_3D[m]() for m in models]
     if tensor is not None:
-        chosen.append(ScaledModel3D(tensor))
+        chosen += [ScaledModel3D(tensor), ScaledMisfitModel3D(tensor)]
     fits = {m.name: fit_3d(m, binned, weights, bins, res.band_q) for m in chosen}
     best = min(fits, key=lambda k: fits[k].aic)
     jk: dict[str, dict[str, float]] = {}

@@ -24,6 +24,8 @@ def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Ca
     path = out_dir / "elastic" / "elastic.json"
     amplitudes = list(config.theory["elastic_amplitudes"])
     key = digest([config.simulation, seed, amplitudes])
+    if config.simulation_config().space.dim == 3:
+        return _measured_3d(config, out_dir, seed, log, path, amplitudes, key)
     try:
         cached = json.loads(path.read_text())
         if cached.get("key") == key:
@@ -62,3 +64,47 @@ def load_elastic(out_dir: Path):
         return ElasticTensor.rectangular(c["C11"], c["C22"], c["C12"], c["C66"]), record
     except (FileNotFoundError, json.JSONDecodeError, KeyError):
         return None
+
+
+def _measured_3d(config: RunConfig, out_dir: Path, seed: int, log: Callable[[str], None], path: Path,
+                 amplitudes: list, key: str):
+    """The 3D measurement (six strains, both signs): the symmetrised 6 x 6 Voigt matrix."""
+    import numpy as np
+
+    from .samples.elastic import measure_elastic_constants
+    from .theory import ElasticTensor3D
+
+    try:
+        cached = json.loads(path.read_text())
+        if cached.get("key") == key:
+            log(f"stresscorr: elastic constants up to date, reusing {path}")
+            return ElasticTensor3D.from_matrix(np.array(cached["voigt"]), notation="voigt"), cached
+    except (FileNotFoundError, json.JSONDecodeError, KeyError):
+        pass
+    log(f"stresscorr: measuring the 3D elastic constants of seed {seed} (six strains, both signs), "
+        f"{len(amplitudes)} amplitude(s)")
+    result = measure_elastic_constants(config.simulation_config(), seed, out_dir / "elastic", amplitudes=amplitudes)
+    tensor = result.tensor()
+    record = {"key": key, "seed": seed, "amplitudes": amplitudes, "voigt": result.voigt[result.amplitudes[0]],
+              "asymmetry": {str(k): v for k, v in result.asymmetry.items()}, "linearity": result.linearity(),
+              "control_stress": result.control_stress}
+    if tensor.is_cubic or _nearly_cubic(tensor.voigt):
+        v = tensor.voigt
+        c11, c12, c44 = (float(np.mean(np.diag(v)[:3])), float(np.mean([v[0, 1], v[0, 2], v[1, 2]])),
+                         float(np.mean(np.diag(v)[3:])))
+        record["cubic"] = {"C11": c11, "C12": c12, "C44": c44, "zener_ratio": 2 * c44 / (c11 - c12)}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(path, record)
+    return tensor, json.loads(path.read_text())
+
+
+def _nearly_cubic(v, rtol: float = 0.02) -> bool:
+    import numpy as np
+
+    scale = float(np.max(np.abs(v)))
+    d, o = np.diag(v), v[[0, 0, 1], [1, 2, 2]]
+    rest = v.copy()
+    rest[np.diag_indices(6)] = 0
+    rest[[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]] = 0
+    return bool(np.ptp(d[:3]) < rtol * scale and np.ptp(d[3:]) < rtol * scale and np.ptp(o) < rtol * scale
+                and np.max(np.abs(rest)) < rtol * scale)

@@ -122,8 +122,8 @@ def _file_digest(paths: Sequence[Path]) -> list[str]:
     return out
 
 
-_ELASTIC_3D = ("{source}: [theory] measure_elastic is built for 2D samples; a 3D run fits the shape of the "
-               "tensor (stress-only and misfit models, isotropic and cubic) instead: set measure_elastic = false")
+_ELASTIC_3D = ("{source}: [theory] measure_elastic needs simulated samples (the strains are applied to the "
+               "sample's periodic box); these 3D samples are data: set measure_elastic = false")
 
 
 def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
@@ -131,8 +131,6 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
     from .samples.ensemble import run_ensemble
 
     sim = config.simulation_config()
-    if sim.space.dim == 3 and config.theory["measure_elastic"]:  # refused before any sample is run
-        raise InputError(_ELASTIC_3D.format(source=config.source))
     if not sim.system_strategy.periodic:
         if config.theory["measure_elastic"]:
             raise InputError(f"{config.source}: [theory] measure_elastic needs a periodic system (the small strains "
@@ -293,11 +291,11 @@ def _run_stages(
     if dim == 3:
         from .pipeline3d import run_3d_stages
 
-        if config.theory["measure_elastic"]:
+        if config.theory["measure_elastic"] and elastic_seed is None:
             raise InputError(_ELASTIC_3D.format(source=config.source))
         return run_3d_stages(config, out_dir, stages, sample_iter, n_total=n_total, inputs_digest=inputs_digest,
                              seeds=seeds, failed=failed, timings=timings, system=system, progress=progress,
-                             log=log, screening=screening)
+                             log=log, screening=screening, elastic_seed=elastic_seed)
 
     results_path = out_dir / "results.h5"
     corr_digest = digest([config.analysis, inputs_digest, versions()["stresscorr"]])

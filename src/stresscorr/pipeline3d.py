@@ -58,7 +58,7 @@ def _theory_on_grid(res: Analysis3DResult, cmp: Comparison3D) -> np.ndarray:
 def run_3d_stages(
     config, out_dir: Path, stages, sample_iter: Iterable, *, n_total: int | None, inputs_digest: str,
     seeds: Sequence[int], failed: Sequence[dict], timings: dict[str, float], system: str,
-    progress: bool | None, log: Callable[[str], None], screening: Screening,
+    progress: bool | None, log: Callable[[str], None], screening: Screening, elastic_seed: int | None = None,
 ) -> dict[str, Any]:
     """The 3D stages (module docstring); returns the summary."""
     from .pipeline import _provenance
@@ -78,8 +78,15 @@ def run_3d_stages(
         stages.mark("correlations", corr_digest, [results_path])
     timings["correlations"] = time.perf_counter() - t0
 
+    elastic = None
+    if config.theory["measure_elastic"] and elastic_seed is not None:
+        from .elastic_cache import measured_elastic_tensor
+
+        t0 = time.perf_counter()
+        elastic = measured_elastic_tensor(config, out_dir, elastic_seed, log)
+        timings["elastic"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cmp = compare_3d(res)
+    cmp = compare_3d(res, tensor=None if elastic is None else elastic[0])
     timings["theory"] = time.perf_counter() - t0
 
     from .samples.ensemble import sample_runs
@@ -90,7 +97,7 @@ def run_3d_stages(
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
-    fig_digest = digest([stages.key("correlations"), "3d-figures"])
+    fig_digest = digest([stages.key("correlations"), "3d-figures", cmp.best, None if elastic is None else elastic[1]["key"]])
     expected = [fig_dir / name for name, _ in FIGURES_3D.values()]
     if not stages.fresh("figures", fig_digest, expected):
         stages.unmark("figures")
@@ -113,6 +120,8 @@ def run_3d_stages(
         "force_balance_stderr": res.force_balance_stderr,
         "force_balance_reference": 1.0 / 3.0,
         **cmp.summary(),
+        "elastic_constants_measured": None if elastic is None else {
+            k: elastic[1][k] for k in ("voigt", "cubic", "asymmetry", "linearity", "seed", "amplitudes") if k in elastic[1]},
         "q_band": list(res.band),
         "n_band_modes": int(res.band_q.shape[0]),
         "spacing": res.spacing,

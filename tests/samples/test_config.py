@@ -16,7 +16,7 @@ def test_paper_defaults():
     assert (sq.n_x, sq.n_y, sq.young_modulus) == (100, 100, 1e6)
     am = SimulationConfig(system="amorphous")
     assert am.area_method == "voronoi" and am.n_particles == 4065 and am.extra_compression == 0.035
-    assert set(SYSTEMS) == {"triangular", "square", "amorphous", "walled-amorphous", "walled-triangular"}
+    assert set(SYSTEMS) == {"triangular", "square", "fcc", "amorphous", "amorphous-3d", "walled-amorphous", "walled-triangular"}
 
 
 def test_explicit_values_override_system_defaults():

@@ -81,3 +81,26 @@ def test_tiny_fcc_sample_is_force_balanced(tmp_path):
     assert s.metadata["pressure"] > 0 and np.allclose(mean[:3], mean[0], rtol=0.05)
     est = StressCorrelation(8, band=(0.0, 2.0), finufft_opts={"nthreads": 1}).compute(s)
     assert est.force_balance.value < 0.02  # frozen stresses are transverse (white noise: 1/3)
+
+
+@pytest.mark.lammps
+def test_elastic_constants_from_six_strains(tmp_path):
+    """A cubic crystal: C11 = C22 = C33, C12 = C13 = C23, C44 = C55 = C66, nothing else, symmetric."""
+    from stresscorr.samples.elastic import elastic_input_3d, measure_elastic_constants
+
+    c = fcc_config(relax_steps=3000)
+    text = "\n".join(elastic_input_3d(c, (0, 0, 0, 1e-4, 0, 0), ramp_steps=100, settle_steps=100, average_steps=100))
+    assert "fix strain all deform 1 yz erate" in text and "set group all omega -0.0005 0.0 -0.0" in text
+    r = measure_elastic_constants(c, 2, tmp_path, ramp_steps=300, settle_steps=600, average_steps=300)
+    v = r.voigt[r.amplitudes[0]]
+    scale = v[0, 0]
+    assert r.asymmetry[r.amplitudes[0]] < 1e-3 and scale > 0
+    np.testing.assert_allclose(np.diag(v)[:3], scale, rtol=0.02)
+    np.testing.assert_allclose(np.diag(v)[3:], v[3, 3], rtol=0.02)
+    np.testing.assert_allclose(v[[0, 0, 1], [1, 2, 2]], v[0, 1], atol=0.02 * scale)
+    off = v.copy()
+    off[:3, :3] = 0
+    off[np.diag_indices(6)] = 0
+    assert np.max(np.abs(off)) < 1e-3 * scale
+    t = r.tensor()
+    assert t.dim == 3 and np.all(np.linalg.eigvalsh(t.mandel) > 0)

@@ -46,7 +46,8 @@ from .lammps_input import (
 from .process import run_child
 from .runner import INPUT_FILE
 
-__all__ = ["ElasticResult", "elastic_input", "measure_elastic_constants", "preparation_input"]
+__all__ = ["ElasticResult", "ElasticResult3D", "elastic_input", "elastic_input_3d", "measure_elastic_constants",
+           "preparation_input"]
 
 STRESS_FILE = "stress_avg.txt"
 RESTART_FILE = "prepared.restart"
@@ -113,6 +114,91 @@ def elastic_input(
     return cmds
 
 
+#: 3D strain cases: Voigt engineering strain (e_xx, e_yy, e_zz, g_yz, g_xz, g_xy) per unit amplitude.
+_DIRECTIONS_3D = {name: tuple(float(k == i) for k in range(6)) for i, name in enumerate(("xx", "yy", "zz", "yz", "xz", "xy"))}
+#: ``compute pressure`` columns in the Voigt order (LAMMPS: xx yy zz xy xz yz).
+_PRESSURE_3D = "c_pvir[1] c_pvir[2] c_pvir[3] c_pvir[6] c_pvir[5] c_pvir[4]"
+
+
+def elastic_input_3d(
+    config: SimulationConfig,
+    strain: Sequence[float],
+    *,
+    ramp_steps: int = 1000,
+    settle_steps: int = 2000,
+    average_steps: int = 1000,
+    average_every: int = 10,
+    restart: str | None = None,
+) -> list[str]:
+    """LAMMPS commands of one 3D strain case, Voigt engineering strain ``(e_xx, e_yy, e_zz, g_yz,
+    g_xz, g_xy)``: the 2D protocol with the affine velocity field ``v = L (x - x_lo)`` of the upper
+    triangular gradient of LAMMPS' tilts (``v_x = e_xx x + g_xy y + g_xz z``, ``v_y = e_yy y + g_yz z``,
+    ``v_z = e_zz z``, rates over the ramp) and the matching spin ``omega = curl v / 2 =
+    (-g_yz, g_xz, -g_xy) / 2`` per unit time; the stress average in the Voigt order."""
+    if average_steps % average_every:
+        raise ValueError(f"average_steps must be a multiple of average_every = {average_every} (got {average_steps})")
+    e = [float(v) for v in strain]
+    if len(e) != 6:
+        raise ValueError(f"a 3D strain case has six Voigt components (got {strain!r})")
+    tau = ramp_steps * config.timestep
+    rxx, ryy, rzz, ryz, rxz, rxy = (v / tau for v in e)
+    n = lammps_number
+    cmds = [f"# stresscorr elastic case (3D) strain {e!r}"]
+    if restart is None:
+        cmds += setup_commands(config, triclinic=True) + _preparation(config)
+    else:
+        cmds += setup_commands(config, restart=restart)
+    cmds += [
+        "velocity all set 0.0 0.0 0.0",
+        f"variable vxa atom {n(rxx)}*(x-xlo)+{n(rxy)}*(y-ylo)+{n(rxz)}*(z-zlo)",
+        f"variable vya atom {n(ryy)}*(y-ylo)+{n(ryz)}*(z-zlo)",
+        f"variable vza atom {n(rzz)}*(z-zlo)",
+        "velocity all set v_vxa v_vya v_vza",
+        f"set group all omega {n(-ryz / 2)} {n(rxz / 2)} {n(-rxy / 2)}",
+    ]
+    deform = [f"{d} erate {n(r)}" for d, r in (("x", rxx), ("y", ryy), ("z", rzz), ("yz", ryz), ("xz", rxz), ("xy", rxy)) if r]
+    if deform:
+        cmds.append("fix strain all deform 1 " + " ".join(deform) + " remap v")
+    cmds.append(f"run {n(ramp_steps)}")
+    if deform:
+        cmds.append("unfix strain")
+    cmds += [
+        "velocity all set 0.0 0.0 0.0",
+        "set group all omega 0.0 0.0 0.0",
+        f"fix settle all viscous {n(config.relax_gamma)}",
+        f"run {n(settle_steps)}",
+        "reset_timestep 0",
+        "compute pvir all pressure NULL virial",
+        f"fix pav all ave/time {n(average_every)} {n(average_steps // average_every)} {n(average_steps)} "
+        f"{_PRESSURE_3D} file {STRESS_FILE} format ' %.17g'",
+        f"run {n(average_steps)}",
+    ]
+    return cmds
+
+
+@dataclass(frozen=True)
+class ElasticResult3D:
+    """Voigt constants (6 x 6, symmetrised) of a 3D sample at each amplitude, with the asymmetry."""
+
+    amplitudes: tuple[float, ...]
+    voigt: dict  # amplitude -> (6, 6) array
+    asymmetry: dict  # amplitude -> largest |C - C^T| / max |C|
+    control_stress: np.ndarray
+    responses: dict = field(repr=False)
+
+    def tensor(self):
+        """The :class:`~stresscorr.theory.ElasticTensor3D` of the first amplitude."""
+        from ..theory import ElasticTensor3D
+
+        return ElasticTensor3D.from_matrix(self.voigt[self.amplitudes[0]], notation="voigt")
+
+    def linearity(self) -> float:
+        """Largest relative change of a constant between amplitudes, over ``max |C|`` (0 if one)."""
+        base = self.voigt[self.amplitudes[0]]
+        return max([float(np.max(np.abs(self.voigt[a] - base)) / np.max(np.abs(base))) for a in self.amplitudes[1:]],
+                   default=0.0)
+
+
 def preparation_input(config: SimulationConfig) -> list[str]:
     """The damped preparation shared by all strain cases, ending in ``write_restart``."""
     return (["# stresscorr elastic: shared preparation"] + setup_commands(config, triclinic=True)
@@ -130,10 +216,9 @@ def _preparation(config: SimulationConfig) -> list[str]:
     return cmds + relax_commands(config)
 
 
-def _read_stress(path: Path) -> np.ndarray:
+def _read_stress(path: Path, n: int = 3) -> np.ndarray:
     rows = [ln.split() for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-    pxx, pyy, pxy = (float(v) for v in rows[-1][1:4])
-    return -np.array([pxx, pyy, pxy])  # pressure -> tension-positive stress
+    return -np.array([float(v) for v in rows[-1][1:1 + n]])  # pressure -> tension-positive stress
 
 
 @dataclass(frozen=True)
@@ -251,9 +336,12 @@ def measure_elastic_constants(
     if not amps or any(not 0 < a <= 0.01 for a in amps):
         raise ValueError(f"amplitudes must be strains in (0, 0.01] (got {list(amplitudes)!r})")
     workdir = Path(workdir)
-    cases: dict[str, tuple[float, float, float]] = {"control": (0.0, 0.0, 0.0)}
+    three = config.space.dim == 3
+    directions = _DIRECTIONS_3D if three else _DIRECTIONS
+    case_input = elastic_input_3d if three else elastic_input
+    cases: dict[str, tuple[float, ...]] = {"control": (0.0,) * len(next(iter(directions.values())))}
     for amp in amps:
-        for name, direction in _DIRECTIONS.items():
+        for name, direction in directions.items():
             for sign in (+1, -1):
                 cases[f"{'+' if sign > 0 else '-'}{name}@{amp!r}"] = tuple(sign * amp * d for d in direction)
     responses: dict[str, np.ndarray] = {}
@@ -270,12 +358,19 @@ def measure_elastic_constants(
             prepare_sample(config, seed, case_dir)
         else:
             case_dir.mkdir(parents=True, exist_ok=True)
-        cmds = elastic_input(config, strain, ramp_steps=ramp_steps, settle_steps=settle_steps,
-                             average_steps=average_steps, restart=restart)
+        cmds = case_input(config, strain, ramp_steps=ramp_steps, settle_steps=settle_steps,
+                          average_steps=average_steps, restart=restart)
         (case_dir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
         run_child(config, seed, case_dir, timeout)
-        responses[name] = _read_stress(case_dir / STRESS_FILE)
+        responses[name] = _read_stress(case_dir / STRESS_FILE, 6 if three else 3)
     control = responses["control"]
+    if three:
+        voigt, asym = {}, {}
+        for amp in amps:
+            C = np.stack([(responses[f"+{n}@{amp!r}"] - responses[f"-{n}@{amp!r}"]) / (2 * amp) for n in directions], axis=1)
+            asym[amp] = float(np.max(np.abs(C - C.T)) / np.max(np.abs(C)))
+            voigt[amp] = 0.5 * (C + C.T)
+        return ElasticResult3D(amps, voigt, asym, control, responses)
     constants, asymmetry = {}, {}
     index = {"xx": 0, "yy": 1, "xy": 2}
     for amp in amps:

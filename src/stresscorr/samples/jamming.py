@@ -36,6 +36,9 @@ if TYPE_CHECKING:
 __all__ = ["harmonic_pair_commands", "jam_with_lammps", "jamming_input", "write_atomic_data"]
 
 JAM_DATA = "jam.data"
+#: Volume fraction of the random start of spheres (below random close packing, 0.64, as the
+#: discs' 0.80 is below their 0.84).
+START_FRACTION_3D = 0.55
 JAMMED_DUMP = "jammed.dump"
 
 
@@ -48,44 +51,52 @@ def jamming_input(
     extra_compression: float,
     f_tol: float = 1e-10,
     max_iter: int = 100_000,
+    dim: int = 2,
 ) -> list[str]:
     """LAMMPS commands of the jamming protocol for discs of diameters ``small`` (type 1) and
-    ``large`` (type 2) with total disc area ``disc_area``."""
+    ``large`` (type 2) with total disc area ``disc_area`` (``dim = 3``: spheres, ``disc_area`` their
+    total volume; the same loop on the volume fraction, every axis scaled)."""
     minimize = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
     p_jam, p_max = num(jamming_pressure), num(2 * jamming_pressure)
+    axes = "xy" if dim == 2 else "xyz"
+
+    def scale(factor: str) -> str:
+        return "change_box all " + " ".join(f"{a} scale {factor}" for a in axes) + " remap"
+
+    root = "sqrt(v_phi/(v_phi+v_step))" if dim == 2 else "(v_phi/(v_phi+v_step))^(1.0/3.0)"
     return [
         "# stresscorr amorphous preparation: frictionless FIRE, stepwise compression to jamming",
         "units lj",
-        "dimension 2",
+        f"dimension {dim}",
         "boundary p p p",
         "atom_style atomic",
         f"read_data {JAM_DATA}",
         *harmonic_pair_commands(small, large),
-        "fix e2d all enforce2d",
+        *(["fix e2d all enforce2d"] if dim == 2 else []),
         "timestep 0.02",
         "min_style fire",
         "thermo 100000",
         "thermo_style custom step pe press",
         "variable P equal press",
-        f"variable phi equal {num(disc_area)}/(lx*ly)",
+        f"variable phi equal {num(disc_area)}/({'lx*ly' if dim == 2 else 'lx*ly*lz'})",
         "variable step equal 0.01",
         minimize,
         "label compress",
-        "variable sc equal $(sqrt(v_phi/(v_phi+v_step)))",
-        "change_box all x scale ${sc} y scale ${sc} remap",
+        f"variable sc equal $({root})",
+        scale("${sc}"),
         minimize,
         'print "compressed: phi $(v_phi) P $(v_P) step ${step}"',
         f'if "$(v_P) > {p_max} && ${{step}} > 1e-6" then '
-        '"variable back equal $(1.0/v_sc)" "change_box all x scale ${back} y scale ${back} remap" '
+        f'"variable back equal $(1.0/v_sc)" "{scale("${back}")}" '
         f'"{minimize}" "variable step equal $(v_step/2.0)" "jump SELF compress"',
         f'if "$(v_P) > {p_jam}" then "jump SELF jammed"',
         "jump SELF compress",
         "label jammed",
         'print "jammed: phi $(v_phi) P $(v_P)"',
-        f"change_box all x scale {num(1.0 - extra_compression)} y scale {num(1.0 - extra_compression)} remap",
+        scale(num(1.0 - extra_compression)),
         minimize,
         'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
-        f"write_dump all custom {JAMMED_DUMP} id type x y modify sort id format float %.17g",
+        f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
     ]
 
 
@@ -106,6 +117,14 @@ def write_atomic_data(positions: np.ndarray, types: np.ndarray, bounds: tuple[tu
                       path: Path, *, what: str) -> None:
     """A two-type ``atom_style atomic`` data file (unit masses) of a frictionless preparation;
     ``bounds`` is ``((xlo, xhi), (ylo, yhi))``, ``what`` names the preparation in its title."""
+    if len(bounds) == 3:  # spheres: the z bounds and coordinates given
+        lines = [f"LAMMPS data file written by stresscorr ({what})", "", f"{len(positions)} atoms", "2 atom types", ""]
+        lines += [f"{num(lo)} {num(hi)} {a}lo {a}hi" for (lo, hi), a in zip(bounds, "xyz")]
+        lines += ["", "Masses", "", "1 1.0", "2 1.0", "", "Atoms # atomic", ""]
+        for k, ((x, y, z), t) in enumerate(zip(np.asarray(positions).tolist(), np.asarray(types).tolist())):
+            lines.append(f"{k + 1} {t} {x!r} {y!r} {z!r}")
+        path.write_text("\n".join(lines) + "\n")
+        return
     (xlo, xhi), (ylo, yhi) = bounds
     lines = [
         f"LAMMPS data file written by stresscorr ({what})", "",
@@ -135,28 +154,34 @@ def jam_with_lammps(
     """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
+    dim = config.space.dim
     start = random_bidisperse(config.n_particles, rng, diameter=config.diameter,
-                              size_ratio=config.size_ratio, small_fraction=config.small_fraction)
+                              size_ratio=config.size_ratio, small_fraction=config.small_fraction,
+                              **({} if dim == 2 else {"area_fraction": START_FRACTION_3D, "dim": 3}))
     small, large = config.diameter, config.diameter * config.size_ratio
-    disc_area = float(np.pi / 4 * np.sum(start.diameters**2))
-    lx, ly = start.box
-    write_atomic_data(start.positions, np.where(start.diameters == small, 1, 2), ((0.0, lx), (0.0, ly)),
+    if dim == 2:
+        disc_area = float(np.pi / 4 * np.sum(start.diameters**2))
+    else:
+        disc_area = float(np.pi / 6 * np.sum(start.diameters**3))
+    write_atomic_data(start.positions, np.where(start.diameters == small, 1, 2), tuple((0.0, v) for v in start.box),
                       workdir / JAM_DATA, what="amorphous preparation")
     cmds = jamming_input(disc_area, small, large, jamming_pressure=config.jamming_pressure,
-                         extra_compression=config.extra_compression)
+                         extra_compression=config.extra_compression, dim=dim)
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
     run_child(config.replace(n_mpi=1), seed, workdir, timeout)
     try:
         frame = read_dump_frame(workdir / JAMMED_DUMP, "ATOMS")
         t = frame.table
-        missing = [c for c in ("type", "x", "y") if not t.has(c)]
+        axes = config.space.axes
+        missing = [c for c in ("type", *axes) if not t.has(c)]
         if missing:
             raise DataFormatError(t.path, frame.line, f"no column(s) {missing} in {list(t.names)}")
     except DataFormatError as exc:  # a missing file is a DataFileNotFoundError, also caught
         raise SimulationError(f"cannot read {workdir / JAMMED_DUMP}: {exc}", seed=seed,
                               log_path=workdir / LOG_FILE, kind="bad output") from exc
-    lo = frame.bounds[:, 0]
-    box = frame.bounds[:, 1] - lo
-    positions = np.mod(np.column_stack([t.column("x"), t.column("y")]) - lo, box)
+    bounds = frame.bounds if dim == 2 else np.vstack([frame.bounds, [frame.z_bounds]])
+    lo = bounds[:, 0]
+    box = bounds[:, 1] - lo
+    positions = np.mod(np.column_stack([t.column(a) for a in axes]) - lo, box)
     diameters = np.where(t.column("type") == 1, small, large)
-    return Packing(positions, diameters, (float(box[0]), float(box[1])), None)
+    return Packing(positions, diameters, tuple(float(v) for v in box), None)

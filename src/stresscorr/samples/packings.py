@@ -142,17 +142,23 @@ def random_bidisperse(
     size_ratio: float = 1.4,
     small_fraction: float = 2.0 / 3.0,
     area_fraction: float = 0.80,
+    dim: int = 2,
 ) -> Packing:
     """The random start of the amorphous preparation: bidisperse discs, uniform positions.
 
     ``round(small_fraction N)`` discs of ``diameter``, the rest ``size_ratio * diameter``, in a
-    periodic square box at ``area_fraction`` (overlaps allowed).
+    periodic square box at ``area_fraction`` (overlaps allowed). ``dim = 3``: spheres in a cube at
+    that volume fraction (the same draws: diameters first, then the positions).
     """
     if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)) or n_particles < 4:
         raise ValueError(f"n_particles must be an integer >= 4 (got {n_particles!r})")
     n_small = int(round(small_fraction * n_particles))
     diameters = np.full(n_particles, float(diameter) * size_ratio)
     diameters[rng.permutation(n_particles)[:n_small]] = diameter
+    if dim == 3:
+        length = float(np.cbrt(np.pi / 6 * np.sum(diameters**3) / area_fraction))
+        positions = rng.uniform(0.0, length, size=(n_particles, 3))
+        return Packing(positions, diameters, (length, length, length), None)
     length = float(np.sqrt(np.pi / 4 * np.sum(diameters**2) / area_fraction))
     positions = rng.uniform(0.0, length, size=(n_particles, 2))
     return Packing(positions, diameters, (length, length), None)

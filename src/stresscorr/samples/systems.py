@@ -52,6 +52,7 @@ if TYPE_CHECKING:
 __all__ = [
     "AREA_RULES",
     "SYSTEMS",
+    "Amorphous3DSystem",
     "AmorphousSystem",
     "AreaRule",
     "FccSystem",
@@ -382,6 +383,24 @@ class AmorphousSystem(System):
         if config.jamming_engine == "lammps":
             return jam_with_lammps(config, rng, Path(workdir) / "jamming", seed=seed)
         return self.build_packing(config, rng)
+
+
+@register_system
+class Amorphous3DSystem(AmorphousSystem):
+    """Jammed bidisperse packing of spheres in 3D (the 2D protocol on the volume fraction: LAMMPS'
+    FIRE from a random start at 0.55, compressed to jamming, then ``extra_compression`` in length);
+    radical Voronoi volumes."""
+
+    name = "amorphous-3d"
+    description = "jammed bidisperse amorphous packing of spheres (3D, Voronoi volumes)"
+    dim = 3
+
+    def check(self, config: SimulationConfig, need: Need) -> None:
+        super().check(config, need)
+        need(config.jamming_engine == "lammps", "jamming_engine", "'lammps' for a 3D packing (the numpy FIRE is 2D)")
+        need(not config.contacts, "contacts",
+             "false for a 3D system (the stress is LAMMPS' stress/atom; contact dumps are read in 2D only)")
+        need(config.stress == "lammps", "stress", "'lammps' for a 3D system")
 
 
 class WalledSystem(System):

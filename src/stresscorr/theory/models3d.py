@@ -34,7 +34,7 @@ from .predictions import misfit_stress, misfit_stress_correlations, stress_corre
 from .tensors3d import ElasticTensor3D
 
 __all__ = ["MODELS_3D", "CubicModel3D", "IsotropicModel3D", "MisfitCubicModel3D", "MisfitIsotropicModel3D", "Model3D",
-           "ScaledModel3D", "get_model_3d"]
+           "ScaledMisfitModel3D", "ScaledModel3D", "get_model_3d"]
 
 _PAIRS = notation(3).correlation_pairs
 _ROWS = np.array([i for i, _ in _PAIRS])
@@ -108,11 +108,11 @@ class CubicModel3D(Model3D):
 
 @dataclass(frozen=True)
 class ScaledModel3D(Model3D):
-    """The shape of a given (measured) tensor; the amplitude is ``g`` itself."""
+    """The stress-only shape of a given (measured) tensor; the amplitude is ``g`` itself."""
 
     given: ElasticTensor3D
     name: ClassVar[str] = "scaled"
-    label: ClassVar[str] = "given tensor, one scale"
+    label: ClassVar[str] = "stress-only, measured tensor, one scale"
     amplitude_name: ClassVar[str] = "g"
 
     def tensor(self, shape: np.ndarray) -> ElasticTensor3D:
@@ -120,6 +120,20 @@ class ScaledModel3D(Model3D):
 
     def derived(self, shape: np.ndarray) -> dict[str, float]:
         return {}
+
+
+@dataclass(frozen=True)
+class ScaledMisfitModel3D(ScaledModel3D):
+    """The misfit shape of a given (measured) tensor: ``C = v s(n) s(n)^T``, ``v`` the variance of the
+    dilational eigenstrain times the volume (strain^2 x volume)."""
+
+    name: ClassVar[str] = "misfit-scaled"
+    label: ClassVar[str] = "misfit, measured tensor, one scale"
+    amplitude_name: ClassVar[str] = "misfit_variance"
+
+    def unit_prediction(self, q: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        return stored(misfit_stress_correlations(self.given, q[:, 0], q[:, 1], q[:, 2]))
 
 
 class MisfitIsotropicModel3D(Model3D):
