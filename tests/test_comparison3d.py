@@ -16,7 +16,7 @@ from stresscorr.analysis3d import Analysis3DResult, analyze_samples_3d, band_mod
 from stresscorr.comparison3d import MODES_PER_BIN, compare_3d, sphere_bins  # noqa: E402
 from stresscorr.theory import ElasticTensor3D  # noqa: E402
 
-ANALYSIS = {"n_modes": 12, "eps": 1e-9, "mean": "field", "q_band": [0.0, 2.6]}
+ANALYSIS = {"n_modes": 12, "eps": 1e-9, "mean": "field", "q_band": [0.0, 2.6], "n_theta": 12}
 
 
 def _ensemble(tensor, n_samples=10, n=12, seed=3, g=1.0):
@@ -95,7 +95,8 @@ def test_result_round_trip_and_3d_only(cubic_result, tmp_path):
     write_tree(tmp_path / "r.h5", {"analysis3d": cubic_result.to_tree()})
     back = Analysis3DResult.from_tree(read_tree(tmp_path / "r.h5")["analysis3d"])
     np.testing.assert_array_equal(back.band_values, cubic_result.band_values)
-    assert back.planes.keys() == cubic_result.planes.keys() and back.band == cubic_result.band
+    np.testing.assert_array_equal(back.grid_mean, cubic_result.grid_mean)
+    assert back.cuts.keys() == cubic_result.cuts.keys() == {"(001)", "(110)", "(111)"} and back.band == cubic_result.band
     flat = Sample(np.random.default_rng(0).uniform(0, 5, (50, 2)), np.ones((50, 3)), (5.0, 5.0))
     with pytest.raises(ValueError, match="2D"):
         analyze_samples_3d([flat], ANALYSIS, progress=False)

@@ -70,7 +70,7 @@ def test_presets_load_and_unknown_preset():
     assert paper.n_x * paper.n_y == 22_400
     square = load_preset("paper-square").simulation_config()
     assert square.n_x * square.n_y == 10_000 and square.young_modulus == 1e6
-    with pytest.raises(ConfigError, match="unknown preset 'paper-hexagonal'; choose one of demo, "):
+    with pytest.raises(ConfigError, match="unknown preset 'paper-hexagonal'; choose one of amorphous-3d, demo, demo-3d, "):
         load_preset("paper-hexagonal")
 
 

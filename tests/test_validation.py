@@ -349,7 +349,7 @@ SIM_CASES = [
     ("temperature inf", {"temperature": float("inf")}, ValueError, r"^temperature must be finite \(got inf\)$"),
     ("contacts not bool", {"contacts": "yes"}, TypeError, r"^contacts must be true or false \(got 'yes'\)$"),
     ("unknown key", {"temp": 1.0}, ValueError, r"^unknown simulation key\(s\) 'temp'; allowed keys: system, n_x, "),
-    ("unknown system", {"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'hexagonal'\)$"),
+    ("unknown system", {"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'amorphous-3d', 'fcc', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'hexagonal'\)$"),
     ("Poisson ratio", {"poisson_ratio": 0.5}, ValueError, r"^poisson_ratio must be in \(-1, 0.5\) \(got 0.5\)$"),
     ("odd triangular rows", {"n_y": 7}, ValueError, r"^n_y must be even for a periodic triangular lattice \(got 7\)$"),
     ("not a mapping", [1], TypeError, r"^simulation config must be a mapping \(got list\)$"),
@@ -422,7 +422,7 @@ def test_load_config_and_presets(tmp_path):
     unknown = tmp_path / "unknown.toml"
     unknown.write_text("[analysis]\nn_mode = 8\n")
     check(lambda: load_config(unknown), ConfigError, r"^unknown.toml: \[analysis\] unknown key 'n_mode'; allowed: ")
-    check(lambda: load_preset("nope"), ConfigError, r"^unknown preset 'nope'; choose one of demo, ")
+    check(lambda: load_preset("nope"), ConfigError, r"^unknown preset 'nope'; choose one of amorphous-3d, demo, demo-3d, ")
     check(lambda: load_config(3), TypeError, r"^path must be a str or pathlib.Path, got int$")
 
 

@@ -416,7 +416,7 @@ def load_config(path: str | Path) -> RunConfig:
 def list_presets() -> dict[str, str]:
     """Built-in presets: name -> first comment line (description)."""
     out = {}
-    for entry in sorted(resources.files("stresscorr.presets").iterdir(), key=lambda e: e.name):
+    for entry in sorted(resources.files("stresscorr.presets").iterdir(), key=lambda e: e.name.removesuffix(".toml")):
         if entry.name.endswith(".toml"):
             first = entry.read_text(encoding="utf-8").splitlines()[0]
             out[entry.name[:-5]] = first.lstrip("# ").strip()

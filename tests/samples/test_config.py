@@ -36,7 +36,7 @@ def test_explicit_values_override_system_defaults():
         ({"n_steps": "10"}, TypeError, r"^n_steps must be an integer \(got '10'\)$"),
         ({"young_modulus": float("nan")}, ValueError, r"^young_modulus must be finite \(got nan\)$"),
         ({"contacts": 1}, TypeError, r"^contacts must be true or false \(got 1\)$"),
-        ({"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'hexagonal'\)$"),
+        ({"system": "hexagonal"}, ValueError, r"^system must be one of \['amorphous', 'amorphous-3d', 'fcc', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'hexagonal'\)$"),
         ({"area_method": "cells"}, ValueError, r"^area_method must be one of \['lattice', 'voronoi'\] \(got 'cells'\)$"),
         ({"average_steps": 15, "average_every": 10}, ValueError, r"^average_steps must be a multiple of average_every = 10 \(got 15\)$"),
         ({"average_steps": 20000}, ValueError, r"^average_steps must be <= n_steps = 10000 \(got 20000\)$"),

@@ -94,7 +94,7 @@ def test_absurd_timestep_is_reported_with_seed_and_log(tmp_path):
 
 def test_impossible_box(tmp_path):
     config = SimulationConfig(**{**TINY, "n_x": 2, "n_y": 2})
-    with pytest.raises(SimulationError, match=r"impossible box: box 1.94 x .* is smaller than two disc diameters"):
+    with pytest.raises(SimulationError, match=r"impossible box: box 1.94 x .* is smaller than two particle diameters"):
         run_sample(config, 1, tmp_path / "small")
 
 

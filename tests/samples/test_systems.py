@@ -29,28 +29,38 @@ WALLED = {
     "walled-amorphous": dict(n_particles=40, box_side=7.0),
     "walled-triangular": dict(n_x=6, n_y=6, box_side=14.0),
 }
+#: Small 3D systems (tests/samples/test_fcc.py tests them).
+THREE_D = {
+    "fcc": dict(n_x=2, n_y=2, n_z=2, contacts=False),
+    "amorphous-3d": dict(n_particles=30, contacts=False),
+}
 
 
 def test_registry_names_and_the_derived_defaults():
-    assert set(SYSTEMS) == {"triangular", "square", "amorphous", "walled-amorphous", "walled-triangular"}
-    assert set(SMALL) | set(WALLED) == set(SYSTEMS)
+    assert set(SYSTEMS) == {"triangular", "square", "fcc", "amorphous", "amorphous-3d", "walled-amorphous",
+                            "walled-triangular"}
+    assert set(SMALL) | set(WALLED) | set(THREE_D) == set(SYSTEMS)
     assert all(isinstance(s, System) and s.name == name for name, s in SYSTEMS.items())
     # stresscorr.samples.config.SYSTEMS is derived from the registry: name -> defaults
     assert set(config_module.SYSTEMS) == set(SYSTEMS)
     for name, system in SYSTEMS.items():
         assert config_module.SYSTEMS[name] == dict(system.defaults)
-        assert SimulationConfig(system=name, **{**SMALL, **WALLED}[name]).system_strategy is system
+        assert SimulationConfig(system=name, **{**SMALL, **WALLED, **THREE_D}[name]).system_strategy is system
     assert get_system("square") is SYSTEMS["square"]
-    assert [n for n, s in SYSTEMS.items() if s.is_lattice] == ["triangular", "square"]
+    assert [n for n, s in SYSTEMS.items() if s.is_lattice] == ["triangular", "square", "fcc"]
+    assert [n for n, s in SYSTEMS.items() if s.dim == 3] == ["fcc", "amorphous-3d"]
+
+
+KNOWN = r"\['amorphous', 'amorphous-3d', 'fcc', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\]"
 
 
 def test_unknown_system_names_the_registered_ones():
-    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'fcc'\)$"):
-        get_system("fcc")
-    with pytest.raises(ValueError, match=r"^system must be one of \['amorphous', 'square', 'triangular', 'walled-amorphous', 'walled-triangular'\] \(got 'fcc'\)$"):
-        SimulationConfig(system="fcc")
-    with pytest.raises(ValueError, match=r"^system must be one of \[.*\] \(got 'fcc'\)$"):
-        SimulationConfig().replace(system="fcc")
+    with pytest.raises(ValueError, match=rf"^system must be one of {KNOWN} \(got 'bcc'\)$"):
+        get_system("bcc")
+    with pytest.raises(ValueError, match=rf"^system must be one of {KNOWN} \(got 'bcc'\)$"):
+        SimulationConfig(system="bcc")
+    with pytest.raises(ValueError, match=r"^system must be one of \[.*\] \(got 'bcc'\)$"):
+        SimulationConfig().replace(system="bcc")
 
 
 @pytest.mark.parametrize("name", sorted(SMALL))

@@ -131,6 +131,13 @@ class SimulationConfig:
         (experimental, non-adhesive) packing was compressed 1.7%; with the adhesive JKR contacts
         that leaves the packing under net tension (P = -49 measured), so the default is 3.5%
         (P = +100, like the compressed lattices).
+    jamming_step_tolerance : float
+        Amorphous preparation (LAMMPS): FIRE's force tolerance (2-norm of the force vector) of the
+        compression steps before the last minimisation; the last one, after ``extra_compression``,
+        always goes to 1e-10. The default, 1e-10, is the original protocol (bit-identical
+        samples); a step only has to tell whether the pressure exceeds ``jamming_pressure``, for
+        which a residual force per particle far below ``jamming_pressure d`` is enough
+        (docs/simulation.md, "The jamming preparation's cost"): 1e-6 is five orders below it.
     jamming_engine : {"lammps", "numpy"}
         Amorphous preparation by LAMMPS' FIRE (fast, default) or by the numpy reference FIRE.
     density : float
@@ -285,6 +292,7 @@ class SimulationConfig:
     small_fraction: float = 2.0 / 3.0
     jamming_pressure: float = 1e-4
     extra_compression: float = 0.035
+    jamming_step_tolerance: float = 1e-10
     jamming_engine: str = "lammps"
     density: float = 1.0
     young_modulus: float | None = None
@@ -384,6 +392,7 @@ class SimulationConfig:
                     "relax_gamma", "average_steps", "extra_compression", "neighbor_skin",
                     "polydispersity", "jamming_pressure"):
             need(getattr(self, key) >= 0, key, ">= 0")
+        need(self.jamming_step_tolerance > 0, "jamming_step_tolerance", "> 0")
         need(-1.0 < self.poisson_ratio < 0.5, "poisson_ratio", "in (-1, 0.5)")
         need(self.polydispersity < 0.3, "polydispersity", "< 0.3 (a relative standard deviation)")
         need(0 <= self.vacancy_fraction < 0.5, "vacancy_fraction", "in [0, 0.5)")

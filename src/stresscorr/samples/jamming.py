@@ -52,11 +52,14 @@ def jamming_input(
     f_tol: float = 1e-10,
     max_iter: int = 100_000,
     dim: int = 2,
+    step_tol: float | None = None,
 ) -> list[str]:
     """LAMMPS commands of the jamming protocol for discs of diameters ``small`` (type 1) and
     ``large`` (type 2) with total disc area ``disc_area`` (``dim = 3``: spheres, ``disc_area`` their
     total volume; the same loop on the volume fraction, every axis scaled)."""
-    minimize = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    final = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    # the compression steps' minimisations (``step_tol``: looser than the last one's ``f_tol``)
+    minimize = final if step_tol is None else f"minimize 0.0 {num(step_tol)} {num(max_iter)} {num(10 * max_iter)}"
     p_jam, p_max = num(jamming_pressure), num(2 * jamming_pressure)
     axes = "xy" if dim == 2 else "xyz"
 
@@ -94,7 +97,7 @@ def jamming_input(
         "label jammed",
         'print "jammed: phi $(v_phi) P $(v_P)"',
         scale(num(1.0 - extra_compression)),
-        minimize,
+        final,
         'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
         f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
     ]
@@ -166,7 +169,8 @@ def jam_with_lammps(
     write_atomic_data(start.positions, np.where(start.diameters == small, 1, 2), tuple((0.0, v) for v in start.box),
                       workdir / JAM_DATA, what="amorphous preparation")
     cmds = jamming_input(disc_area, small, large, jamming_pressure=config.jamming_pressure,
-                         extra_compression=config.extra_compression, dim=dim)
+                         extra_compression=config.extra_compression, dim=dim,
+                         step_tol=config.jamming_step_tolerance)
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
     run_child(config.replace(n_mpi=1), seed, workdir, timeout)
     try:
