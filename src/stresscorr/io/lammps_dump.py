@@ -768,7 +768,13 @@ class LammpsDumpReader(FrameReader):
             xy = np.column_stack([t.column("xu"), t.column("yu")])
         else:  # scaled coordinates of a triclinic box are its fractional coordinates
             xy = cell.cartesian(np.column_stack([t.column("xs"), t.column("ys")]))
-        if periodic:
+        return self._in_cell(fr, ids, order, cell, xy)
+
+    def _in_cell(self, fr: DumpFrame, ids: np.ndarray, order: np.ndarray, cell: Box, xy: np.ndarray) -> dict:
+        """The atoms of a frame in ``cell`` (2D tilted or 3D): wrapped when periodic, else refused
+        outside it, sorted by id."""
+        t = fr.table
+        if cell.periodic:
             xy = cell.wrap(xy)
         else:
             outside = ~cell.contains(xy)
@@ -778,8 +784,8 @@ class LammpsDumpReader(FrameReader):
                     k, f"atom id {int(ids[k])} at {tuple(xy[k].tolist())} lies outside the box {cell.extent_text()} "
                     f"of timestep {fr.timestep}",
                 )
-        return {"ids": ids[order], "xy": xy[order], "radii": self._radii(t, order), "rows": order, "periodic": periodic,
-                "origin": cell.origin, "box": cell.lengths, "cell": cell}
+        return {"ids": ids[order], "xy": xy[order], "radii": self._radii(t, order), "rows": order,
+                "periodic": cell.periodic, "origin": cell.origin, "box": cell.lengths, "cell": cell}
 
     def _atoms_3d(self, fr: DumpFrame) -> dict:
         """:meth:`_atoms_of` of a 3D frame: positions in (wrapped into) the cell, orthogonal or triclinic."""
@@ -801,18 +807,7 @@ class LammpsDumpReader(FrameReader):
             xyz = np.column_stack([t.column(c) for c in unwrapped])
         else:  # scaled coordinates are the fractional coordinates of the cell (tilted or not)
             xyz = cell.cartesian(np.column_stack([t.column(c) for c in scaled]))
-        if periodic:
-            xyz = cell.wrap(xyz)
-        else:
-            outside = ~cell.contains(xyz)
-            if np.any(outside):
-                k = int(np.argmax(outside))
-                raise t.error(
-                    k, f"atom id {int(ids[k])} at {tuple(xyz[k].tolist())} lies outside the box {cell.extent_text()} "
-                    f"of timestep {fr.timestep}",
-                )
-        return {"ids": ids[order], "xy": xyz[order], "radii": self._radii(t, order), "rows": order, "periodic": periodic,
-                "origin": cell.origin, "box": cell.lengths, "cell": cell}
+        return self._in_cell(fr, ids, order, cell, xyz)
 
     def _read_local(self, columns: Sequence[str] | None, rtol: float) -> None:
         local = self._local_frames

@@ -92,26 +92,36 @@ def elastic_input(
         "velocity all set v_vxa v_vya NULL",
         f"set group all omega 0.0 0.0 {lammps_number(-rxy / 2)}",
     ]
-    deform = [f"{dim} erate {lammps_number(rate)}" for dim, rate in (("x", rxx), ("y", ryy), ("xy", rxy)) if rate]
+    rates = (("x", rxx), ("y", ryy), ("xy", rxy))
+    return cmds + _ramp_settle_average(config, rates, ramp_steps, settle_steps, average_steps, average_every,
+                                       "c_pvir[1] c_pvir[2] c_pvir[4]")
+
+
+def _ramp_settle_average(config: SimulationConfig, rates, ramp_steps: int, settle_steps: int, average_steps: int,
+                         average_every: int, columns: str) -> list[str]:
+    """The strain ramp (``fix deform`` at ``rates``, ``(dimension, rate)``), the damped settling and
+    the average of the virial stress ``columns`` (``compute pressure``) into :data:`STRESS_FILE`."""
+    n = lammps_number
+    deform = [f"{dim} erate {n(rate)}" for dim, rate in rates if rate]
+    cmds = []
     if deform:
         cmds.append("fix strain all deform 1 " + " ".join(deform) + " remap v")
-    cmds.append(f"run {lammps_number(ramp_steps)}")
+    cmds.append(f"run {n(ramp_steps)}")
     if deform:
         cmds.append("unfix strain")
-    cmds += [
+    return cmds + [
         "velocity all set 0.0 0.0 0.0",
         "set group all omega 0.0 0.0 0.0",
-        f"fix settle all viscous {lammps_number(config.relax_gamma)}",
-        f"run {lammps_number(settle_steps)}",
+        f"fix settle all viscous {n(config.relax_gamma)}",
+        f"run {n(settle_steps)}",
         # ave/time writes at multiples of Nfreq counted from step 0: restart the count so the
         # average is written whatever relax_steps + ramp_steps + settle_steps add up to.
         "reset_timestep 0",
         "compute pvir all pressure NULL virial",
-        f"fix pav all ave/time {lammps_number(average_every)} {lammps_number(average_steps // average_every)} "
-        f"{lammps_number(average_steps)} c_pvir[1] c_pvir[2] c_pvir[4] file {STRESS_FILE} format ' %.17g'",
-        f"run {lammps_number(average_steps)}",
+        f"fix pav all ave/time {n(average_every)} {n(average_steps // average_every)} "
+        f"{n(average_steps)} {columns} file {STRESS_FILE} format ' %.17g'",
+        f"run {n(average_steps)}",
     ]
-    return cmds
 
 
 #: 3D strain cases: Voigt engineering strain (e_xx, e_yy, e_zz, g_yz, g_xz, g_xy) per unit amplitude.
@@ -156,24 +166,9 @@ def elastic_input_3d(
         "velocity all set v_vxa v_vya v_vza",
         f"set group all omega {n(-ryz / 2)} {n(rxz / 2)} {n(-rxy / 2)}",
     ]
-    deform = [f"{d} erate {n(r)}" for d, r in (("x", rxx), ("y", ryy), ("z", rzz), ("yz", ryz), ("xz", rxz), ("xy", rxy)) if r]
-    if deform:
-        cmds.append("fix strain all deform 1 " + " ".join(deform) + " remap v")
-    cmds.append(f"run {n(ramp_steps)}")
-    if deform:
-        cmds.append("unfix strain")
-    cmds += [
-        "velocity all set 0.0 0.0 0.0",
-        "set group all omega 0.0 0.0 0.0",
-        f"fix settle all viscous {n(config.relax_gamma)}",
-        f"run {n(settle_steps)}",
-        "reset_timestep 0",
-        "compute pvir all pressure NULL virial",
-        f"fix pav all ave/time {n(average_every)} {n(average_steps // average_every)} {n(average_steps)} "
-        f"{_PRESSURE_3D} file {STRESS_FILE} format ' %.17g'",
-        f"run {n(average_steps)}",
-    ]
-    return cmds
+    rates = (("x", rxx), ("y", ryy), ("z", rzz), ("yz", ryz), ("xz", rxz), ("xy", rxy))
+    return cmds + _ramp_settle_average(config, rates, ramp_steps, settle_steps, average_steps, average_every,
+                                       _PRESSURE_3D)
 
 
 @dataclass(frozen=True)
