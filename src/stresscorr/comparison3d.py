@@ -17,7 +17,8 @@ Fit
     over bins of its standard error across samples (one weight per component: per-bin weights
     from a few samples are too noisy). The prediction is linear in the amplitude, which is solved
     for in closed form; the shape parameters are searched by ``scipy.optimize.least_squares``
-    within their bounds, from the model's start and a small grid of starts.
+    within their bounds, from the model's start and a small grid of starts (the jackknife's
+    leave-one-out fits start from the full fit).
 
 Scores
     Per component ``R^2 = 1 - sum_b (m_b - t_b)^2 / sum_b (m_b - mean_b m)^2`` over the bins, and
@@ -136,9 +137,12 @@ class Fit3D:
         return dict(zip(self.model.param_names, (float(v) for v in self.params)))
 
 
-def fit_3d(model: Model3D, binned: np.ndarray, weights: np.ndarray, bins: SphereBins, band_q: np.ndarray) -> Fit3D:
+def fit_3d(model: Model3D, binned: np.ndarray, weights: np.ndarray, bins: SphereBins, band_q: np.ndarray,
+           start: np.ndarray | None = None) -> Fit3D:
     """Fit ``model`` to the bin means ``binned`` ``(n_bins, 21)`` (module docstring, Fit);
-    ``weights`` ``(21,)`` are the components' error scales."""
+    ``weights`` ``(21,)`` are the components' error scales. ``start`` (shape parameters): search
+    from there only (the jackknife starts from the full fit), else from the model's start and a
+    small grid of starts."""
     ok = np.all(np.isfinite(binned), axis=1)
     w = 1.0 / np.asarray(weights, dtype=float)
 
@@ -151,9 +155,12 @@ def fit_3d(model: Model3D, binned: np.ndarray, weights: np.ndarray, bins: Sphere
     if model.shape_names:
         lo = np.array([b[0] for b in model.shape_bounds])
         hi = np.array([b[1] for b in model.shape_bounds])
-        starts = [np.array(model.shape_start)]
-        grid = [np.linspace(l + 0.15 * (h - l), h - 0.15 * (h - l), 3) for l, h in zip(lo, np.minimum(hi, 2.0))]
-        starts += [np.array(p) for p in np.stack(np.meshgrid(*grid, indexing="ij"), -1).reshape(-1, len(lo))]
+        if start is not None:
+            starts = [np.clip(np.asarray(start, dtype=float), lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))]
+        else:
+            starts = [np.array(model.shape_start)]
+            grid = [np.linspace(l + 0.15 * (h - l), h - 0.15 * (h - l), 3) for l, h in zip(lo, np.minimum(hi, 2.0))]
+            starts += [np.array(p) for p in np.stack(np.meshgrid(*grid, indexing="ij"), -1).reshape(-1, len(lo))]
         best = None
         for x0 in starts:
             sol = least_squares(lambda s: evaluate(s)[1], x0, bounds=(lo, hi), x_scale="jac")
@@ -247,7 +254,8 @@ def compare_3d(res: Analysis3DResult, *, models: Sequence[str] = tuple(MODELS_3D
             rows = []
             for i in range(S):
                 keep = np.arange(S) != i
-                fi = fit_3d(f.model, per_sample[keep].mean(axis=0), _weights(per_sample[keep]), bins, res.band_q)
+                fi = fit_3d(f.model, per_sample[keep].mean(axis=0), _weights(per_sample[keep]), bins, res.band_q,
+                            start=f.params[1:])
                 row = {**fi.values, "r2_mean": float(np.nanmean(fi.r2)), **f.model.derived(fi.params[1:])}
                 rows.append(row)
             jk[name] = {k: float(np.sqrt((S - 1) / S * np.sum((np.array([r[k] for r in rows]) - np.mean([r[k] for r in rows])) ** 2)))
