@@ -16,7 +16,8 @@ from stresscorr.analysis3d import Analysis3DResult, analyze_samples_3d, band_mod
 from stresscorr.comparison3d import MODES_PER_BIN, compare_3d, sphere_bins  # noqa: E402
 from stresscorr.theory import ElasticTensor3D  # noqa: E402
 
-ANALYSIS = {"n_modes": 12, "eps": 1e-9, "mean": "field", "q_band": [0.0, 2.6], "n_theta": 12}
+ANALYSIS = {"n_modes": 12, "eps": 1e-9, "mean": "field", "q_band": [0.0, 2.6], "n_theta": 12,
+            "window": "auto", "source": "particles"}
 
 
 def _ensemble(tensor, n_samples=10, n=12, seed=3, g=1.0):

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import NULL_SEED, _conform_box, shuffled_stresses, show_progress
+from .analysis import NULL_SEED, _conform_box, _window, shuffled_stresses, show_progress
 from .errors import InputError
 from .sample import Sample
 from .screening import Screening, emit, zero_stress_reason
@@ -127,7 +127,8 @@ def analyze_samples_3d(
     screening: Screening | None = None,
 ) -> Analysis3DResult:
     """Run the 3D estimator over ``samples`` (``analysis``: the ``[analysis]`` table; its
-    ``n_modes``, ``eps``, ``mean``, ``q_band``). Samples with all-zero stress are left out with one
+    ``n_modes``, ``eps``, ``mean``, ``q_band``, ``n_theta`` (the planar cuts), ``window`` (``auto``:
+    a Hann window for bounded samples) and ``source``). Samples with all-zero stress are left out with one
     warning, as in 2D.
 
     Raises
@@ -161,9 +162,9 @@ def analyze_samples_3d(
         if est is None:
             first, first_position = sample, position
             opts = dict(eps=analysis["eps"], mean=analysis["mean"], band=band, n_theta=analysis["n_theta"],
-                        finufft_opts={"nthreads": 1})
-            est = StressCorrelation(analysis["n_modes"], **opts)
-            null_est = StressCorrelation(analysis["n_modes"], planes=(), **opts)
+                        window=_window(analysis["window"], sample.periodic), finufft_opts={"nthreads": 1})
+            est = StressCorrelation(analysis["n_modes"], source=analysis["source"], **opts)
+            null_est = StressCorrelation(analysis["n_modes"], planes=(), **opts)  # particle stresses, shuffled
             null_rng = np.random.default_rng(NULL_SEED)
         sample, _ = _conform_box(sample, first, position, first_position)
         est.compute(sample, reset=False)
