@@ -45,7 +45,7 @@ def test_presets_lists_paper_systems(capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["run", "--preset", "nope", "--out", "x"], "stresscorr: error: unknown preset 'nope'; choose one of demo"),
+        (["run", "--preset", "nope", "--out", "x"], "stresscorr: error: unknown preset 'nope'; choose one of amorphous-3d, demo, demo-3d, "),
         (["run", "missing.toml", "--out", "x"], "stresscorr: error: missing.toml: no such configuration file"),
         (["report", "nowhere"], "stresscorr: error: nowhere/results.h5: no results"),
         (["analyze", "a.txt", "--format", "pegs", "--out", "x"], "stresscorr: error: format 'pegs' takes 2 file(s)"),
