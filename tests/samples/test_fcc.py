@@ -104,3 +104,12 @@ def test_elastic_constants_from_six_strains(tmp_path):
     assert np.max(np.abs(off)) < 1e-3 * scale
     t = r.tensor()
     assert t.dim == 3 and np.all(np.linalg.eigvalsh(t.mandel) > 0)
+
+
+def test_3d_strain_case_checks_its_step_counts():
+    from stresscorr.samples.elastic import elastic_input_3d
+
+    with pytest.raises(ValueError, match="ramp_steps must be an integer >= 1"):
+        elastic_input_3d(fcc_config(), (1e-4, 0, 0, 0, 0, 0), ramp_steps=0)
+    with pytest.raises(ValueError, match="six Voigt components"):
+        elastic_input_3d(fcc_config(), (1e-4, 0, 0))

@@ -55,6 +55,16 @@ RESTART_FILE = "prepared.restart"
 _DIRECTIONS = {"xx": (1.0, 0.0, 0.0), "yy": (0.0, 1.0, 0.0), "xy": (0.0, 0.0, 1.0)}
 
 
+def _check_steps(ramp_steps: int, settle_steps: int, average_steps: int, average_every: int) -> None:
+    """The step counts of a strain case: integers >= 1, the average a whole number of samples."""
+    for name, n in (("ramp_steps", ramp_steps), ("settle_steps", settle_steps),
+                    ("average_steps", average_steps), ("average_every", average_every)):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"{name} must be an integer >= 1 (got {n!r})")
+    if average_steps % average_every:
+        raise ValueError(f"average_steps must be a multiple of average_every = {average_every} (got {average_steps})")
+
+
 def elastic_input(
     config: SimulationConfig,
     strain: tuple[float, float, float],
@@ -70,12 +80,7 @@ def elastic_input(
     With ``restart``, the case starts from that prepared (relaxed) state, written by
     :func:`preparation_input`, instead of preparing the sample itself.
     """
-    for name, n in (("ramp_steps", ramp_steps), ("settle_steps", settle_steps),
-                    ("average_steps", average_steps), ("average_every", average_every)):
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ValueError(f"{name} must be an integer >= 1 (got {n!r})")
-    if average_steps % average_every:
-        raise ValueError(f"average_steps must be a multiple of average_every = {average_every} (got {average_steps})")
+    _check_steps(ramp_steps, settle_steps, average_steps, average_every)
     exx, eyy, gxy = (float(s) for s in strain)
     tau = ramp_steps * config.timestep
     rxx, ryy, rxy = exx / tau, eyy / tau, gxy / tau
@@ -145,8 +150,7 @@ def elastic_input_3d(
     triangular gradient of LAMMPS' tilts (``v_x = e_xx x + g_xy y + g_xz z``, ``v_y = e_yy y + g_yz z``,
     ``v_z = e_zz z``, rates over the ramp) and the matching spin ``omega = curl v / 2 =
     (-g_yz, g_xz, -g_xy) / 2`` per unit time; the stress average in the Voigt order."""
-    if average_steps % average_every:
-        raise ValueError(f"average_steps must be a multiple of average_every = {average_every} (got {average_steps})")
+    _check_steps(ramp_steps, settle_steps, average_steps, average_every)
     e = [float(v) for v in strain]
     if len(e) != 6:
         raise ValueError(f"a 3D strain case has six Voigt components (got {strain!r})")
