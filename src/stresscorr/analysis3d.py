@@ -111,11 +111,6 @@ class Analysis3DResult:
             null_seed=int(tree["null_seed"]), screening=dict(tree.get("screening") or {}),
         )
 
-    @property
-    def mean_band(self) -> np.ndarray:
-        """The ensemble mean at the band modes, ``(n_band, 21)``."""
-        return self.band_values.mean(axis=0)
-
 
 def analyze_samples_3d(
     samples: Iterable[Sample],

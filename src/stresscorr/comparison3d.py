@@ -82,13 +82,6 @@ class SphereBins:
         phi = (np.arange(self.n_azimuth) + 0.5) * (2.0 * np.pi / self.n_azimuth)
         return edges, theta, phi, np.concatenate([upper, lower])
 
-    def centres(self) -> tuple[np.ndarray, np.ndarray]:
-        """Polar and azimuthal bin centres, ``(n_polar,)`` and ``(n_azimuth,)``."""
-        cos_edges = np.linspace(1.0, 0.0, self.n_polar + 1)
-        theta = np.arccos(0.5 * (cos_edges[:-1] + cos_edges[1:]))
-        phi = (np.arange(self.n_azimuth) + 0.5) * (2.0 * np.pi / self.n_azimuth)
-        return theta, phi
-
 
 def sphere_bins(band_q: np.ndarray, n_polar: int | None = None) -> SphereBins:
     """The bins of :data:`MODES_PER_BIN` (or ``n_polar`` given) for the band modes ``band_q``

@@ -64,10 +64,6 @@ class Space:
         """``prefix[1] ... prefix[n]``: the columns of a per-atom fix of the stress (same order)."""
         return tuple(f"{prefix}[{k + 1}]" for k in range(self.n_components))
 
-    @property
-    def measure_name(self) -> str:
-        return "area" if self.dim == 2 else "volume"
-
 
 SPACES: Mapping[int, Space] = MappingProxyType({
     2: Space(
