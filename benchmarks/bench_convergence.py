@@ -271,7 +271,10 @@ def main(argv: list[str] | None = None) -> dict:
     overrides = {}
     for item in args.set:
         key, _, value = item.partition("=")
-        overrides[key] = json.loads(value) if value not in ("true", "false") else value == "true"
+        try:  # numbers, true/false, quoted strings; a bare word is a string (normal_model=hertz)
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     print(f"bench_convergence: {'quick' if args.quick else 'paper'} size, systems {systems}, load {_load()}, "

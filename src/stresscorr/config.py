@@ -204,6 +204,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "noise": (False, lambda v: _bool(v)),
         "measure_elastic": (False, lambda v: _bool(v)),
         "elastic_amplitudes": ([1e-4], _float_list(1)),
+        # [simulation] keys changed for the elastic measurement (e.g. a smaller copy of the system:
+        # the constants are intensive), checked against [simulation] in parse_config.
+        "elastic_simulation": ({}, lambda v: _table(v)),
         # k_B T of the thermal models for data (simulations: [simulation] temperature unless given).
         "kT": (None, _float(0.0, strict=True, optional=True)),
         # A given elastic tensor (Voigt, stress units) for the thermal models and 'scaled'.
@@ -279,6 +282,17 @@ def _check_thermal_inputs(out: dict[str, dict[str, Any]], source: str) -> None:
                               "C12 = ..., C66 = ...}" + (" or measure_elastic = true" if simulated else ""))
     if "thermal" in parts and th["kT"] is None and not simulated:
         raise ConfigError(f"{where} needs k_B T: set [theory] kT (data have no [simulation] temperature)")
+
+
+def _table(value):
+    _require(isinstance(value, dict), value, "be a table of [simulation] keys (e.g. {n_x = 40, n_y = 36})")
+    return dict(value)
+
+
+def elastic_simulation(config: "RunConfig") -> dict[str, Any]:
+    """The ``[simulation]`` table of the elastic measurement: ``[simulation]`` with
+    ``[theory] elastic_simulation`` on top."""
+    return {**config.simulation, **config.theory["elastic_simulation"]}
 
 
 def _bool(value):
@@ -385,6 +399,16 @@ def parse_config(raw: dict[str, Any], *, source: str = "<config>") -> RunConfig:
     )
     if config.run["source"] == "simulation":
         config.simulation_config()  # validate now, before any work
+        if config.theory["elastic_simulation"]:
+            from .samples.config import SimulationConfig
+
+            try:
+                SimulationConfig.from_dict(elastic_simulation(config))
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"{source}: [theory] elastic_simulation: {exc}") from exc
+    elif config.theory["elastic_simulation"]:
+        raise ConfigError(f"{source}: [theory] elastic_simulation applies to simulated samples "
+                          "([run] source = 'simulation'), not to data")
     return config
 
 

@@ -2,6 +2,8 @@
 
 The cache key is a digest of the ``[simulation]`` table, the seed and the strain
 amplitudes: a rerun with the same inputs reads the file instead of re-running LAMMPS.
+``[theory] elastic_simulation`` changes ``[simulation]`` keys for the measurement only (e.g. a
+smaller copy of a crystal: the constants are intensive); it is part of the key and of the record.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from .config import RunConfig
+from .config import RunConfig, elastic_simulation
 from .results import digest, write_json
 
 __all__ = ["load_elastic", "measured_elastic_tensor"]
@@ -21,11 +23,16 @@ def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Ca
     from .samples.elastic import measure_elastic_constants
     from .theory import ElasticTensor
 
+    from .samples.config import SimulationConfig
+
     path = out_dir / "elastic" / "elastic.json"
     amplitudes = list(config.theory["elastic_amplitudes"])
-    key = digest([config.simulation, seed, amplitudes])
-    if config.simulation_config().space.dim == 3:
-        return _measured_3d(config, out_dir, seed, log, path, amplitudes, key)
+    overrides = dict(config.theory["elastic_simulation"])
+    key = digest([config.simulation, seed, amplitudes] + ([overrides] if overrides else []))
+    sim = SimulationConfig.from_dict(elastic_simulation(config)) if overrides else config.simulation_config()
+    what = f" (with [theory] elastic_simulation {_inline(overrides)})" if overrides else ""
+    if sim.space.dim == 3:
+        return _measured_3d(sim, out_dir, seed, log, path, amplitudes, key, overrides, what)
     try:
         cached = json.loads(path.read_text())
         if cached.get("key") == key:
@@ -34,13 +41,15 @@ def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Ca
             return ElasticTensor.rectangular(c["C11"], c["C22"], c["C12"], c["C66"]), cached
     except (FileNotFoundError, json.JSONDecodeError, KeyError):
         pass
-    log(f"stresscorr: measuring elastic constants of sample 0 (seed {seed}), {len(amplitudes)} amplitude(s)")
-    result = measure_elastic_constants(config.simulation_config(), seed, out_dir / "elastic", amplitudes=amplitudes)
+    log(f"stresscorr: measuring elastic constants of sample 0 (seed {seed}){what}, {len(amplitudes)} amplitude(s)")
+    result = measure_elastic_constants(sim, seed, out_dir / "elastic", amplitudes=amplitudes)
     constants = {"C11": result.C11, "C22": result.C22, "C12": result.C12, "C66": result.C66}
     record = {
         "key": key,
         "seed": seed,
         "amplitudes": amplitudes,
+        "simulation_overrides": overrides,
+        "n_particles": sim.system_strategy.max_particles(sim),
         "constants": constants,
         "bulk_modulus": result.bulk_modulus,
         "mu_p": 0.5 * (result.C11 - result.C12),
@@ -66,8 +75,12 @@ def load_elastic(out_dir: Path):
         return None
 
 
-def _measured_3d(config: RunConfig, out_dir: Path, seed: int, log: Callable[[str], None], path: Path,
-                 amplitudes: list, key: str):
+def _inline(table: dict) -> str:
+    return "{" + ", ".join(f"{k} = {v!r}" for k, v in table.items()) + "}"
+
+
+def _measured_3d(sim, out_dir: Path, seed: int, log: Callable[[str], None], path: Path,
+                 amplitudes: list, key: str, overrides: dict, what: str):
     """The 3D measurement (six strains, both signs): the symmetrised 6 x 6 Voigt matrix."""
     import numpy as np
 
@@ -81,11 +94,12 @@ def _measured_3d(config: RunConfig, out_dir: Path, seed: int, log: Callable[[str
             return ElasticTensor3D.from_matrix(np.array(cached["voigt"]), notation="voigt"), cached
     except (FileNotFoundError, json.JSONDecodeError, KeyError):
         pass
-    log(f"stresscorr: measuring the 3D elastic constants of seed {seed} (six strains, both signs), "
+    log(f"stresscorr: measuring the 3D elastic constants of seed {seed}{what} (six strains, both signs), "
         f"{len(amplitudes)} amplitude(s)")
-    result = measure_elastic_constants(config.simulation_config(), seed, out_dir / "elastic", amplitudes=amplitudes)
+    result = measure_elastic_constants(sim, seed, out_dir / "elastic", amplitudes=amplitudes)
     tensor = result.tensor()
-    record = {"key": key, "seed": seed, "amplitudes": amplitudes, "voigt": result.voigt[result.amplitudes[0]],
+    record = {"key": key, "seed": seed, "amplitudes": amplitudes, "simulation_overrides": overrides,
+              "n_particles": sim.system_strategy.max_particles(sim), "voigt": result.voigt[result.amplitudes[0]],
               "asymmetry": {str(k): v for k, v in result.asymmetry.items()}, "linearity": result.linearity(),
               "control_stress": result.control_stress}
     if tensor.is_cubic or _nearly_cubic(tensor.voigt):

@@ -346,7 +346,10 @@ def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:
     if tensor is not None:
         context.update(tensor=tensor, tensor_origin="[theory] elastic_constants")
     elif elastic is not None:
-        context.update(tensor=elastic[0], tensor_origin=f"measured on sample seed {elastic[1].get('seed')} (elastic/elastic.json)")
+        over = elastic[1].get("simulation_overrides") or {}
+        copy = (" on a copy with " + ", ".join(f"{k} = {v}" for k, v in over.items())) if over else ""
+        context.update(tensor=elastic[0], tensor_origin=f"measured on sample seed {elastic[1].get('seed')}{copy} "
+                       "(elastic/elastic.json)")
     if config.theory.get("kT") is not None:
         context.update(kT=float(config.theory["kT"]), kT_origin="[theory] kT")
     elif config.run["source"] == "simulation":
@@ -437,7 +440,8 @@ def finish_run(
         "force_balance_reference": 0.5,
         **{k: v for k, v in theory.items() if k != "measured_tensor_comparison"},
         "elastic_constants_measured": None if elastic is None else {
-            k: elastic[1][k] for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes")
+            k: elastic[1].get(k) for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes",
+                                           "simulation_overrides", "n_particles")
         },
         "measured_tensor_comparison": theory["measured_tensor_comparison"],
         "q_band": list(res.band),

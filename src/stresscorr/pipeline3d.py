@@ -121,7 +121,8 @@ def run_3d_stages(
         "force_balance_reference": 1.0 / 3.0,
         **cmp.summary(),
         "elastic_constants_measured": None if elastic is None else {
-            k: elastic[1][k] for k in ("voigt", "cubic", "asymmetry", "linearity", "seed", "amplitudes") if k in elastic[1]},
+            k: elastic[1][k] for k in ("voigt", "cubic", "asymmetry", "linearity", "seed", "amplitudes",
+                                         "simulation_overrides", "n_particles") if k in elastic[1]},
         "q_band": list(res.band),
         "n_band_modes": int(res.band_q.shape[0]),
         "spacing": res.spacing,

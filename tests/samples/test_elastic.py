@@ -55,3 +55,45 @@ def test_shared_preparation_equals_separate_preparations(tmp_path):
     for name, stress in separate.responses.items():
         np.testing.assert_allclose(shared.responses[name], stress, rtol=1e-10, atol=1e-9)
     assert (tmp_path / "shared" / "prepared" / "prepared.restart").exists()
+
+
+def _run_config(extra_theory=None):
+    from stresscorr.config import parse_config
+
+    raw = {"run": {"name": "el", "n_samples": 1, "seed": 2},
+           "simulation": {"system": "triangular", "n_x": 8, "n_y": 8, "relax_steps": 500, "polydispersity": 0.0,
+                          "stop_when_converged": False},
+           "theory": {"measure_elastic": True, **(extra_theory or {})}}
+    return parse_config(raw, source="el.toml")
+
+
+def test_elastic_simulation_is_checked_against_the_simulation_table():
+    from stresscorr.config import ConfigError, elastic_simulation, parse_config
+
+    config = _run_config({"elastic_simulation": {"n_x": 4, "n_y": 4}})
+    assert elastic_simulation(config)["n_x"] == 4 and config.simulation["n_x"] == 8  # the samples keep theirs
+    with pytest.raises(ConfigError, match=r"el.toml: \[theory\] elastic_simulation: .*n_x"):
+        _run_config({"elastic_simulation": {"n_x": -3}})
+    with pytest.raises(ConfigError, match=r"\[theory\] elastic_simulation must be a table of \[simulation\] keys"):
+        _run_config({"elastic_simulation": 8})
+    with pytest.raises(ConfigError, match=r"elastic_simulation applies to simulated samples"):
+        parse_config({"run": {"source": "data"}, "data": {"paths": ["a.dump"]},
+                      "theory": {"elastic_simulation": {"n_x": 8}}}, source="d.toml")
+
+
+@pytest.mark.lammps
+def test_a_perfect_lattice_measured_on_a_smaller_copy_is_the_same(tmp_path):
+    """The constants are intensive: a perfect 8 x 8 lattice and its 4 x 4 copy (one unit of its
+    periodic replica) give the same numbers (to the 1e-5 of the damped settling); the record says
+    which was measured."""
+    from stresscorr.elastic_cache import measured_elastic_tensor
+
+    messages = []
+    full, rec_full = measured_elastic_tensor(_run_config(), tmp_path / "full", 2, messages.append)
+    copy, rec_copy = measured_elastic_tensor(_run_config({"elastic_simulation": {"n_x": 4, "n_y": 4}}),
+                                             tmp_path / "copy", 2, messages.append)
+    np.testing.assert_allclose(copy.voigt, full.voigt, rtol=0, atol=1e-4 * np.abs(full.voigt).max())
+    assert rec_full["n_particles"] == 64 and rec_full["simulation_overrides"] == {}
+    assert rec_copy["n_particles"] == 16 and rec_copy["simulation_overrides"] == {"n_x": 4, "n_y": 4}
+    assert "with [theory] elastic_simulation {n_x = 4, n_y = 4}" in messages[1]
+    assert rec_copy["key"] != rec_full["key"]

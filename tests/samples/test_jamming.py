@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stresscorr.samples.config import SimulationConfig
-from stresscorr.samples.jamming import jam_with_lammps, jamming_input
+from stresscorr.samples.jamming import jam_with_lammps, jamming_input, quench_input
 from stresscorr.samples.packings import harmonic_forces
 
 
@@ -60,3 +60,58 @@ def test_lammps_jamming_in_3d(tmp_path):
     (lammps_p,) = [float(v) for v in re.findall(r"^jammed: phi \S+ P (\S+)", log, flags=re.M)]
     assert 1e-3 < lammps_p <= 2e-3
     assert 0.55 < p.packing_fraction() < 0.72  # random close packing of spheres: about 0.64
+
+
+def test_quench_input_as_data():
+    cmds = quench_input(120.5, 1.0, 1.4, jamming_pressure=1e-4, extra_compression=0.02, step_tol=1e-6)
+    assert "pair_style harmonic/cut" in cmds and "min_style fire" in cmds
+    assert "variable qa equal 0.87" in cmds and "label quench" in cmds and "label unjammed" in cmds
+    assert "change_box all x scale $(sqrt(v_phi/v_qa)) y scale $(sqrt(v_phi/v_qa)) remap" in cmds
+    (qf,) = [c for c in cmds if c.startswith("variable qf equal $(v_phij/")]
+    assert float(qf[len("variable qf equal $(v_phij/"):-1]) == pytest.approx(0.98**2, rel=1e-15)  # lengths -2%
+    mins = [c for c in cmds if c.startswith("minimize")]
+    assert len(mins) == 4 and all(" 1e-06 " in c for c in mins[:-1]) and " 1e-10 " in mins[-1]
+    three = quench_input(80.0, 1.0, 1.4, jamming_pressure=1e-4, extra_compression=0.02, dim=3)
+    assert "variable qa equal 0.675" in three and "fix e2d all enforce2d" not in three
+    assert "change_box all x scale $((v_phi/v_qa)^(1.0/3.0)) y scale $((v_phi/v_qa)^(1.0/3.0)) " \
+           "z scale $((v_phi/v_qa)^(1.0/3.0)) remap" in three
+    (qf,) = [c for c in three if c.startswith("variable qf equal $(v_phij/")]
+    assert float(qf[len("variable qf equal $(v_phij/"):-1]) == pytest.approx(0.98**3, rel=1e-15)
+
+
+def test_quench_needs_the_lammps_engine():
+    with pytest.raises(ValueError, match="jamming_protocol must be 'stepwise' with jamming_engine = 'numpy'"):
+        SimulationConfig(system="amorphous", jamming_protocol="quench", jamming_engine="numpy")
+    with pytest.raises(ValueError, match="jamming_protocol must be one of"):
+        SimulationConfig(system="amorphous", jamming_protocol="slow")
+
+
+@pytest.mark.lammps
+def test_lammps_quench_jams_on_the_pressure_line(tmp_path):
+    config = SimulationConfig(system="amorphous", n_particles=120, extra_compression=0.02,
+                              jamming_protocol="quench", jamming_step_tolerance=1e-8)
+    p = jam_with_lammps(config, np.random.default_rng(5), tmp_path)
+    log = (tmp_path / "log.lammps").read_text()
+    (line,) = re.findall(r"^quench: (.*)$", log, flags=re.M)
+    phis, pressures = np.array([float(v) for v in line.split()[1::4]]), np.array([float(v) for v in line.split()[3::4]])
+    assert np.all(np.diff(phis) < 0) and np.all(np.diff(pressures) < 0) and pressures[-1] > 1e-4
+    (phi_j,) = [float(v) for v in re.findall(r"^jammed: phi (\S+) P 0", log, flags=re.M)]
+    # the zero of the line through the last two packings
+    assert phi_j == pytest.approx(phis[2] - pressures[2] * (phis[1] - phis[2]) / (pressures[1] - pressures[2]), rel=1e-12)
+    assert 0.82 < phi_j < phis[2]
+    assert p.area_fraction() == pytest.approx(phi_j / 0.98**2, rel=1e-9)
+    forces, pressure = harmonic_forces(p.positions, p.diameters, p.box)
+    assert np.max(np.abs(forces)) < 1e-8 and pressure > 0  # the final FIRE to 1e-10, jammed
+
+
+@pytest.mark.lammps
+def test_lammps_quench_too_dilute_is_an_error(tmp_path, monkeypatch):
+    from stresscorr.samples import jamming
+    from stresscorr.samples.errors import SimulationError
+
+    monkeypatch.setitem(jamming.QUENCH_FRACTION, 2, 0.60)  # quenched at 0.60, 0.615, 0.63: never jammed
+    config = SimulationConfig(system="amorphous", n_particles=60, jamming_protocol="quench", jamming_step_tolerance=1e-6)
+    with pytest.raises(SimulationError, match="did not jam the packing: not jammed after 3 quenches") as err:
+        jam_with_lammps(config, np.random.default_rng(5), tmp_path)
+    assert err.value.log_path == tmp_path / "log.lammps"
+    assert len(re.findall(r"^unjammed: ", (tmp_path / "log.lammps").read_text(), flags=re.M)) == 3

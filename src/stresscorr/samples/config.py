@@ -140,6 +140,13 @@ class SimulationConfig:
         (docs/simulation.md, "The jamming preparation's cost"): 1e-6 is five orders below it.
     jamming_engine : {"lammps", "numpy"}
         Amorphous preparation by LAMMPS' FIRE (fast, default) or by the numpy reference FIRE.
+    jamming_protocol : {"stepwise", "quench"}
+        Amorphous preparation (LAMMPS): ``"stepwise"`` (default, the original protocol):
+        quasi-static compression from area fraction 0.80 in steps halved on overshoot until the
+        pressure lies in ``[jamming_pressure, 2 jamming_pressure]``; ``"quench"``: the random
+        start quenched at once well above jamming, ``phi_J`` from the zero of ``P(phi)`` on two
+        decompressed packings (``stresscorr.samples.jamming``), about 14x faster; a quench
+        jams 0.0016 denser (phi_J 0.844 against 0.842 for the discs): another preparation.
     density : float
         Areal mass density of the discs.
     young_modulus, poisson_ratio, surface_energy : float
@@ -294,6 +301,7 @@ class SimulationConfig:
     extra_compression: float = 0.035
     jamming_step_tolerance: float = 1e-10
     jamming_engine: str = "lammps"
+    jamming_protocol: str = "stepwise"
     density: float = 1.0
     young_modulus: float | None = None
     poisson_ratio: float = 0.3
@@ -413,6 +421,9 @@ class SimulationConfig:
                  f"a multiple of converge_every = {self.converge_every} with stop_when_converged")
         need(self.area_method in AREA_RULES, "area_method", f"one of {list(AREA_RULES)}")
         need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
+        need(self.jamming_protocol in ("stepwise", "quench"), "jamming_protocol", "one of ['stepwise', 'quench']")
+        need(self.jamming_protocol == "stepwise" or self.jamming_engine == "lammps", "jamming_protocol",
+             "'stepwise' with jamming_engine = 'numpy' (the quench is a LAMMPS script)")
         need(self.sampling in SAMPLINGS, "sampling", f"one of {list(SAMPLINGS)}")
         need(self.stress in STRESS_SOURCES, "stress", f"one of {list(STRESS_SOURCES)}")
         need(self.thermostat_damp > 0, "thermostat_damp", "> 0")

@@ -10,6 +10,16 @@ overlap, as in :func:`~stresscorr.samples.packings.harmonic_forces`), ``r_c`` th
 pressure exceeds ``jamming_pressure``; then the extra compression in length and a final FIRE. About
 10x faster than numpy (400 discs: 2.5 s).
 
+``jamming_protocol = "quench"`` (:func:`quench_input`) avoids every minimisation near jamming, where
+FIRE slows down critically (most of the stepwise protocol's time): the random start is quenched at
+once to :data:`QUENCH_FRACTION` (well above jamming), decompressed by :data:`QUENCH_DECOMPRESSION`,
+and decompressed again to :data:`QUENCH_APPROACH` above the linear extrapolation of ``P(phi)`` to
+zero; ``phi_J`` is the zero of the line through the last two (harmonic discs: ``P`` is linear in
+``phi - phi_J`` above jamming). Then the same ``extra_compression`` and final FIRE. A fast quench
+jams denser than the quasi-static compression (docs/simulation.md, "The jamming preparation's
+cost": phi_J 0.843-0.845 against 0.841-0.843 for 2,000 discs); it is another preparation, not the
+same one faster.
+
 The run happens in ``workdir`` (its own ``in.lammps``, ``jam.data``, ``log.lammps``) in a child
 process, like a sample.
 """
@@ -33,13 +43,30 @@ from .runner import INPUT_FILE, LOG_FILE
 if TYPE_CHECKING:
     from .config import SimulationConfig
 
-__all__ = ["harmonic_pair_commands", "jam_with_lammps", "jamming_input", "write_atomic_data"]
+__all__ = ["JAMMING_PROTOCOLS", "harmonic_pair_commands", "jam_with_lammps", "jamming_input", "quench_input",
+           "write_atomic_data"]
 
 JAM_DATA = "jam.data"
 #: Volume fraction of the random start of spheres (below random close packing, 0.64, as the
 #: discs' 0.80 is below their 0.84).
 START_FRACTION_3D = 0.55
 JAMMED_DUMP = "jammed.dump"
+#: ``[simulation] jamming_protocol`` values.
+JAMMING_PROTOCOLS = ("stepwise", "quench")
+#: The quench protocol's first packing fraction, by dimension (jamming of the bidisperse discs:
+#: 0.84; of the spheres: 0.646): far enough above jamming for FIRE to converge fast.
+QUENCH_FRACTION = {2: 0.87, 3: 0.675}
+#: The quench protocol's first decompression (in the packing fraction), and how far above the
+#: line's estimate of phi_J the last packing sits (both still jammed, P ~ 1e-3).
+QUENCH_DECOMPRESSION = 0.015
+QUENCH_APPROACH = 0.004
+#: The quench protocol's FIRE timestep (LAMMPS' largest step is 10x it): 0.05 takes 35-45% less
+#: time than the stepwise protocol's 0.02 on 4,065 discs; 0.075 and 0.1 are 6-8x slower (FIRE
+#: keeps resetting its step).
+QUENCH_TIMESTEP = 0.05
+#: Further tries, each quenching ``QUENCH_DECOMPRESSION`` denser, when a decompressed packing is
+#: not jammed (its pressure not above ``jamming_pressure``).
+QUENCH_TRIES = 3
 
 
 def jamming_input(
@@ -100,6 +127,88 @@ def jamming_input(
         final,
         'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
         f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
+    ]
+
+
+def quench_input(
+    disc_area: float,
+    small: float,
+    large: float,
+    *,
+    jamming_pressure: float,
+    extra_compression: float,
+    f_tol: float = 1e-10,
+    max_iter: int = 100_000,
+    dim: int = 2,
+    step_tol: float | None = None,
+) -> list[str]:
+    """LAMMPS commands of the quench protocol (module docstring), arguments as
+    :func:`jamming_input`. Prints ``quench:`` (the three packings), ``jammed: phi phi_J P 0`` and
+    ``compressed beyond jamming:``; a packing that stays unjammed after :data:`QUENCH_TRIES`
+    denser quenches prints ``quench failed`` and writes no dump."""
+    final = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    minimize = final if step_tol is None else f"minimize 0.0 {num(step_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    p_jam = num(jamming_pressure)
+    axes = "xy" if dim == 2 else "xyz"
+
+    def scale_to(target: str) -> str:  # change_box to the packing fraction v_<target>
+        factor = f"$(sqrt(v_phi/v_{target}))" if dim == 2 else f"$((v_phi/v_{target})^(1.0/3.0))"
+        return "change_box all " + " ".join(f"{a} scale {factor}" for a in axes) + " remap"
+
+    target = (1.0 - extra_compression) ** dim  # phi grows as the length shrinks
+    return [
+        "# stresscorr amorphous preparation: frictionless FIRE, quench above jamming, phi_J from P(phi)",
+        "units lj",
+        f"dimension {dim}",
+        "boundary p p p",
+        "atom_style atomic",
+        f"read_data {JAM_DATA}",
+        *harmonic_pair_commands(small, large),
+        *(["fix e2d all enforce2d"] if dim == 2 else []),
+        f"timestep {num(QUENCH_TIMESTEP)}",
+        "min_style fire",
+        "thermo 100000",
+        "thermo_style custom step pe press",
+        "variable P equal press",
+        f"variable phi equal {num(disc_area)}/({'lx*ly' if dim == 2 else 'lx*ly*lz'})",
+        f"variable qa equal {num(QUENCH_FRACTION[dim])}",
+        "variable tries equal 0",
+        "label quench",
+        scale_to("qa"),
+        minimize,
+        "variable fa equal $(v_phi)",
+        "variable Pa equal $(v_P)",
+        f"variable qb equal $(v_fa-{num(QUENCH_DECOMPRESSION)})",
+        scale_to("qb"),
+        minimize,
+        "variable fb equal $(v_phi)",
+        "variable Pb equal $(v_P)",
+        f'if "${{Pb}} <= {p_jam}" then "jump SELF unjammed"',
+        # the line through (fa, Pa), (fb, Pb) crosses zero at phil; the last packing sits just above
+        f"variable qc equal $(v_fb-v_Pb*(v_fa-v_fb)/(v_Pa-v_Pb)+{num(QUENCH_APPROACH)})",
+        scale_to("qc"),
+        minimize,
+        "variable fc equal $(v_phi)",
+        "variable Pc equal $(v_P)",
+        f'if "${{Pc}} <= {p_jam}" then "jump SELF unjammed"',
+        'print "quench: phi ${fa} P ${Pa} phi ${fb} P ${Pb} phi ${fc} P ${Pc}"',
+        "variable phij equal $(v_fc-v_Pc*(v_fb-v_fc)/(v_Pb-v_Pc))",
+        'print "jammed: phi ${phij} P 0"',
+        f"variable qf equal $(v_phij/{num(target)})",
+        scale_to("qf"),
+        final,
+        'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
+        f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
+        "jump SELF done",
+        "label unjammed",
+        'print "unjammed: phi $(v_phi) P $(v_P) after quenching at ${qa}"',
+        "variable tries equal $(v_tries+1)",
+        f'if "${{tries}} >= {QUENCH_TRIES}" then "jump SELF failed"',
+        f"variable qa equal $(v_qa+{num(QUENCH_DECOMPRESSION)})",
+        "jump SELF quench",
+        "label failed",
+        'print "quench failed: not jammed after ${tries} quenches (last at ${qa})"',
+        "label done",
     ]
 
 
@@ -168,11 +277,18 @@ def jam_with_lammps(
         disc_area = float(np.pi / 6 * np.sum(start.diameters**3))
     write_atomic_data(start.positions, np.where(start.diameters == small, 1, 2), tuple((0.0, v) for v in start.box),
                       workdir / JAM_DATA, what="amorphous preparation")
-    cmds = jamming_input(disc_area, small, large, jamming_pressure=config.jamming_pressure,
-                         extra_compression=config.extra_compression, dim=dim,
-                         step_tol=config.jamming_step_tolerance)
+    protocol = quench_input if config.jamming_protocol == "quench" else jamming_input
+    cmds = protocol(disc_area, small, large, jamming_pressure=config.jamming_pressure,
+                    extra_compression=config.extra_compression, dim=dim,
+                    step_tol=config.jamming_step_tolerance)
     (workdir / INPUT_FILE).write_text("\n".join(cmds) + "\n")
     run_child(config.replace(n_mpi=1), seed, workdir, timeout)
+    log = workdir / LOG_FILE
+    failed = [ln for ln in (log.read_text().splitlines() if log.exists() else []) if ln.startswith("quench failed")]
+    if failed:
+        raise SimulationError(f"the jamming quench did not jam the packing: {failed[0][len('quench failed: '):]}; "
+                              "the start is too dilute for jamming_protocol = 'quench' (use 'stepwise')",
+                              seed=seed, log_path=log, kind="unstable")
     try:
         frame = read_dump_frame(workdir / JAMMED_DUMP, "ATOMS")
         t = frame.table
