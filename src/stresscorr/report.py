@@ -154,7 +154,10 @@ def write_report(
         c = em["constants"]
         parts.append("<h2>Independently measured elastic constants</h2>")
         parts.append(
-            "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ") from small affine strains "
+            "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ")"
+            + (" on a copy with " + html.escape(", ".join(f"{k} = {v}" for k, v in em["simulation_overrides"].items()))
+               + f" ({em.get('n_particles')} particles; [theory] elastic_simulation)" if em.get("simulation_overrides") else "")
+            + " from small affine strains "
             f"(amplitudes {html.escape(', '.join(f'{a:g}' for a in em.get('amplitudes', [])))}, both signs; "
             f"linearity {_fmt(em.get('linearity')) if len(em.get('amplitudes', [])) > 1 else 'not tested: one amplitude'}). With this tensor the prediction has a single free number, "
             "the ensemble prefactor g (k<sub>B</sub>T or the angoricity).</p>"
