@@ -96,19 +96,7 @@ def jamming_input(
     root = "sqrt(v_phi/(v_phi+v_step))" if dim == 2 else "(v_phi/(v_phi+v_step))^(1.0/3.0)"
     return [
         "# stresscorr amorphous preparation: frictionless FIRE, stepwise compression to jamming",
-        "units lj",
-        f"dimension {dim}",
-        "boundary p p p",
-        "atom_style atomic",
-        f"read_data {JAM_DATA}",
-        *harmonic_pair_commands(small, large),
-        *(["fix e2d all enforce2d"] if dim == 2 else []),
-        "timestep 0.02",
-        "min_style fire",
-        "thermo 100000",
-        "thermo_style custom step pe press",
-        "variable P equal press",
-        f"variable phi equal {num(disc_area)}/({'lx*ly' if dim == 2 else 'lx*ly*lz'})",
+        *_fire_setup(disc_area, small, large, dim, 0.02),
         "variable step equal 0.01",
         minimize,
         "label compress",
@@ -127,6 +115,26 @@ def jamming_input(
         final,
         'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
         f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
+    ]
+
+
+def _fire_setup(disc_area: float, small: float, large: float, dim: int, timestep: float) -> list[str]:
+    """The frictionless system both protocols minimise: the data file, harmonic pairs, FIRE, the
+    pressure ``v_P`` and the packing fraction ``v_phi``."""
+    return [
+        "units lj",
+        f"dimension {dim}",
+        "boundary p p p",
+        "atom_style atomic",
+        f"read_data {JAM_DATA}",
+        *harmonic_pair_commands(small, large),
+        *(["fix e2d all enforce2d"] if dim == 2 else []),
+        f"timestep {num(timestep)}",
+        "min_style fire",
+        "thermo 100000",
+        "thermo_style custom step pe press",
+        "variable P equal press",
+        f"variable phi equal {num(disc_area)}/({'lx*ly' if dim == 2 else 'lx*ly*lz'})",
     ]
 
 
@@ -158,19 +166,7 @@ def quench_input(
     target = (1.0 - extra_compression) ** dim  # phi grows as the length shrinks
     return [
         "# stresscorr amorphous preparation: frictionless FIRE, quench above jamming, phi_J from P(phi)",
-        "units lj",
-        f"dimension {dim}",
-        "boundary p p p",
-        "atom_style atomic",
-        f"read_data {JAM_DATA}",
-        *harmonic_pair_commands(small, large),
-        *(["fix e2d all enforce2d"] if dim == 2 else []),
-        f"timestep {num(QUENCH_TIMESTEP)}",
-        "min_style fire",
-        "thermo 100000",
-        "thermo_style custom step pe press",
-        "variable P equal press",
-        f"variable phi equal {num(disc_area)}/({'lx*ly' if dim == 2 else 'lx*ly*lz'})",
+        *_fire_setup(disc_area, small, large, dim, QUENCH_TIMESTEP),
         f"variable qa equal {num(QUENCH_FRACTION[dim])}",
         "variable tries equal 0",
         "label quench",
