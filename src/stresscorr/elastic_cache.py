@@ -15,22 +15,21 @@ from typing import Callable
 from .config import RunConfig, elastic_simulation
 from .results import digest, write_json
 
-__all__ = ["load_elastic", "measured_elastic_tensor"]
+__all__ = ["copy_label", "load_elastic", "measured_elastic_tensor"]
 
 
 def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Callable[[str], None]):
     """Elastic constants of sample ``seed`` (cached in ``DIR/elastic/elastic.json``)."""
+    from .samples.config import SimulationConfig
     from .samples.elastic import measure_elastic_constants
     from .theory import ElasticTensor
-
-    from .samples.config import SimulationConfig
 
     path = out_dir / "elastic" / "elastic.json"
     amplitudes = list(config.theory["elastic_amplitudes"])
     overrides = dict(config.theory["elastic_simulation"])
     key = digest([config.simulation, seed, amplitudes] + ([overrides] if overrides else []))
     sim = SimulationConfig.from_dict(elastic_simulation(config)) if overrides else config.simulation_config()
-    what = f" (with [theory] elastic_simulation {_inline(overrides)})" if overrides else ""
+    what = f" (with [theory] elastic_simulation {{{copy_label(overrides)}}})" if overrides else ""
     if sim.space.dim == 3:
         return _measured_3d(sim, out_dir, seed, log, path, amplitudes, key, overrides, what)
     try:
@@ -75,8 +74,9 @@ def load_elastic(out_dir: Path):
         return None
 
 
-def _inline(table: dict) -> str:
-    return "{" + ", ".join(f"{k} = {v!r}" for k, v in table.items()) + "}"
+def copy_label(overrides: dict) -> str:
+    """``n_x = 40, n_y = 36``: the ``[theory] elastic_simulation`` keys of a measurement."""
+    return ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
 
 
 def _measured_3d(sim, out_dir: Path, seed: int, log: Callable[[str], None], path: Path,

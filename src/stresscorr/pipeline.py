@@ -30,7 +30,7 @@ import numpy as np
 from .analysis import AnalysisResult, analyze_samples, show_progress
 from .comparison import compare_with_theory
 from .config import RunConfig
-from .elastic_cache import load_elastic, measured_elastic_tensor
+from .elastic_cache import copy_label, load_elastic, measured_elastic_tensor
 from .errors import InputError, RunError
 from .figures import FIGURES, make_figures
 from .locking import LOCK_NAME, DirectoryLock
@@ -346,8 +346,8 @@ def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:
     if tensor is not None:
         context.update(tensor=tensor, tensor_origin="[theory] elastic_constants")
     elif elastic is not None:
-        over = elastic[1].get("simulation_overrides") or {}
-        copy = (" on a copy with " + ", ".join(f"{k} = {v}" for k, v in over.items())) if over else ""
+        over = elastic[1].get("simulation_overrides")
+        copy = f" on a copy with {copy_label(over)}" if over else ""
         context.update(tensor=elastic[0], tensor_origin=f"measured on sample seed {elastic[1].get('seed')}{copy} "
                        "(elastic/elastic.json)")
     if config.theory.get("kT") is not None:

@@ -12,6 +12,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
 
+from .elastic_cache import copy_label
+
 if TYPE_CHECKING:
     from .comparison import Comparison
 
@@ -155,7 +157,7 @@ def write_report(
         parts.append("<h2>Independently measured elastic constants</h2>")
         parts.append(
             "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ")"
-            + (" on a copy with " + html.escape(", ".join(f"{k} = {v}" for k, v in em["simulation_overrides"].items()))
+            + (" on a copy with " + html.escape(copy_label(em["simulation_overrides"]))
                + f" ({em.get('n_particles')} particles; [theory] elastic_simulation)" if em.get("simulation_overrides") else "")
             + " from small affine strains "
             f"(amplitudes {html.escape(', '.join(f'{a:g}' for a in em.get('amplitudes', [])))}, both signs; "

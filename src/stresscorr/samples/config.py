@@ -50,6 +50,8 @@ SAMPLINGS = ("final", "thermal")
 STRESS_SOURCES = ("lammps", "contacts")
 #: ``[simulation] normal_model``: adhesive JKR, or Hertz without adhesion (``hertz/material``).
 NORMAL_MODELS = ("jkr", "hertz")
+#: ``[simulation] jamming_protocol``: the amorphous preparations of :mod:`stresscorr.samples.jamming`.
+JAMMING_PROTOCOLS = ("stepwise", "quench")
 #: Values of the ``None``-defaulted fields that a system's ``defaults`` may leave out: adhesive
 #: contacts and no walls, as in the periodic systems.
 _FALLBACKS = {"n_z": 0, "normal_model": "jkr", "box_side": 0.0, "wall_compression": 0.0, "compression_onset_pressure": 0.0}
@@ -421,7 +423,7 @@ class SimulationConfig:
                  f"a multiple of converge_every = {self.converge_every} with stop_when_converged")
         need(self.area_method in AREA_RULES, "area_method", f"one of {list(AREA_RULES)}")
         need(self.jamming_engine in ("lammps", "numpy"), "jamming_engine", "one of ['lammps', 'numpy']")
-        need(self.jamming_protocol in ("stepwise", "quench"), "jamming_protocol", "one of ['stepwise', 'quench']")
+        need(self.jamming_protocol in JAMMING_PROTOCOLS, "jamming_protocol", f"one of {list(JAMMING_PROTOCOLS)}")
         need(self.jamming_protocol == "stepwise" or self.jamming_engine == "lammps", "jamming_protocol",
              "'stepwise' with jamming_engine = 'numpy' (the quench is a LAMMPS script)")
         need(self.sampling in SAMPLINGS, "sampling", f"one of {list(SAMPLINGS)}")

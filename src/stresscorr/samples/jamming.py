@@ -43,7 +43,7 @@ from .runner import INPUT_FILE, LOG_FILE
 if TYPE_CHECKING:
     from .config import SimulationConfig
 
-__all__ = ["JAMMING_PROTOCOLS", "harmonic_pair_commands", "jam_with_lammps", "jamming_input", "quench_input",
+__all__ = ["harmonic_pair_commands", "jam_with_lammps", "jamming_input", "quench_input",
            "write_atomic_data"]
 
 JAM_DATA = "jam.data"
@@ -51,8 +51,6 @@ JAM_DATA = "jam.data"
 #: discs' 0.80 is below their 0.84).
 START_FRACTION_3D = 0.55
 JAMMED_DUMP = "jammed.dump"
-#: ``[simulation] jamming_protocol`` values.
-JAMMING_PROTOCOLS = ("stepwise", "quench")
 #: The quench protocol's first packing fraction, by dimension (jamming of the bidisperse discs:
 #: 0.84; of the spheres: 0.646): far enough above jamming for FIRE to converge fast.
 QUENCH_FRACTION = {2: 0.87, 3: 0.675}
