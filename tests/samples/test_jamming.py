@@ -105,6 +105,25 @@ def test_lammps_quench_jams_on_the_pressure_line(tmp_path):
 
 
 @pytest.mark.lammps
+def test_lammps_quench_in_3d(tmp_path):
+    # the amorphous-3d preset's preparation: quenched at 0.675, phi_J from the pressure line
+    config = SimulationConfig(system="amorphous-3d", n_particles=150, extra_compression=0.02, contacts=False,
+                              jamming_protocol="quench", jamming_step_tolerance=1e-8)
+    p = jam_with_lammps(config, np.random.default_rng(6), tmp_path)
+    assert p.dim == 3 and p.n_particles == 150
+    log = (tmp_path / "log.lammps").read_text()
+    (line,) = re.findall(r"^quench: (.*)$", log, flags=re.M)
+    phis, pressures = np.array([float(v) for v in line.split()[1::4]]), np.array([float(v) for v in line.split()[3::4]])
+    assert phis[0] > 0.675 - 1e-9 and np.all(np.diff(phis) < 0) and np.all(np.diff(pressures) < 0) and pressures[-1] > 1e-4
+    (phi_j,) = [float(v) for v in re.findall(r"^jammed: phi (\S+) P 0", log, flags=re.M)]
+    assert phi_j == pytest.approx(phis[2] - pressures[2] * (phis[1] - phis[2]) / (pressures[1] - pressures[2]), rel=1e-12)
+    assert 0.60 < phi_j < phis[2]  # random close packing of spheres: about 0.64
+    assert p.packing_fraction() == pytest.approx(phi_j / 0.98**3, rel=1e-9)  # 2% in length, three axes
+    (final_p,) = [float(v) for v in re.findall(r"^compressed beyond jamming: phi \S+ P (\S+)", log, flags=re.M)]
+    assert final_p > pressures[2]  # denser than the last packing: more pressure
+
+
+@pytest.mark.lammps
 def test_lammps_quench_too_dilute_is_an_error(tmp_path, monkeypatch):
     from stresscorr.samples import jamming
     from stresscorr.samples.errors import SimulationError
