@@ -99,10 +99,35 @@ def test_refusals_name_the_file(tmp_path):
     with pytest.raises(DataFormatError, match=r"no per-atom stress array"):
         open_frames(tmp_path / "none.xyz", format="extxyz")
     (tmp_path / "junk.xyz").write_text("3\nLattice=\"1 0 0 0 1 0 0 0 1\"\nabc\n")
-    with pytest.raises(DataFormatError, match=r"junk\.xyz: not a readable extended XYZ file"):
+    with pytest.raises(DataFormatError, match=r"junk\.xyz:1: not a readable extended XYZ file: frame 0 has an atom "
+                       r"count of 3, but 1 line\(s\) follow"):
         open_frames(tmp_path / "junk.xyz", format="extxyz")
+    (tmp_path / "junk2.xyz").write_text("1\nLattice=\"1 0 0 0 1 0 0 0 1\"\nabc\n")
+    with pytest.raises(DataFormatError, match=r"junk2\.xyz: not a readable extended XYZ file: "):  # ASE's reason
+        open_frames(tmp_path / "junk2.xyz", format="extxyz")
     with pytest.raises(ValueError, match="stress_kind must be one of"):
         open_frames(tmp_path / "two.xyz", format="extxyz", stress_kind="pressure")
+
+
+def test_an_atom_count_past_the_end_is_refused_before_ase_reads_it(tmp_path):
+    # ASE skips the counted lines one by one: 1e23 would hang it (found by the fuzz pass)
+    a, _ = atoms()
+    a.arrays["stress"] = np.ones((4, 6))
+    path = tmp_path / "c.xyz"
+    ase.io.write(path, [a, a], format="extxyz")
+    lines = path.read_text().splitlines()
+    for count, line in (("99999999999999999999999", 7), ("7", 7), ("-1", 7), ("11", 1)):
+        bad = list(lines)
+        bad[line - 1] = count
+        path.write_text("\n".join(bad) + "\n")
+        left = len(lines) - line - 1
+        with pytest.raises(DataFormatError, match=rf"c\.xyz:{line}: not a readable extended XYZ file: frame "
+                           rf"{0 if line == 1 else 1} has an atom count of {count}, but {left} line\(s\) follow") as info:
+            open_frames(path, format="extxyz")
+        assert info.value.line == line
+    path.write_text("\n".join(lines[:6] + ["4", "VEC1 1 0 0"] + lines[6:]) + "\n")
+    with pytest.raises(DataFormatError, match="not a readable extended XYZ file"):  # ASE's own error, not a hang
+        open_frames(path, format="extxyz")
 
 
 def test_nan_names_the_line(tmp_path):

@@ -67,6 +67,28 @@ STRESS_KINDS = ("stress", "stress_volume", "virial", "share")
 _VOIGT_9 = ([0, 4, 8, 5, 2, 1], [0, 4, 8, 7, 6, 3])
 
 
+def _check_atom_counts(name: str) -> None:
+    """Refuse a frame whose atom count runs past the end of the file, before ASE reads it: ASE
+    skips that many lines one by one, so a count of 1e23 would hang the reader. Lines that are
+    not counts are left to ASE (its error names them)."""
+    with open(name, "rb") as f:
+        lines = f.read().splitlines()
+    i, k = 0, 0
+    while i < len(lines) and lines[i].strip():
+        try:
+            n = int(lines[i])
+        except ValueError:
+            return
+        left = len(lines) - i - 2  # after the count and the comment line
+        if n < 0 or n > left:
+            raise DataFormatError(name, i + 1, f"not a readable extended XYZ file: frame {k} has an atom count of "
+                                  f"{n}, but {max(left, 0)} line(s) follow its comment line")
+        i += n + 2
+        while i < len(lines) and lines[i].lstrip().startswith(b"VEC"):
+            i += 1
+        k += 1
+
+
 def _default_kind(key: str) -> str:
     if key.lower() in ("virial", "virials"):
         return "virial"
@@ -105,6 +127,7 @@ class ExtxyzReader(FrameReader):
         p = existing_file(path)
         name = str(p)
         self.files = [name]
+        _check_atom_counts(name)
         try:
             atoms_list = list(ase_io.iread(name, index=":", format="extxyz"))
         except Exception as exc:  # ASE raises XYZError, ValueError, IndexError, KeyError... on a bad file
