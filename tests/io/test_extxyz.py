@@ -116,7 +116,7 @@ def test_an_atom_count_past_the_end_is_refused_before_ase_reads_it(tmp_path):
     path = tmp_path / "c.xyz"
     ase.io.write(path, [a, a], format="extxyz")
     lines = path.read_text().splitlines()
-    for count, line in (("99999999999999999999999", 7), ("7", 7), ("-1", 7), ("11", 1)):
+    for count, line in (("99999999999999999999999", 7), ("7", 7), ("11", 1)):
         bad = list(lines)
         bad[line - 1] = count
         path.write_text("\n".join(bad) + "\n")
@@ -125,6 +125,10 @@ def test_an_atom_count_past_the_end_is_refused_before_ase_reads_it(tmp_path):
                            rf"{0 if line == 1 else 1} has an atom count of {count}, but {left} line\(s\) follow") as info:
             open_frames(path, format="extxyz")
         assert info.value.line == line
+    path.write_text("\n".join(lines[:6] + ["-1"] + lines[7:]) + "\n")
+    with pytest.raises(DataFormatError, match=r"c\.xyz:7: not a readable extended XYZ file: frame 1 has a negative "
+                       r"atom count, -1$"):
+        open_frames(path, format="extxyz")
     path.write_text("\n".join(lines[:6] + ["4", "VEC1 1 0 0"] + lines[6:]) + "\n")
     with pytest.raises(DataFormatError, match="not a readable extended XYZ file"):  # ASE's own error, not a hang
         open_frames(path, format="extxyz")

@@ -69,24 +69,37 @@ _VOIGT_9 = ([0, 4, 8, 5, 2, 1], [0, 4, 8, 7, 6, 3])
 
 def _check_atom_counts(name: str) -> None:
     """Refuse a frame whose atom count runs past the end of the file, before ASE reads it: ASE
-    skips that many lines one by one, so a count of 1e23 would hang the reader. Lines that are
-    not counts are left to ASE (its error names them)."""
+    skips that many lines one by one, so a count of 1e23 would hang the reader. One pass over the
+    file, a line at a time; lines that are not counts are left to ASE (its error names them)."""
     with open(name, "rb") as f:
-        lines = f.read().splitlines()
-    i, k = 0, 0
-    while i < len(lines) and lines[i].strip():
-        try:
-            n = int(lines[i])
-        except ValueError:
-            return
-        left = len(lines) - i - 2  # after the count and the comment line
-        if n < 0 or n > left:
-            raise DataFormatError(name, i + 1, f"not a readable extended XYZ file: frame {k} has an atom count of "
-                                  f"{n}, but {max(left, 0)} line(s) follow its comment line")
-        i += n + 2
-        while i < len(lines) and lines[i].lstrip().startswith(b"VEC"):
-            i += 1
-        k += 1
+        line_no, k = 0, 0
+        while True:
+            header = f.readline()
+            line_no += 1
+            if not header.strip():
+                return
+            try:
+                n = int(header)
+            except ValueError:
+                return
+            if n < 0:
+                raise DataFormatError(name, line_no, f"not a readable extended XYZ file: frame {k} has a negative "
+                                      f"atom count, {n}")
+            follow = 0  # atom lines after the comment line, up to n
+            if f.readline():
+                while follow < n and f.readline():
+                    follow += 1
+            if follow < n:
+                raise DataFormatError(name, line_no, f"not a readable extended XYZ file: frame {k} has an atom count "
+                                      f"of {n}, but {follow} line(s) follow its comment line")
+            line_no += n + 1
+            while True:  # up to three VEC lines (ASE's old lattice lines)
+                pos = f.tell()
+                if not f.readline().lstrip().startswith(b"VEC"):
+                    f.seek(pos)
+                    break
+                line_no += 1
+            k += 1
 
 
 def _default_kind(key: str) -> str:
