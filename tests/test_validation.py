@@ -53,7 +53,7 @@ SAMPLE_CASES = [
     ("positions ragged", lambda: sample(positions=[[0, 1], [2]]), TypeError, r"^positions must be a rectangular array of numbers, got a ragged list$"),
     ("positions complex", lambda: sample(positions=P + 1j), TypeError, r"^positions must hold real numbers, got complex values"),
     ("positions booleans", lambda: sample(positions=P > 0.3), TypeError, r"^positions must hold numbers, got booleans$"),
-    ("positions shape", lambda: sample(positions=np.zeros((3, 3))), ValueError, r"^positions must have shape \(N, 2\), got \(3, 3\)$"),
+    ("positions shape", lambda: sample(positions=np.zeros((3, 3))), ValueError, r"^positions must have shape \(N, 2\) \(the box \(1\.0, 1\.0\) is 2D\), got \(3, 3\)$"),
     ("positions NaN", lambda: sample(positions=[[np.nan, 0.1]], stress=[[0, 0, 0]]), ValueError, r"^positions contains a non-finite value: positions\[0, 0\] = nan$"),
     ("empty sample", lambda: sample(positions=np.zeros((0, 2)), stress=np.zeros((0, 3))), ValueError, r"^a sample needs at least one particle \(positions is empty\)$"),
     ("outside the box", lambda: sample(positions=2 * P), ValueError, r"^positions of 1 particle\(s\) lie outside the box \[0, 1\) x \[0, 1\) \(origin \+ box\); first: index 2 at \(1.8, 0.6\); wrap periodic"),

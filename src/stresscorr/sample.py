@@ -200,7 +200,8 @@ class Sample:
             )
         # The box first: its number of lengths sets the shapes asked of positions and stress.
         lengths = None if isinstance(self.box, Box) else box_lengths(self.box, dim)
-        positions = float_array("positions", self.positions, (None, dim))
+        # the box sets the dimension: a mismatch names both (a 3D box with 2D positions)
+        positions = float_array("positions", self.positions, (None, dim), f" (the box {self.box!r} is {dim}D)")
         n = positions.shape[0]
         if n == 0:
             raise ValueError("a sample needs at least one particle (positions is empty)")
