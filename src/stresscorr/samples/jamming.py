@@ -82,9 +82,7 @@ def jamming_input(
     """LAMMPS commands of the jamming protocol for discs of diameters ``small`` (type 1) and
     ``large`` (type 2) with total disc area ``disc_area`` (``dim = 3``: spheres, ``disc_area`` their
     total volume; the same loop on the volume fraction, every axis scaled)."""
-    final = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
-    # the compression steps' minimisations (``step_tol``: looser than the last one's ``f_tol``)
-    minimize = final if step_tol is None else f"minimize 0.0 {num(step_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    final, minimize = _minimize_commands(f_tol, step_tol, max_iter)
     p_jam, p_max = num(jamming_pressure), num(2 * jamming_pressure)
     axes = "xy" if dim == 2 else "xyz"
 
@@ -114,6 +112,14 @@ def jamming_input(
         'print "compressed beyond jamming: phi $(v_phi) P $(v_P)"',
         f"write_dump all custom {JAMMED_DUMP} id type {' '.join(axes)} modify sort id format float %.17g",
     ]
+
+
+def _minimize_commands(f_tol: float, step_tol: float | None, max_iter: int) -> tuple[str, str]:
+    """The ``minimize`` commands of both protocols: the last one (to ``f_tol``), and the steps'
+    before it (to ``step_tol``, looser; the last one's when ``None``)."""
+    final = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    steps = final if step_tol is None else f"minimize 0.0 {num(step_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    return final, steps
 
 
 def _fire_setup(disc_area: float, small: float, large: float, dim: int, timestep: float) -> list[str]:
@@ -152,8 +158,7 @@ def quench_input(
     :func:`jamming_input`. Prints ``quench:`` (the three packings), ``jammed: phi phi_J P 0`` and
     ``compressed beyond jamming:``; a packing that stays unjammed after :data:`QUENCH_TRIES`
     denser quenches prints ``quench failed`` and writes no dump."""
-    final = f"minimize 0.0 {num(f_tol)} {num(max_iter)} {num(10 * max_iter)}"
-    minimize = final if step_tol is None else f"minimize 0.0 {num(step_tol)} {num(max_iter)} {num(10 * max_iter)}"
+    final, minimize = _minimize_commands(f_tol, step_tol, max_iter)
     p_jam = num(jamming_pressure)
     axes = "xy" if dim == 2 else "xyz"
 
