@@ -132,7 +132,11 @@ def test_jackknife_r2_error_is_the_leave_one_out_scatter(iso_analysis):
         f = fit_model(cmp.model, res.qx, res.qy, mean, res.stderr, mask)
         values.append(compare_profiles(_binned(mean, res, res.band), _binned(f.correlations(res.qx, res.qy), res, res.band))["xxxx"])
     values = np.array(values)
-    assert cmp.r2_stderr["xxxx"] == pytest.approx(np.sqrt((n - 1) / n * np.sum((values - values.mean()) ** 2)), rel=1e-9)
+    # Both sets of refits stop where least_squares' own tests (ftol = xtol = 1e-8, its defaults)
+    # are met, from different starting points (the comparison starts from the full fit), so each
+    # leave-one-out R^2 is known to ~1e-8 and the scatter's error (~1e-2 here) to ~1e-6 relative;
+    # 1e-5 leaves a margin for other machines and libraries.
+    assert cmp.r2_stderr["xxxx"] == pytest.approx(np.sqrt((n - 1) / n * np.sum((values - values.mean()) ** 2)), rel=1e-5)
 
 
 def test_thermal_amplitude_and_selection_with_a_tensor(iso_analysis):

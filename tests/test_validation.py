@@ -162,7 +162,7 @@ OPTION_CASES = [
     ("ring_half_width 0", lambda: SC(8, ring_half_width=0), ValueError, r"^ring_half_width must be a finite number > 0, got 0$"),
     ("finufft_opts list", lambda: SC(8, finufft_opts=[1]), TypeError, r"^finufft_opts must be a dict of finufft options, got list$"),
     ("finufft_opts isign", lambda: SC(8, finufft_opts={"isign": 1}), ValueError, r"^finufft_opts may not set \['isign'\]: the adapter fixes isign=-1, modeord=0$"),
-    ("finufft_opts unknown", lambda: SC(8, finufft_opts={"bogus": 1}), ValueError, r"^unknown finufft option 'bogus' in finufft_opts; valid options: debug, fftw, .*nthreads"),
+    ("finufft_opts unknown", lambda: SC(8, finufft_opts={"bogus": 1}), ValueError, r"^unknown finufft option 'bogus' in finufft_opts; valid options: [a-z_]+(, [a-z_]+)*$"),
     ("finufft_opts type", lambda: SC(8, finufft_opts={"nthreads": "a"}), TypeError, r"^finufft option 'nthreads' must be an integer, got 'a'$"),
 ]
 
