@@ -10,22 +10,12 @@ from ..box import Box
 from ..errors import StresscorrError
 from ..sample import Sample
 from ..theory.notation import Notation, notation
-from ..validation import check_choice, check_flag, check_integer, check_type, require, to_float
+from ..validation import check_choice, check_flag, check_type
 from .bonds import bond_points
 from .fourier import FourierTransform, check_grid, check_n_modes, wavevectors
+from .geometry import GEOMETRIES, PLANES, Binnings, Geometry, Reductions, geometry, longest_edge, squared_norm
 from .modes import ModeLayout, mode_layout
-from .profiles import (
-    AngularBinning,
-    AngularProfile,
-    ForceBalance,
-    PlanarBinning,
-    SphericalBinning,
-    SphericalProfile,
-    force_balance_spectrum,
-    force_balance_sums,
-    force_balance_terms,
-    theta_centres,
-)
+from .profiles import AngularProfile, ForceBalance, SphericalProfile, theta_centres
 from .statistics import RunningStats
 from .windows import check_window, window_weights
 
@@ -33,15 +23,9 @@ __all__ = ["NotComputedError", "StressCorrelation"]
 
 MEANS: tuple[str, ...] = ("field", "particle")
 SOURCES: tuple[str, ...] = ("particles", "bonds")
-#: The dimensions of the samples an estimator takes; every shape follows from the notation
-#: of the first sample's dimension.
-DIMENSIONS: tuple[int, ...] = (2, 3)
-#: How each dimension stores its maps (:mod:`stresscorr.correlation.modes`): 2D keeps every
-#: mode (its maps unchanged to the last bit), 3D one of each pair (q, -q) (half the memory).
-LAYOUT: dict[int, str] = {2: "full", 3: "hermitian"}
-#: The planar cuts of a 3D estimator by default: q_z = 0, the (110) plane, and the plane
-#: perpendicular to the body diagonal.
-PLANES: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 1.0), (1.0, 1.0, 0.0), (1.0, 1.0, 1.0))
+#: The dimensions of the samples an estimator takes (those of :data:`~.geometry.GEOMETRIES`);
+#: every shape follows from the notation and the geometry of the first sample's dimension.
+DIMENSIONS: tuple[int, ...] = tuple(GEOMETRIES)
 _BOX_RTOL = 1e-9
 #: Modes per block of the correlation products (21 x 16384 float64: 2.8 MB).
 _MODE_BLOCK = 1 << 14
@@ -53,30 +37,6 @@ class NotComputedError(StresscorrError, RuntimeError):
 
 def _check_sample(sample: Any) -> Sample:
     return check_type("sample", sample, Sample, must="be a stresscorr.Sample")
-
-
-def _qa_range(name: str, value: Any) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a pair (qa_min, qa_max), got {value!r}") from exc
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo < hi):
-        raise ValueError(f"{name} must satisfy 0 <= qa_min < qa_max (finite), got {value!r}")
-    return lo, hi
-
-
-def _planes(value: Any) -> tuple[tuple[float, float, float], ...]:
-    try:
-        planes = tuple(tuple(float(c) for c in n) for n in value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"planes must be a sequence of 3-vectors (plane normals), got {value!r}") from exc
-    for n in planes:
-        if len(n) != 3 or not all(np.isfinite(n)) or not any(n):
-            raise ValueError(f"each plane normal must be a finite non-zero 3-vector, got {n!r} in planes={value!r}")
-    unit = [tuple(np.round(np.asarray(n) / np.linalg.norm(n), 12)) for n in planes]
-    if len(set(unit)) != len(unit):
-        raise ValueError(f"planes must be distinct directions (each is one planar cut), got planes={value!r}")
-    return planes
 
 
 class StressCorrelation:
@@ -205,33 +165,24 @@ class StressCorrelation:
         self.mean_mode = check_choice("mean", mean, MEANS)
         self.source = check_choice("source", source, SOURCES)
         self.window = check_window(window)
-        self.band = None if band is None else _qa_range("band", band)
-        self.n_theta = check_integer("n_theta", n_theta, minimum=1)
-        h = to_float("ring_half_width", ring_half_width, must="be a number > 0", accept="any", exc=ValueError)
-        require(np.isfinite(h) and h > 0, "ring_half_width", ring_half_width, must="be a finite number > 0")
-        self.ring_half_width = h
-        try:
-            ring_list = [float(r) for r in rings]
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"rings must be a sequence of numbers |q| a > 0, got {rings!r}") from exc
-        for r in ring_list:
-            if not (np.isfinite(r) and r > 0):
-                raise ValueError(f"ring |q| a values must be finite and > 0, got {r!r} in rings={rings!r}")
-        if len(set(ring_list)) != len(ring_list):
-            raise ValueError(f"rings must be distinct (each ring is one q-cut), got rings={rings!r}")
-        self.rings = tuple(ring_list)
-        self.n_polar = check_integer("n_polar", n_polar, minimum=1)
-        self.n_azimuth = check_integer("n_azimuth", n_azimuth, minimum=1)
-        self.planes = _planes(planes)
+        self._reductions = reductions = Reductions.checked(
+            band=band, n_theta=n_theta, rings=rings, ring_half_width=ring_half_width,
+            n_polar=n_polar, n_azimuth=n_azimuth, planes=planes,
+        )
+        self.band, self.n_theta, self.rings = reductions.band, reductions.n_theta, reductions.rings
+        self.ring_half_width, self.n_polar, self.n_azimuth = reductions.ring_half_width, reductions.n_polar, reductions.n_azimuth
+        self.planes = reductions.planes
         self._finufft_opts = finufft_opts
-        # the 2D transform is built now: it validates eps and the finufft options
-        self._fourier = FourierTransform(self.n_modes, n_trans=notation(2).n_components, eps=eps, finufft_opts=finufft_opts)
-        self._transforms: dict[int, FourierTransform] = {2: self._fourier}
+        # the transform of the first dimension is built now: it validates eps and the finufft options
+        first = DIMENSIONS[0]
+        self._fourier = FourierTransform(self.n_modes, n_trans=notation(first).n_components, eps=eps, finufft_opts=finufft_opts)
+        self._transforms: dict[int, FourierTransform] = {first: self._fourier}
         self.eps = self._fourier.eps
         self.dim: int | None = None
+        self._geometry: Geometry | None = None
         self._map: RunningStats | None = None
         self._last_map: np.ndarray | None = None
-        self._geometry: tuple[Any, dict] | None = None
+        self._binnings: tuple[Any, Binnings] | None = None  # (the grid's key, its binnings)
         self._cell: Box | None = None
         self._spacing: float | None = None
 
@@ -240,17 +191,17 @@ class StressCorrelation:
         """Empty statistics for samples of ``dim`` dimensions."""
         self.dim = dim
         self._notation: Notation = notation(dim)
-        self._layout: ModeLayout = mode_layout(self.n_modes, dim, LAYOUT[dim])
+        self._geometry = geometry(dim)
+        self._layout: ModeLayout = mode_layout(self.n_modes, dim, self._geometry.layout)
         stored = self._notation.n_correlations
-        bins = (self.n_theta,) if dim == 2 else (self.n_polar, self.n_azimuth)
         self._cell = None
         self._spacing = None
         self._map = RunningStats((self._layout.n_stored, stored))
         self._last_map = None
-        self._band = RunningStats(bins + (stored,))
-        self._ring = {r: RunningStats(bins + (stored,)) for r in self.rings}
-        self._plane = {n: RunningStats((self.n_theta, stored)) for n in self.planes} if dim == 3 else {}
-        self._fb = RunningStats((3,))  # numerator, denominator, ratio
+        # the per-sample reductions, keyed as in stresscorr.correlation.geometry
+        bins = self._geometry.bins(self._reductions)
+        self._reduced = {key: RunningStats(shape + (stored,)) for key, shape in bins.items()}
+        self._reduced["fb"] = RunningStats((3,))  # numerator, denominator, ratio
         self._counts: dict[Any, np.ndarray] = {}
 
     def _config(self) -> tuple:
@@ -290,7 +241,7 @@ class StressCorrelation:
         else:
             area = float(np.sum(sample.areas * w_p * w_p))
         if self.source == "bonds":
-            q_max = float(np.sqrt(np.max(_squared_norm(wavevectors(cell, self.n_modes)))))
+            q_max = float(np.sqrt(np.max(squared_norm(wavevectors(cell, self.n_modes)))))
             points, weights = bond_points(sample, q_max, self.eps)
             if self.window is not None:
                 weights = weights * _window_weights(points, cell, self.window)[:, None]
@@ -361,7 +312,7 @@ class StressCorrelation:
     def sample_map(self, sample: Sample) -> np.ndarray:
         """``C_ab(q)`` of one sample alone, shape ``(M,) * d + (n, n)`` (not accumulated)."""
         points, weights, area = self._prepare(sample)
-        layout = mode_layout(self.n_modes, sample.dim, LAYOUT[sample.dim])
+        layout = mode_layout(self.n_modes, sample.dim, geometry(sample.dim).layout)
         return _expand(self._correlate(points, weights, area, sample.cell, layout), layout, notation(sample.dim))
 
     def _correlate(self, points: np.ndarray, weights: np.ndarray, area: float, cell: Box, layout: ModeLayout) -> np.ndarray:
@@ -389,7 +340,7 @@ class StressCorrelation:
             top = max(top, max(self.rings) + self.ring_half_width)
         if top == 0.0:
             return
-        longest = _longest_edge(sample.cell)
+        longest = longest_edge(sample.cell)
         reach = 2.0 * np.pi * ((self.n_modes - 1) // 2) / longest * sample.spacing
         if top > reach:
             need = int(np.ceil(top / sample.spacing * longest / np.pi)) + 2
@@ -425,9 +376,9 @@ class StressCorrelation:
             self._reset(sample.dim)
         stored = self._correlate(points, weights, area, sample.cell, self._layout)
         del points, weights
-        pushes, counts = (self._reduce_2d if sample.dim == 2 else self._reduce_3d)(stored, sample)
-        for key, value in pushes:
-            self._target(key).push(value)
+        values, counts = self._geometry.reduce(stored, self._layout, self._binnings_of(sample))
+        for key, value in values.items():
+            self._reduced[key].push(value)
         self._map.push(stored)
         self._last_map = stored
         self._counts.update(counts)
@@ -435,72 +386,13 @@ class StressCorrelation:
         self._spacing = sample.spacing
         return self
 
-    def _target(self, key: Any) -> RunningStats:
-        if key == "band":
-            return self._band
-        if key == "fb":
-            return self._fb
-        if isinstance(key, tuple):
-            return self._plane[key[1]]
-        return self._ring[key]
-
-    def _reduce_2d(self, stored: np.ndarray, sample: Sample) -> tuple[list, dict]:
-        """Per-sample profiles, force balance and q-cuts of a 2D map (the circle)."""
-        map6 = stored.reshape(self._layout.shape + (stored.shape[1],))
-        qx, qy = wavevectors(sample.cell, self.n_modes)
-        a = sample.spacing
-        pushes: list[tuple[Any, np.ndarray]] = []
-        counts: dict[Any, np.ndarray] = {}
-        if self.band is not None:
-            binning = AngularBinning(qx, qy, a, self.band, self.n_theta)
-            num, den = force_balance_sums(qx, qy, map6, binning.mask)
-            pushes.append(("band", binning.apply(map6)))
-            pushes.append(("fb", np.array([num, den, num / den if den > 0 else np.nan])))
-            counts["band"] = binning.counts
-        for r in self.rings:
-            h = self.ring_half_width
-            binning = AngularBinning(qx, qy, a, (max(r - h, 0.0), r + h), self.n_theta)
-            pushes.append((r, binning.apply(map6)))
-            counts[r] = binning.counts
-        return pushes, counts
-
-    def _geometry_3d(self, sample: Sample) -> dict:
-        """The binnings of a 3D grid (sphere, planes, shells), built once per box and spacing."""
+    def _binnings_of(self, sample: Sample) -> Binnings:
+        """The binnings of the sample's grid (band, planes, rings), built once per box and spacing."""
         key = (sample.box, sample.cell.tilt, sample.spacing)
-        if self._geometry is not None and self._geometry[0] == key:
-            return self._geometry[1]
-        q = wavevectors(sample.cell, self.n_modes)
-        a = sample.spacing
-        out: dict[Any, Any] = {}
-        if self.band is not None:
-            sphere = SphericalBinning(q, a, self.band, self.n_polar, self.n_azimuth)
-            out["band"] = sphere
-            out["band_q"] = tuple(c.reshape(-1)[sphere.modes] for c in q)
-            half_width = 0.5 * 2.0 * np.pi / _longest_edge(sample.cell)
-            for n in self.planes:
-                out[("plane", n)] = PlanarBinning(q, a, self.band, self.n_theta, np.asarray(n), half_width)
-        h = self.ring_half_width
-        for r in self.rings:
-            out[r] = SphericalBinning(q, a, (max(r - h, 0.0), r + h), self.n_polar, self.n_azimuth)
-        self._geometry = (key, out)
-        return out
-
-    def _reduce_3d(self, stored: np.ndarray, sample: Sample) -> tuple[list, dict]:
-        """Per-sample spherical profile, planar cuts, force balance and shells of a 3D map."""
-        geometry = self._geometry_3d(sample)
-        layout = self._layout
-        pushes: list[tuple[Any, np.ndarray]] = []
-        counts: dict[Any, np.ndarray] = {}
-        for key, binning in geometry.items():
-            if key == "band_q":
-                continue
-            values = layout.gather(stored, binning.modes)
-            pushes.append((key, binning.apply(values)))
-            counts[key] = binning.counts
-            if key == "band":
-                num, den = (float(t.sum()) for t in force_balance_terms(geometry["band_q"], values))
-                pushes.append(("fb", np.array([num, den, num / den if den > 0 else np.nan])))
-        return pushes, counts
+        if self._binnings is None or self._binnings[0] != key:
+            q = wavevectors(sample.cell, self.n_modes)
+            self._binnings = (key, self._geometry.binnings(q, sample.cell, sample.spacing, self._reductions))
+        return self._binnings[1]
 
     def merge(self, other: "StressCorrelation") -> "StressCorrelation":
         """Fold in the samples of another estimator with the same settings; returns ``self``."""
@@ -519,12 +411,8 @@ class StressCorrelation:
         if self.n_samples == 0:
             self._reset(other.dim)
         self._map.merge(other._map)
-        self._band.merge(other._band)
-        for r in self.rings:
-            self._ring[r].merge(other._ring[r])
-        for n in self._plane:
-            self._plane[n].merge(other._plane[n])
-        self._fb.merge(other._fb)
+        for key, stats in self._reduced.items():
+            stats.merge(other._reduced[key])
         self._counts = {**other._counts, **self._counts}
         if self._cell is None:
             self._cell, self._spacing = other._cell, other._spacing
@@ -562,22 +450,37 @@ class StressCorrelation:
         return wavevectors(self._cell, self.n_modes)
 
     @property
+    def q(self) -> np.ndarray:
+        """The grid's wavevectors as one array ``(M,) * d + (d,)``: ``q[..., k]`` is component ``k`` (a new array).
+
+        ``q[i, j]`` (``q[i, j, l]`` in 3D) is the Cartesian wavevector of the mode at that
+        grid index, in the ``indexing='ij'`` order of :attr:`mean`; the components are
+        :attr:`wavevectors` stacked on a last axis (the package's ``(..., d)`` convention).
+        """
+        return np.stack(self.wavevectors, axis=-1)
+
+    def _wavevector_component(self, name: str) -> np.ndarray:
+        """The ``(M,) * d`` grid of one wavevector component, refusing one the dimension lacks."""
+        self._require()
+        names = self._geometry.wavevector_names
+        if name not in names:
+            raise ValueError(f"a {self.dim}D ensemble has no {name}: its wavevectors are ({', '.join(names)})")
+        return self.wavevectors[names.index(name)]
+
+    @property
     def qx(self) -> np.ndarray:
         """``(M,) * d`` x components of the wavevectors (``indexing='ij'``)."""
-        return self.wavevectors[0]
+        return self._wavevector_component("qx")
 
     @property
     def qy(self) -> np.ndarray:
         """``(M,) * d`` y components of the wavevectors (``indexing='ij'``)."""
-        return self.wavevectors[1]
+        return self._wavevector_component("qy")
 
     @property
     def qz(self) -> np.ndarray:
         """``(M, M, M)`` z components of the wavevectors of a 3D ensemble (``indexing='ij'``)."""
-        self._require()
-        if self.dim != 3:
-            raise ValueError(f"a {self.dim}D ensemble has no qz: its wavevectors are (qx, qy)")
-        return self.wavevectors[2]
+        return self._wavevector_component("qz")
 
     @property
     def last_sample_map(self) -> np.ndarray:
@@ -640,6 +543,15 @@ class StressCorrelation:
         mean, stderr = self._map.select((rows,))
         return mean if of == "mean" else stderr
 
+    def _profile(self, key: Any, qa_range: tuple[float, float], normalized: bool) -> AngularProfile | SphericalProfile:
+        """The profile of the band or a ring (the geometry's :attr:`~.geometry.Geometry.profile_type`)."""
+        stats = self._reduced[key]
+        prof = self._geometry.profile(
+            stats.mean, stats.stderr, self._counts[key], qa_range, self.n_samples, self._notation.correlation_names,
+            self._reductions,
+        )
+        return prof.normalize() if normalized else prof
+
     def angular_profile(self, *, normalized: bool = False) -> AngularProfile | SphericalProfile:
         """The band-averaged ``C(theta)`` (2D) or ``C(theta, phi)`` on the sphere (3D).
 
@@ -649,15 +561,7 @@ class StressCorrelation:
         self._require()
         if self.band is None:
             raise ValueError("no angular profile: the estimator was built with band=None")
-        if self.dim == 3:
-            prof = SphericalProfile.from_arrays(
-                self._band.mean, self._band.stderr, self._counts["band"], self.band, self.n_samples, self._notation.correlation_names
-            )
-            return prof.normalize() if normalized else prof
-        prof = AngularProfile.from_arrays(
-            theta_centres(self.n_theta), self._band.mean, self._band.stderr, self._counts["band"], self.band, self.n_samples
-        )
-        return prof.normalize() if normalized else prof
+        return self._profile("band", self.band, normalized)
 
     def q_cuts(self, *, normalized: bool = False) -> dict[float, AngularProfile | SphericalProfile]:
         """``C(theta)`` on each configured ring (a shell, ``C(theta, phi)``, in 3D), keyed by its ``|q| a``.
@@ -667,20 +571,7 @@ class StressCorrelation:
         self._require()
         if not self.rings:
             raise ValueError("no q-cuts: the estimator was built with rings=()")
-        out = {}
-        h = self.ring_half_width
-        for r, stats in self._ring.items():
-            qa_range = (max(r - h, 0.0), r + h)
-            if self.dim == 3:
-                prof = SphericalProfile.from_arrays(
-                    stats.mean, stats.stderr, self._counts[r], qa_range, self.n_samples, self._notation.correlation_names
-                )
-            else:
-                prof = AngularProfile.from_arrays(
-                    theta_centres(self.n_theta), stats.mean, stats.stderr, self._counts[r], qa_range, self.n_samples
-                )
-            out[r] = prof.normalize() if normalized else prof
-        return out
+        return {r: self._profile(r, self._reductions.ring_range(r), normalized) for r in self.rings}
 
     def planar_cuts(self, *, normalized: bool = False) -> dict[tuple[float, float, float], AngularProfile]:
         """The band's ``C(psi)`` in each configured plane of a 3D ensemble, keyed by the plane's normal.
@@ -690,12 +581,13 @@ class StressCorrelation:
         ``normalized`` divides each cut by the maximum of its own ``C_xxxx``.
         """
         self._require()
-        if self.dim != 3:
+        if not self._geometry.planar:
             raise ValueError(f"planar cuts are 3D: this ensemble is {self.dim}D (see angular_profile)")
         if self.band is None or not self.planes:
             raise ValueError("no planar cuts: the estimator was built with band=None or planes=()")
         out = {}
-        for n, stats in self._plane.items():
+        for n in self._geometry.planes(self._reductions):
+            stats = self._reduced[("plane", n)]
             prof = AngularProfile.from_arrays(
                 theta_centres(self.n_theta), stats.mean, stats.stderr, self._counts[("plane", n)], self.band,
                 self.n_samples, self._notation.correlation_names,
@@ -709,10 +601,11 @@ class StressCorrelation:
         self._require()
         if self.band is None:
             raise ValueError("no force-balance diagnostic: the estimator was built with band=None")
-        mean = self._fb.mean
+        fb = self._reduced["fb"]
+        mean = fb.mean
         return ForceBalance(
             value=float(mean[0] / mean[1]) if mean[1] > 0 else float("nan"),
-            stderr=float(self._fb.stderr[2]),
+            stderr=float(fb.stderr[2]),
             numerator=float(mean[0]),
             denominator=float(mean[1]),
             qa_range=self.band,
@@ -731,7 +624,7 @@ class StressCorrelation:
         a = self._spacing
         if edges is None:
             # rings of whole grid steps, centred on multiples of the step: none is empty
-            step = 2.0 * np.pi / _longest_edge(self._cell) * a
+            step = 2.0 * np.pi / longest_edge(self._cell) * a
             n_max = (self.n_modes - 1) // 2
             k = max(1, -(-n_max // 16))
             edges = step * (0.5 + k * np.arange(n_max // k + 1))
@@ -741,20 +634,8 @@ class StressCorrelation:
             raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}") from None
         if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0) or e[0] < 0:
             raise ValueError(f"edges must be an increasing sequence of at least 2 values >= 0, got {edges!r}")
-        if self.dim == 2:
-            map6 = self._map.mean.reshape(self._layout.shape + (-1,))
-            return 0.5 * (e[1:] + e[:-1]), force_balance_spectrum(self.qx, self.qy, map6, a, e)
-        q = self.wavevectors
-        mean = self._map.mean
-        flat = tuple(c.reshape(-1) for c in q)
-        qa = np.sqrt(_squared_norm(flat)) * a
-        out = np.full(e.size - 1, np.nan)
-        for k in range(e.size - 1):
-            modes = np.flatnonzero((qa > e[k]) & (qa <= e[k + 1]))
-            num, den = (float(t.sum()) for t in force_balance_terms(tuple(c[modes] for c in flat), self._layout.gather(mean, modes)))
-            if den > 0:
-                out[k] = num / den
-        return 0.5 * (e[1:] + e[:-1]), out
+        spectrum = self._geometry.spectrum(self.wavevectors, self._map.mean, self._layout, a, e)
+        return 0.5 * (e[1:] + e[:-1]), spectrum
 
     def __repr__(self) -> str:
         return (
@@ -763,13 +644,8 @@ class StressCorrelation:
         )
 
 
-def _longest_edge(cell: Box) -> float:
-    """The longest edge vector's length (``max(lengths)`` of an orthogonal box).
-
-    ``2 pi K / longest`` is the largest ``|q|`` that the modes ``|n_i| <= K`` cover in every
-    direction: the reciprocal cell's face ``i`` lies ``2 pi / |a_i|`` from ``q = 0``.
-    """
-    return max(cell.lengths) if not cell.tilted else max(cell.edge_lengths)
+#: The previous private name of :func:`~.geometry.longest_edge` (pipeline3d imports it).
+_longest_edge = longest_edge
 
 
 def _same_cell(a: Box, b: Box) -> bool:
@@ -792,14 +668,6 @@ def _window_weights(points: np.ndarray, cell: Box, window: Any) -> np.ndarray:
     if window is not None and cell.tilted:
         return window_weights(cell.fractional(points), (1.0,) * cell.dim, (0.0,) * cell.dim, window)
     return window_weights(points, cell.lengths, cell.origin, window)
-
-
-def _squared_norm(q: tuple[np.ndarray, ...]) -> np.ndarray:
-    """``|q|^2`` summed over the components in axis order (``qx qx + qy qy``)."""
-    out = q[0] * q[0]
-    for qk in q[1:]:
-        out = out + qk * qk
-    return out
 
 
 def _expand(stored: np.ndarray, layout: ModeLayout, nt: Notation) -> np.ndarray:
