@@ -7,15 +7,9 @@ estimator), :mod:`stresscorr.samples` (lattices, packings, LAMMPS), :mod:`stress
 (readers and results).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
+from ._version import __version__
 from .box import Box
 from .sample import Contacts, Sample
-
-try:
-    __version__ = version("stresscorr")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+unknown"
 
 __all__ = ["Box", "Contacts", "Result", "Sample", "__version__", "analyze"]
 

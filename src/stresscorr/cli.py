@@ -14,6 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ._version import __version__
 from .errors import InputError, StresscorrError
 
 __all__ = ["main"]
@@ -322,8 +323,6 @@ _REGISTRARS: list[Callable] = [_add_theory_parser, _add_run_parsers]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
     parser = _Parser(prog="stresscorr", description="Stress-stress correlations in 2D solids.")
     parser.add_argument("--version", action="version", version=f"stresscorr {__version__}")
     parser.add_argument("--traceback", action="store_true", help="show the full traceback on errors")

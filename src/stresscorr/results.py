@@ -135,8 +135,10 @@ def versions() -> dict[str, str]:
     """Versions of the package and of the libraries that produce the numbers."""
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {"python": platform.python_version()}
-    for name in ("stresscorr", "numpy", "scipy", "finufft", "lammps", "h5py", "matplotlib"):
+    from ._version import __version__
+
+    out = {"python": platform.python_version(), "stresscorr": __version__}
+    for name in ("numpy", "scipy", "finufft", "lammps", "h5py", "matplotlib"):
         try:
             out[name] = version(name)
         except PackageNotFoundError:

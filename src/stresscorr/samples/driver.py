@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..io.errors import DataFormatError
 from ..io.lammps_dump import granular_contacts, read_dump_frame
 from ..sample import Contacts, Sample
@@ -265,7 +266,6 @@ def run_sample(
         raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
     if config.sampling == "thermal":
         raise ValueError("sampling = 'thermal' gives several frames per seed: use run_sample_frames")
-    from .. import __version__
 
     run = _Run(config, seed, workdir, timeout)
     workdir, t0, packing, status = run.workdir, run.t0, run.packing, run.status
@@ -357,7 +357,6 @@ def run_sample_frames(
         raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
     if config.sampling != "thermal":
         return [run_sample(config, seed, workdir, timeout=timeout)]
-    from .. import __version__
     from .thermal import snapshot_decorrelation
 
     run = _Run(config, seed, workdir, timeout)
