@@ -1,9 +1,11 @@
 """Sample preparation (lattices, packings) and LAMMPS simulation.
 
-* :class:`SimulationConfig` (:mod:`.config`): every parameter of a sample, validated.
+* :class:`SimulationConfig` (:mod:`.config`): every parameter of a sample, validated. It looks
+  its system and its preparation up by name in :mod:`.registry` and imports no strategy (each
+  strategy takes the config as its argument, so it imports the config).
 * :mod:`.systems`: each simulated system (triangular, square, amorphous) as a :class:`System`
-  strategy, registered by name (:func:`get_system`, :func:`register_system`), and the
-  per-particle area rules (:data:`AREA_RULES`).
+  strategy, registered by name (:func:`get_system`, :func:`register_system`).
+* :mod:`.areas`: the per-particle area rules (:data:`AREA_RULES`).
 * :mod:`.lattices`, :mod:`.packings`: triangular and square crystals with quenched disorder,
   jammed bidisperse amorphous packings (:class:`Packing`).
 * :mod:`.jamming`: the amorphous preparation run by LAMMPS' FIRE.
@@ -16,6 +18,7 @@
 * :func:`measure_elastic_constants` (:mod:`.elastic`): C11, C22, C12, C66 from affine strains.
 """
 
+from .areas import AREA_RULES, AreaRule
 from .config import SYSTEMS, SimulationConfig
 from .driver import run_sample
 from .elastic import ElasticResult, measure_elastic_constants
@@ -25,8 +28,8 @@ from .jamming import jam_with_lammps
 from .lammps_input import build_lammps_input, write_data_file
 from .lattices import Packing, apply_disorder, square_lattice, triangular_lattice
 from .packings import amorphous_packing, build_packing
-from .preparations import PREPARATIONS, Preparation
-from .systems import AREA_RULES, AreaRule, System, get_system, register_system
+from .preparations import PREPARATIONS, Preparation  # importing the strategies registers them
+from .systems import System, get_system, register_system
 
 __all__ = [
     "AREA_RULES",

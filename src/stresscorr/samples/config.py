@@ -25,6 +25,10 @@ paper does not state are exposed and documented here:
   by ``quasistatic_steps`` small compressions of the box from touching neighbours, each followed
   by ``quasistatic_relax_steps`` damped steps (``"quasistatic"``; docs/simulation.md,
   "Preparation protocols").
+
+The config names its system and its preparation; both are looked up by name in
+:mod:`~stresscorr.samples.registry`, and this module imports no strategy: the strategies take the
+config as their argument, so they stand above it.
 """
 
 from __future__ import annotations
@@ -37,10 +41,10 @@ from typing import Any
 
 import numpy as np
 
-from . import preparations as _preparations
-from . import systems as _systems
+from . import registry as _registry
+from .areas import AREA_RULES, AreaRule
+from .registry import SystemRules
 from .space import Space, get_space
-from .systems import AREA_RULES, AreaRule, System
 
 __all__ = ["NORMAL_MODELS", "SAMPLINGS", "STRESS_SOURCES", "SYSTEMS", "SimulationConfig", "preparation_choices"]
 
@@ -61,20 +65,20 @@ def preparation_choices() -> tuple[str, ...]:
     """``[simulation] preparation``: the names of the registry
     :data:`stresscorr.samples.preparations.PREPARATIONS` (live: a protocol registered later shows
     up)."""
-    return tuple(_preparations.PREPARATIONS)
+    return tuple(_registry.PREPARATIONS)
 
 class _SystemDefaults(Mapping):
     """Read-only view ``name -> {field: default}`` of the registered systems (live: a system
     registered later shows up)."""
 
     def __getitem__(self, name: str) -> dict[str, Any]:
-        return dict(_systems.SYSTEMS[name].defaults)
+        return dict(_registry.SYSTEMS[name].defaults)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(_systems.SYSTEMS)
+        return iter(_registry.SYSTEMS)
 
     def __len__(self) -> int:
-        return len(_systems.SYSTEMS)
+        return len(_registry.SYSTEMS)
 
     def __repr__(self) -> str:
         return repr(dict(self))
@@ -210,7 +214,7 @@ class SimulationConfig:
     average_every : int
         Sampling interval of the time average (must divide ``average_steps``).
     area_method : {"lattice", "voronoi"}
-        Per-particle area rule (:data:`~stresscorr.samples.systems.AREA_RULES`): lattice cell
+        Per-particle area rule (:data:`~stresscorr.samples.areas.AREA_RULES`): lattice cell
         area, or Voronoi cell area (LAMMPS VORONOI package); the system says which it allows.
     contacts : bool
         Also record the contact list (pairs, branch vectors, forces).
@@ -354,8 +358,8 @@ class SimulationConfig:
     quasistatic_start: float = 1.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.system, str) or self.system not in _systems.SYSTEMS:
-            raise ValueError(f"system must be one of {sorted(_systems.SYSTEMS)} (got {_fmt(self.system)})")
+        if not isinstance(self.system, str) or self.system not in _registry.SYSTEMS:
+            raise ValueError(f"system must be one of {sorted(_registry.SYSTEMS)} (got {_fmt(self.system)})")
         for key, default in self.system_strategy.defaults.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, default)
@@ -460,7 +464,7 @@ class SimulationConfig:
         system.check(self, need)
         need(self.area_method in system.area_methods, "area_method",
              f"one of {list(system.area_methods)} for the {system.name} system")
-        _preparations.PREPARATIONS[self.preparation].check(self, need)
+        _registry.PREPARATIONS[self.preparation].check(self, need)
 
     # ------------------------------------------------------------------ dict round trip
     @classmethod
@@ -498,7 +502,7 @@ class SimulationConfig:
         """A copy with some parameters changed (system defaults re-resolved if system changes)."""
         d = self.to_dict()
         if "system" in changes and changes["system"] != self.system:
-            new = _systems.SYSTEMS.get(changes["system"]) if isinstance(changes["system"], str) else None
+            new = _registry.SYSTEMS.get(changes["system"]) if isinstance(changes["system"], str) else None
             for key in {**self.system_strategy.defaults, **(new.defaults if new else {})}:
                 d[key] = None
         unknown = [k for k in changes if k not in d]
@@ -508,9 +512,9 @@ class SimulationConfig:
         return type(self)(**d)
 
     @property
-    def system_strategy(self) -> System:
+    def system_strategy(self) -> SystemRules:
         """The registered :class:`~stresscorr.samples.systems.System` of ``system``."""
-        return _systems.SYSTEMS[self.system]
+        return _registry.SYSTEMS[self.system]
 
     @property
     def space(self) -> Space:
@@ -519,7 +523,7 @@ class SimulationConfig:
 
     @property
     def area_rule(self) -> AreaRule:
-        """The :class:`~stresscorr.samples.systems.AreaRule` of ``area_method``."""
+        """The :class:`~stresscorr.samples.areas.AreaRule` of ``area_method``."""
         return AREA_RULES[self.area_method]
 
     @property

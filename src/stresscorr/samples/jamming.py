@@ -27,21 +27,18 @@ process, like a sample.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..io.errors import DataFormatError
 from ..io.lammps_dump import read_dump_frame
+from .config import SimulationConfig
 from .errors import SimulationError
 from .lammps_text import lammps_number as num
 from .lattices import Packing
 from .packings import random_bidisperse
 from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
 
 __all__ = ["harmonic_pair_commands", "jam_with_lammps", "jamming_input", "quench_input",
            "write_atomic_data"]

@@ -20,15 +20,11 @@ The pressure here is the harmonic virial pressure ``P = sum_contacts f r / (2 A)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .config import SimulationConfig
 from .lattices import Packing
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
 
 __all__ = ["amorphous_packing", "build_packing", "fire_minimize", "harmonic_forces", "random_bidisperse"]
 

@@ -12,8 +12,9 @@ place after the setup and before the damped relaxation, and the packing the data
   ``change_box ... remap`` compressions in equal strain increments down to exactly the final box,
   each followed by ``quasistatic_relax_steps`` steps of ``fix viscous relax_gamma``.
 
-Everything here is pure data (no LAMMPS); the config is only read (imported for annotations only,
-so that :mod:`~stresscorr.samples.config` can take its choices from here).
+Everything here is pure data (no LAMMPS); the config is only read. The table lives in
+:mod:`~stresscorr.samples.registry` (the same dict), where :mod:`~stresscorr.samples.config`
+takes its choices from without importing this module.
 """
 
 from __future__ import annotations
@@ -21,13 +22,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
+from . import registry as _registry
+from .config import SimulationConfig
 from .lammps_text import lammps_number
 from .lattices import Packing
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
 
 __all__ = [
     "PREPARATIONS",
@@ -143,12 +142,13 @@ class Preparation:
     check: Callable[..., None] = _no_check
 
 
-#: The preparation protocols by ``[simulation] preparation`` name (the config's choices). A new
-#: protocol is one entry here.
-PREPARATIONS: dict[str, Preparation] = {
+#: The preparation protocols by ``[simulation] preparation`` name (the config's choices; the
+#: registry's dict). A new protocol is one entry here.
+PREPARATIONS: dict[str, Preparation] = _registry.PREPARATIONS
+PREPARATIONS.update({
     "damped": Preparation("damped", lambda config: [], lambda config, packing: packing),
     "quasistatic": Preparation("quasistatic", quasistatic_commands, quasistatic_packing, _lattice_only),
-}
+})
 
 
 def preparation_commands(config: SimulationConfig) -> list[str]:

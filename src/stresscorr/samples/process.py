@@ -16,14 +16,11 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from . import runner
+from .config import SimulationConfig
 from .errors import SimulationError
 from .runner import LOG_FILE, STATUS_FILE
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
 
 __all__ = ["OUTPUT_FILE", "classify_error", "run_child"]
 

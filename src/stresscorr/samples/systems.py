@@ -21,33 +21,31 @@ the driver) asks the system of its config and never tests the system's name:
                             walled and thermal protocols, docs/simulation.md)
 ==========================  ======================================================================
 
-The per-particle area that turns LAMMPS' stress x area into a stress is an :class:`AreaRule`:
-``"lattice"`` (the cell area of the perfect lattice, exact on a lattice without vacancies) or
-``"voronoi"`` (the radical Voronoi cell of ``compute voronoi/atom``, an area in 2D), each with the
-LAMMPS commands and the ``final.dump`` columns it needs.
+The per-particle area that turns LAMMPS' stress x area into a stress is an
+:class:`~stresscorr.samples.areas.AreaRule` (:mod:`.areas`; re-exported here).
 
-:data:`SYSTEMS` (name -> system) is the one registry: the config's choices, defaults and error
-messages come from it. A new system is one subclass decorated with :func:`register_system`, plus a
-preset in ``stresscorr/presets/``.
+:data:`SYSTEMS` (name -> system, :mod:`.registry`) is the one registry: the config's choices,
+defaults and error messages come from it. A new system is one subclass decorated with
+:func:`register_system`, plus a preset in ``stresscorr/presets/``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from . import walled as _walled
+from .areas import AREA_RULES, AreaRule, LatticeArea, VoronoiArea
+from .config import SimulationConfig
 from .jamming import jam_with_lammps
+from .lammps_text import contact_model
 from .lattices import Packing, apply_disorder, fcc_lattice, square_lattice, triangular_lattice
 from .packings import amorphous_packing
-from . import walled as _walled
-from .lammps_text import contact_model
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
+from .registry import SYSTEMS, Need
 
 __all__ = [
     "AREA_RULES",
@@ -69,57 +67,7 @@ __all__ = [
     "register_system",
 ]
 
-#: ``need(ok, key, rule)``: raise ``ValueError("<key> must be <rule> (got <value>)")`` unless ok.
-Need = Callable[[bool, str, str], None]
 
-
-# ---------------------------------------------------------------------------------- area rules
-class AreaRule:
-    """How the per-particle area ``a_p`` of ``sigma_p = S_p / a_p`` is obtained."""
-
-    #: The ``area_method`` value that selects the rule.
-    name: ClassVar[str]
-    #: LAMMPS commands the rule needs before the last ``run`` (computes used by the dump).
-    commands: ClassVar[tuple[str, ...]] = ()
-    #: Columns the rule adds to ``final.dump``.
-    dump_columns: ClassVar[tuple[str, ...]] = ()
-
-    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
-        """The areas, shape ``(n_particles,)``, from the rule's dump ``columns`` (name -> values)
-        or from the lattice ``cell_area`` of the packing (``None`` off a lattice)."""
-        raise NotImplementedError
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}()"
-
-
-class LatticeArea(AreaRule):
-    """The cell area of the perfect lattice (``Packing.cell_area``), the same for every disc."""
-
-    name = "lattice"
-
-    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
-        if cell_area is None:
-            raise ValueError("area_method 'lattice' needs a packing with a lattice cell area")
-        return np.full(n_particles, float(cell_area))
-
-
-class VoronoiArea(AreaRule):
-    """The radical (radius-weighted) Voronoi cell of each disc, from ``compute voronoi/atom``."""
-
-    name = "voronoi"
-    commands = ("variable rad atom radius", "compute vor all voronoi/atom radius v_rad")
-    dump_columns = ("c_vor[1]",)
-
-    def areas(self, n_particles: int, columns: Mapping[str, np.ndarray], *, cell_area: float | None) -> np.ndarray:
-        return columns["c_vor[1]"]
-
-
-#: The area rules by ``area_method`` name.
-AREA_RULES: Mapping[str, AreaRule] = MappingProxyType({r.name: r for r in (LatticeArea(), VoronoiArea())})
-
-
-# ---------------------------------------------------------------------------------- systems
 class System:
     """A kind of simulated sample (see the module docstring for what it decides).
 
@@ -232,9 +180,6 @@ class LatticeSystem(System):
 
 
 _SystemT = TypeVar("_SystemT", bound=type[System])
-
-#: The registry: system name -> system. Fill it with :func:`register_system`.
-SYSTEMS: dict[str, System] = {}
 
 
 def register_system(cls: _SystemT) -> _SystemT:

@@ -45,12 +45,12 @@ Packings (numpy and a LAMMPS child, before the granular run):
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..io.errors import DataFormatError
 from ..io.lammps_dump import read_dump_frame
+from .config import SimulationConfig
 from .errors import SimulationError
 from .lammps_text import lammps_number as num
 from .jamming import harmonic_pair_commands, write_atomic_data
@@ -58,9 +58,6 @@ from .lattices import Packing, apply_disorder, triangular_lattice
 from .packings import random_bidisperse
 from .process import run_child
 from .runner import INPUT_FILE, LOG_FILE
-
-if TYPE_CHECKING:
-    from .config import SimulationConfig
 
 __all__ = [
     "BOX_MARGIN",
