@@ -11,18 +11,16 @@ from ..errors import StresscorrError
 from ..sample import Sample
 from ..theory.notation import Notation, notation
 from ..validation import check_choice, check_flag, check_type
-from .bonds import bond_points
 from .fourier import FourierTransform, check_grid, check_n_modes, wavevectors
-from .geometry import GEOMETRIES, PLANES, Binnings, Geometry, Reductions, geometry, longest_edge, squared_norm
-from .modes import ModeLayout, mode_layout
+from .geometry import GEOMETRIES, PLANES, Binnings, Geometry, Reductions, geometry, longest_edge
+from .modes import ModeLayout, mode_layout, symmetric_map
 from .profiles import AngularProfile, ForceBalance, SphericalProfile, theta_centres
 from .statistics import RunningStats
-from .windows import check_window, window_weights
+from .weights import MEANS, SOURCES, Weighting
+from .windows import check_window
 
 __all__ = ["NotComputedError", "StressCorrelation"]
 
-MEANS: tuple[str, ...] = ("field", "particle")
-SOURCES: tuple[str, ...] = ("particles", "bonds")
 #: The dimensions of the samples an estimator takes (those of :data:`~.geometry.GEOMETRIES`);
 #: every shape follows from the notation and the geometry of the first sample's dimension.
 DIMENSIONS: tuple[int, ...] = tuple(GEOMETRIES)
@@ -178,6 +176,7 @@ class StressCorrelation:
         self._fourier = FourierTransform(self.n_modes, n_trans=notation(first).n_components, eps=eps, finufft_opts=finufft_opts)
         self._transforms: dict[int, FourierTransform] = {first: self._fourier}
         self.eps = self._fourier.eps
+        self._weighting = Weighting(self.source, self.mean_mode, self.window, self.n_modes, self.eps)
         self.dim: int | None = None
         self._geometry: Geometry | None = None
         self._map: RunningStats | None = None
@@ -228,62 +227,12 @@ class StressCorrelation:
 
     # ------------------------------------------------------------------ per sample
     def _weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
-        """Points, weights (P, n) and the normalising area (volume in 3D) of one sample."""
-        cell = sample.cell
-        w_p = _window_weights(sample.positions, cell, self.window)
-        if not np.any(w_p > 0):
-            raise ValueError(
-                f"the window {self.window} is zero at every particle of this sample "
-                "(they all lie on the edges of its box): nothing to transform"
-            )
-        if sample.periodic and self.window is None:
-            area = sample.box_area
-        else:
-            area = float(np.sum(sample.areas * w_p * w_p))
-        if self.source == "bonds":
-            q_max = float(np.sqrt(np.max(squared_norm(wavevectors(cell, self.n_modes)))))
-            points, weights = bond_points(sample, q_max, self.eps)
-            if self.window is not None:
-                weights = weights * _window_weights(points, cell, self.window)[:, None]
-            if self.mean_mode == "particle":
-                aw = sample.areas * w_p
-                offset = weights.sum(axis=0) / aw.sum()
-                points = np.concatenate([points, np.asarray(sample.positions)])
-                weights = np.concatenate([weights, -aw[:, None] * offset[None, :]])
-            return points, weights, area
-        stress = np.asarray(sample.stress)
-        n = notation(sample.dim).n_components
-        aw = sample.areas * w_p
-        offset = np.average(stress, axis=0, weights=aw) if self.mean_mode == "particle" else np.zeros(n)
-        # Built straight into a complex (n, N) buffer, handed to the adapter as its
-        # (N, n) transpose: no real (N, n) intermediate (memory at N = 1e6).
-        weights = np.zeros((n, sample.n_particles), dtype=complex)
-        for k in range(n):
-            np.multiply(stress[:, k] - offset[k], aw, out=weights.real[k])
-        return np.asarray(sample.positions), weights.T, area
+        """Points, weights (P, n) and the normalising area (volume in 3D) of one sample (:mod:`.weights`)."""
+        return self._weighting(sample)
 
     def _checked_weights(self, sample: Sample) -> tuple[np.ndarray, np.ndarray, float]:
-        """:meth:`_weights`, refusing a sample whose ``C(q)`` float64 cannot hold.
-
-        ``|F_a(q)| <= W_a = sum_p |w_pa|`` for every mode, so ``C <= W^2 / A``: if that
-        bound (times the ``M^d`` modes a band may sum) stays below 1e300 nothing overflows.
-        """
-        with np.errstate(over="ignore", invalid="ignore"):
-            points, weights, area = self._weights(sample)
-            total = float(np.max(np.sum(np.abs(weights), axis=0)))
-        if not (np.isfinite(area) and area > 0):
-            raise ValueError(
-                f"the normalising area sum_p a_p w_p^2 of this sample is {area!r}: the window {self.window} is zero "
-                "at every particle (all lie on the edges of the box) or the areas underflow"
-            )
-        if not np.isfinite(total) or (
-            total > 0 and 2 * np.log10(total) - np.log10(area) + sample.dim * np.log10(self.n_modes) > 300
-        ):
-            raise ValueError(
-                f"the stress field of this sample is too large for float64 (sum_p |a_p sigma_p| = {total:.3g}, "
-                f"area {area:.3g}): C(q) would overflow; rescale the stresses or lengths"
-            )
-        return points, weights, area
+        """:meth:`_weights`, refusing a sample whose ``C(q)`` float64 cannot hold (:meth:`.Weighting.checked`)."""
+        return self._weighting.checked(sample)
 
     def _check_dim(self, sample: Sample) -> None:
         if sample.dim not in DIMENSIONS:  # pragma: no cover - Sample refuses these already
@@ -662,25 +611,6 @@ def _cell_text(cell: Box) -> str:
     return f"{cell.lengths}" + (f" tilt {cell.tilt}" if cell.tilted else "")
 
 
-def _window_weights(points: np.ndarray, cell: Box, window: Any) -> np.ndarray:
-    """The window over the box at ``points``: per Cartesian axis when orthogonal, per fractional
-    coordinate of a tilted cell (the taper follows its faces)."""
-    if window is not None and cell.tilted:
-        return window_weights(cell.fractional(points), (1.0,) * cell.dim, (0.0,) * cell.dim, window)
-    return window_weights(points, cell.lengths, cell.origin, window)
-
-
 def _expand(stored: np.ndarray, layout: ModeLayout, nt: Notation) -> np.ndarray:
-    """A stored map ``(n_stored, n (n + 1) / 2)`` as the symmetric full map ``(M,) * d + (n, n)``.
-
-    Component by component, so that the only full-size array is the result.
-    """
-    n = nt.n_components
-    out = np.empty(layout.shape + (n, n))
-    rows = None if layout.kind == "full" else layout.rows.reshape(layout.shape)
-    full = stored.reshape(layout.shape + (-1,)) if rows is None else None
-    for k, (a, b) in enumerate(nt.correlation_pairs):
-        column = full[..., k] if rows is None else stored[:, k][rows]
-        out[..., a, b] = column
-        out[..., b, a] = column
-    return out
+    """A stored map as the symmetric full map ``(M,) * d + (n, n)`` of the notation's components."""
+    return symmetric_map(stored, layout, nt.correlation_pairs, nt.n_components)

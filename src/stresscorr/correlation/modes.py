@@ -20,15 +20,18 @@ Conventions owned here
       ``(M/2 + 1) M^2 + (M/2 - 1)(2M - 1)`` in 3D for even ``M``.
     * :attr:`ModeLayout.rows` maps every flat grid index to its row (computed once per
       layout, ``8 M^d`` bytes; the identity, never built, for the full layout).
+    * :func:`symmetric_map` is the one expansion of a stored map to the symmetric
+      ``(M,) * d + (n, n)`` array of the components.
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Sequence
 
 import numpy as np
 
-__all__ = ["LAYOUTS", "ModeLayout", "mode_layout"]
+__all__ = ["LAYOUTS", "ModeLayout", "mode_layout", "symmetric_map"]
 
 #: The layouts of a stored map.
 LAYOUTS: tuple[str, ...] = ("full", "hermitian")
@@ -124,3 +127,20 @@ class ModeLayout:
 def mode_layout(n_modes: int, dim: int, kind: str) -> ModeLayout:
     """The shared :class:`ModeLayout` of a grid (cached: its index arrays are built once)."""
     return ModeLayout(n_modes, dim, kind)
+
+
+def symmetric_map(stored: np.ndarray, layout: ModeLayout, pairs: Sequence[tuple[int, int]], n: int) -> np.ndarray:
+    """A stored map ``(n_stored, n (n + 1) / 2)`` as the symmetric full map ``(M,) * d + (n, n)``.
+
+    Column ``k`` of ``stored`` is the pair of components ``pairs[k] = (a, b)`` (the notation's
+    ``correlation_pairs``), written at ``[..., a, b]`` and ``[..., b, a]``. Component by
+    component, so that the only full-size array is the result.
+    """
+    out = np.empty(layout.shape + (n, n))
+    rows = None if layout.kind == "full" else layout.rows.reshape(layout.shape)
+    full = stored.reshape(layout.shape + (-1,)) if rows is None else None
+    for k, (a, b) in enumerate(pairs):
+        column = full[..., k] if rows is None else stored[:, k][rows]
+        out[..., a, b] = column
+        out[..., b, a] = column
+    return out

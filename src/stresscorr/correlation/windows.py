@@ -9,7 +9,8 @@ measured spectrum becomes the true one convolved with the normalised ``|W(q)|^2`
 
 The windows are separable, ``w(x, y) = w_1(u) w_1(v)`` with ``u = (x - x_0)/L_x`` and
 ``v = (y - y_0)/L_y`` over the sample's box (its bounding rectangle; one factor per axis
-of the box in any dimension):
+of the box in any dimension; over a tilted cell, one factor per fractional coordinate, so
+that the taper follows its faces, :func:`cell_window_weights`):
 
 ``"hann"``
     ``w_1(u) = sin^2(pi u)``: main lobe of ``|W|^2`` two grid modes wide on each side,
@@ -35,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from ..box import Box
 from ..validation import require, to_float
 
-__all__ = ["WINDOWS", "check_window", "window_weights"]
+__all__ = ["WINDOWS", "cell_window_weights", "check_window", "window_weights"]
 
 #: Valid window names.
 WINDOWS: tuple[str, ...] = ("hann", "tukey")
@@ -94,3 +96,11 @@ def window_weights(
     for k in range(1, r.shape[1]):
         w = w * _taper((r[:, k] - origin[k]) / box[k], alpha)
     return w
+
+
+def cell_window_weights(points: np.ndarray, cell: Box, window: Any) -> np.ndarray:
+    """The window over a :class:`~stresscorr.box.Box` at ``points``: per Cartesian axis when orthogonal,
+    per fractional coordinate of a tilted cell (the taper follows its faces)."""
+    if window is not None and cell.tilted:
+        return window_weights(cell.fractional(points), (1.0,) * cell.dim, (0.0,) * cell.dim, window)
+    return window_weights(points, cell.lengths, cell.origin, window)
