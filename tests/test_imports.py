@@ -199,12 +199,12 @@ def graph() -> dict[str, set[str]]:
 
 
 def test_the_graph_is_read_from_the_whole_package(graph):
-    assert {"stresscorr", "stresscorr.cli", "stresscorr.samples", "stresscorr.samples.config",
-            "stresscorr.theory.notation", "stresscorr.io.readers", "stresscorr._version"} <= set(graph)
+    assert {"stresscorr", "stresscorr.cli", "stresscorr.io", "stresscorr.theory", "stresscorr.samples",
+            "stresscorr.samples.config", "stresscorr.samples.registry", "stresscorr._version"} <= set(graph)
     # relative, absolute, function-level and `from . import submodule` imports are all arrows
-    assert "stresscorr.theory.notation" in graph["stresscorr.theory.tensors"]  # from . import notation
+    assert "stresscorr.samples.runner" in graph["stresscorr.samples.process"]  # from . import runner
     assert "stresscorr.api" in graph["stresscorr"]  # inside __getattr__
-    assert "stresscorr.io.lammps_dump" in graph["stresscorr.samples.driver"]  # from ..io.lammps_dump
+    assert "stresscorr.io.errors" in graph["stresscorr.samples.driver"]  # from ..io.errors
     assert "stresscorr.samples.thermal" in graph["stresscorr.samples.driver"]  # inside a function
 
 
