@@ -144,7 +144,7 @@ def run_3d_stages(
 
 def make_figures_3d(res: Analysis3DResult, cmp: Comparison3D, fig_dir: Path, *, title: str) -> list[Path]:
     """Draw :data:`FIGURES_3D` into ``fig_dir``; returns the PNG paths."""
-    from . import plotting3d
+    from . import plotting
     from .correlation.estimator import _longest_edge
     from .correlation.profiles import PlanarBinning
     from .box import Box
@@ -156,18 +156,18 @@ def make_figures_3d(res: Analysis3DResult, cmp: Comparison3D, fig_dir: Path, *, 
     paths = []
 
     def save(fig, stem):
-        return [p for p in plotting3d.save_figure(fig, fig_dir / stem, formats=("png",)) if p.suffix == ".png"]
+        return [p for p in plotting.save_figure(fig, fig_dir / stem, formats=("png",)) if p.suffix == ".png"]
 
     qx, qy, qz = res.q_grid
-    fig = plotting3d.plot_q_slices(qx, qy, qz, res.grid_mean, theory, spacing=res.spacing,
-                                   labels=("measured", label), title=f"{title}: slices through q space (theory: {model})")
+    fig = plotting.plot_q_slices(qx, qy, qz, res.grid_mean, theory, spacing=res.spacing,
+                                 labels=("measured", label), title=f"{title}: slices through q space (theory: {model})")
     paths += save(fig, "slices")
     measured, predicted = {}, {}
     for k, n in enumerate(NAMES):
         edges, theta, phi, measured[n] = cmp.bins.full_sphere(cmp.binned[:, k])
         predicted[n] = cmp.bins.full_sphere(cmp.fits[cmp.best].predicted[:, k])[3]
-    fig = plotting3d.plot_sphere_maps(theta, phi, measured, predicted, theta_edges=edges, labels=("measured", label),
-                                      title=f"{title}: band {res.band[0]:g} < |q| a <= {res.band[1]:g} on the sphere (theory: {model})")
+    fig = plotting.plot_sphere_maps(theta, phi, measured, predicted, theta_edges=edges, labels=("measured", label),
+                                    title=f"{title}: band {res.band[0]:g} < |q| a <= {res.band[1]:g} on the sphere (theory: {model})")
     paths += save(fig, "sphere")
     # the theory on the planar cuts: the best fit binned on the same modes as the measurement
     q = tuple(res.q_grid)
@@ -181,7 +181,7 @@ def make_figures_3d(res: Analysis3DResult, cmp: Comparison3D, fig_dir: Path, *, 
         stderr[name] = {n: cut["stderr"][:, k] for k, n in enumerate(NAMES)}
         theory_cuts[name] = {n: th[:, k] for k, n in enumerate(NAMES)}
     if cuts:
-        fig = plotting3d.plot_profiles_3d(psi, cuts, theory_cuts, stderr=stderr, title=f"{title}: planar cuts of the band (theory: {model})")
+        fig = plotting.plot_planar_cuts(psi, cuts, theory_cuts, stderr=stderr, title=f"{title}: planar cuts of the band (theory: {model})")
         paths += save(fig, "profiles")
     return paths
 
