@@ -20,9 +20,8 @@ from stresscorr.plotting import (
     plot_sphere_maps,
     save_figure,
 )
-from stresscorr.theory import stress_correlations
+from stresscorr.theory import ElasticTensor3D, stress_correlations
 from stresscorr.theory.notation import notation
-from stresscorr.theory.tensors3d import ElasticTensor3D
 
 M = 16
 NT = notation(3)
