@@ -1,11 +1,13 @@
 """Estimators of stress-stress correlations from particle data, in 2D and 3D.
 
 :class:`StressCorrelation` is the compute object (maps, angular profiles, q-cuts, 3D
-planar cuts, force-balance diagnostic); :mod:`.fourier` owns the Fourier convention;
-:mod:`.modes` which grid modes a stored map keeps; :mod:`.profiles` the angular
-reductions (circle, sphere, planes); :mod:`.bonds` the bond-resolved stress;
-:mod:`.windows` the tapers for bounded samples; :mod:`.statistics` the streaming ensemble
-statistics; :mod:`.structure` the pair distribution function.
+planar cuts, force-balance diagnostic), written once for every dimension;
+:mod:`.geometry` holds what differs by dimension (a table keyed by ``d``);
+:mod:`.weights` what a sample contributes (source, mean, window, the measure ``A``);
+:mod:`.fourier` owns the Fourier convention; :mod:`.modes` which grid modes a stored map
+keeps; :mod:`.profiles` the angular reductions (circle, sphere, planes); :mod:`.bonds` the
+bond-resolved stress; :mod:`.windows` the tapers for bounded samples; :mod:`.statistics`
+the streaming ensemble statistics; :mod:`.structure` the pair distribution function.
 """
 
 from .bonds import bond_points, bond_segments, bond_transform_direct

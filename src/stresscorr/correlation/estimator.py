@@ -1,4 +1,11 @@
-r"""The ensemble estimator of stress-stress correlations, :class:`StressCorrelation`."""
+r"""The ensemble estimator of stress-stress correlations, :class:`StressCorrelation`.
+
+Written once for every dimension: what a sample contributes is its :mod:`.weights`, the
+transform the :mod:`.fourier` adapter's, and everything that differs between 2D and 3D
+(the stored modes, the angular bins and profiles, the planar cuts, the wavevector
+components, the force balance's sums) the :mod:`.geometry` of the dimension, a table keyed
+by ``d`` as the component notation is (:func:`stresscorr.theory.notation.notation`).
+"""
 
 from __future__ import annotations
 
@@ -61,7 +68,10 @@ class StressCorrelation:
     ``(xx, yy, zz, yz, xz, xy)``, ``a_p`` the particle volumes, ``A`` the box volume
     ``V = Lx Ly Lz``; white noise gives ``(V / N) Sigma``. The dimension of an estimator is
     that of its first sample (:attr:`dim`; a sample of another dimension is refused until
-    a ``reset``).
+    a ``reset``); what it changes (stored modes, bins, profile types, planar cuts, the
+    names of the wavevector components) is the table of :mod:`stresscorr.correlation.geometry`.
+    :attr:`q` holds the grid's wavevectors as one ``(M,) * d + (d,)`` array, and
+    :attr:`wavevectors` (:attr:`qx`, :attr:`qy`, :attr:`qz`) the same as one grid per axis.
 
     A tilted (triclinic, sheared) cell, a :class:`~stresscorr.box.Box` with a ``tilt``, reads
     the same on its reciprocal lattice: mode ``n`` is ``q = 2 pi H^-T n`` (``H`` the edge
@@ -163,12 +173,17 @@ class StressCorrelation:
         self.mean_mode = check_choice("mean", mean, MEANS)
         self.source = check_choice("source", source, SOURCES)
         self.window = check_window(window)
+        # the angular options, the same for every dimension (each geometry reads those it has)
         self._reductions = reductions = Reductions.checked(
             band=band, n_theta=n_theta, rings=rings, ring_half_width=ring_half_width,
             n_polar=n_polar, n_azimuth=n_azimuth, planes=planes,
         )
-        self.band, self.n_theta, self.rings = reductions.band, reductions.n_theta, reductions.rings
-        self.ring_half_width, self.n_polar, self.n_azimuth = reductions.ring_half_width, reductions.n_polar, reductions.n_azimuth
+        self.band = reductions.band
+        self.n_theta = reductions.n_theta
+        self.rings = reductions.rings
+        self.ring_half_width = reductions.ring_half_width
+        self.n_polar = reductions.n_polar
+        self.n_azimuth = reductions.n_azimuth
         self.planes = reductions.planes
         self._finufft_opts = finufft_opts
         # the transform of the first dimension is built now: it validates eps and the finufft options

@@ -248,6 +248,7 @@ class Geometry:
         if options.band is not None:
             out["band"] = self._shell(q, spacing, options.band, options)
             band_q = self._band_q(q, out["band"])
+            # a mode is in a plane within half the smallest grid step
             half_width = 0.5 * 2.0 * np.pi / longest_edge(cell)
             for n in self.planes(options):
                 out[("plane", n)] = PlanarBinning(q, spacing, options.band, options.n_theta, np.asarray(n), half_width)
