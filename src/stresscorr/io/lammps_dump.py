@@ -65,11 +65,16 @@ Contacts (``dump local``): the one convention
 
     The two contact points agree for equal radii; for unequal radii they split a
     contact's moment differently between the two discs, never the total stress.
-Parser
+Modules
     :func:`read_dump_frames` (and :func:`read_dump_frame` for a single ``write_dump``
-    frame) is the one parser of LAMMPS text dumps in the package: frames of
-    ``ITEM: ATOMS`` or ``ITEM: ENTRIES`` with their box, periodicity flags and a
-    line-numbered :class:`~stresscorr.io._text.Table` of float64 columns.
+    frame) is the one parser of LAMMPS text dumps in the package
+    (:mod:`stresscorr.io._dump_text`): frames of ``ITEM: ATOMS`` or ``ITEM: ENTRIES`` with
+    their box, periodicity flags and a line-numbered :class:`~stresscorr.io._text.Table`
+    of float64 columns. What the columns mean in each dimension (positions, stress
+    components, velocities, contact columns, the measure's name) is one table keyed by
+    the dimension (:mod:`stresscorr.io._dump_columns`); the contact layouts are
+    :mod:`stresscorr.io._dump_contacts`. This module is the reader, written once for 2D,
+    tilted 2D and 3D frames: every frame becomes a :class:`~stresscorr.box.Box` cell.
 LAMMPS' own xy
     ``stress/atom`` tallies ``xy = sum r_x f_y``, *not* symmetrised: with tangential
     forces it differs from the symmetric stress of :mod:`stresscorr.stress` by half the
@@ -89,10 +94,8 @@ Box
 Triclinic (sheared) boxes
     ``ITEM: BOX BOUNDS xy xz yz pp pp pp`` (``fix deform ... xy erate``, ``change_box all
     triclinic``): :func:`read_dump_frames` takes the three numbers of each bounds line
-    (``xlo_bound xhi_bound xy``, ``ylo_bound yhi_bound xz``, ``zlo_bound zhi_bound yz``:
-    LAMMPS writes the *bounding box* of the tilted cell) back to the cell,
-    ``xlo = xlo_bound - min(0, xy, xz, xy + xz)``, ``xhi = xhi_bound - max(0, xy, xz, xy +
-    xz)``, ``ylo = ylo_bound - min(0, yz)``, ``yhi = yhi_bound - max(0, yz)``, and the tilts
+    (LAMMPS writes the *bounding box* of the tilted cell) back to the cell
+    (:mod:`stresscorr.io._dump_text` gives the arithmetic) and the tilts
     :attr:`DumpFrame.tilt` ``(xy, xz, yz)``. The sample's box is the tilted
     :class:`~stresscorr.box.Box` of lengths ``(xhi - xlo, yhi - ylo)``, origin ``(xlo,
     ylo)`` and tilt ``xy``; scaled coordinates ``xs ys`` are its fractional coordinates
@@ -105,8 +108,7 @@ Triclinic (sheared) boxes
 from __future__ import annotations
 
 import os
-import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,9 +116,13 @@ import numpy as np
 from ..box import Box
 from ..sample import Contacts, Sample
 from ..stress import stress_from_contacts
-from ._contacts import dedupe_contacts
+from ..theory.notation import notation
+from ._dump_columns import DUMP_DIMENSIONS, DumpDimension, reading_dimension, resolve_stress
+# the column tables, importable from here as they always were
+from ._dump_columns import KINETIC_COLUMNS, KINETIC_COLUMNS_3D, POSITION_COLUMNS, STRESS_COMPONENTS  # noqa: F401
+from ._dump_contacts import GRANULAR_CONTACT_COLUMNS, granular_contacts, pair_contacts
+from ._dump_text import DumpFrame, read_dump_frame, read_dump_frames, unique_timesteps
 from ._options import check_column_names, check_rtol
-from ._text import MAX_MAGNITUDE, Table, existing_file, parse_rows
 from .base import FrameReader
 from .errors import DataFormatError
 
@@ -130,352 +136,143 @@ __all__ = [
     "read_lammps_dump",
 ]
 
-#: Columns the kinetic stress ``-m v_a v_b`` needs (``kinetic=True``).
-KINETIC_COLUMNS = ("mass", "vx", "vy")
-#: The same in 3D.
-KINETIC_COLUMNS_3D = ("mass", "vx", "vy", "vz")
-
 #: Why a triclinic dump is refused in 2D (``.format(xz=..., yz=...)``).
 TRICLINIC_REFUSAL = (
     "a 2D reading of a triclinic box needs the tilts xz = yz = 0 (the third edge along z), got xz = {xz!r}, "
     "yz = {yz!r}: dump the 2D run itself (LAMMPS' 2D boxes tilt in xy only)"
 )
 
-#: Columns of the granular contact layout (module docstring), in order.
-GRANULAR_CONTACT_COLUMNS = ("id1", "id2", "fn", "ftx", "fty", "dx", "dy")
-
 
 @dataclass(frozen=True)
-class DumpFrame:
-    """One frame of a LAMMPS text dump, as :func:`read_dump_frames` parsed it."""
+class _Atoms:
+    """The atoms of one frame: sorted by id, placed in the frame's cell."""
 
-    timestep: int
-    bounds: np.ndarray  # (2, 2): x lo hi, y lo hi
-    flags: tuple[str, str]
-    table: Table
-    line: int  # line of "ITEM: TIMESTEP"
-    item: str = "ATOMS"  # "ATOMS" (dump custom) or "ENTRIES" (dump local)
-    tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)  # xy, xz, yz of a triclinic box (bounds: the cell's)
-    z_bounds: tuple[float, float] = (-0.5, 0.5)  # zlo zhi (the cell's; only a 3D reading uses them)
-    z_flag: str = "pp"  # the third periodicity flag
-
-    @property
-    def path(self) -> str:
-        return self.table.path
+    ids: np.ndarray
+    positions: np.ndarray
+    radii: np.ndarray | None
+    rows: np.ndarray  # the table row of each atom
+    cell: Box
 
 
-def read_dump_frames(path: str | os.PathLike, item: str | None = "ATOMS") -> Iterator[DumpFrame]:
-    """Frames of a LAMMPS text dump; ``item`` is ``"ATOMS"`` (``dump custom``), ``"ENTRIES"``
-    (``dump local``) or ``None``: whichever the first frame's ``ITEM: NUMBER OF ...`` line
-    says (every frame of the file must then say the same; :attr:`DumpFrame.item`).
-
-    Raises
-    ------
-    DataFileNotFoundError
-        If there is no such file.
-    DataFormatError
-        At the line of the first problem (header, box, row count, a field that is not a
-        finite number).
-    """
-    if item not in ("ATOMS", "ENTRIES", None):
-        raise ValueError(f"item must be 'ATOMS' or 'ENTRIES' (got {item!r})")
-    p = existing_file(path)
-    name = str(p)
-    with p.open("r", encoding="utf-8-sig", errors="replace") as fh:
-        lines = enumerate(fh, start=1)
-
-        def expect(what: str) -> tuple[int, str]:
-            for lineno, text in lines:
-                if text.strip():
-                    return lineno, text.strip()
-            raise DataFormatError(name, None, f"file ends where {what} was expected (truncated file?)")
-
-        def number(what: str, cast=int) -> tuple[int, float]:
-            lineno, text = expect(what)
-            try:
-                return lineno, cast(text)
-            except ValueError:
-                raise DataFormatError(name, lineno, f"{what} is not a number: {text!r}") from None
-
-        first = True
-        while True:
-            head = None
-            for lineno, text in lines:
-                if text.strip():
-                    head = (lineno, text.strip())
-                    break
-            if head is None:
-                if first:
-                    raise DataFormatError(name, None, "the file is empty")
-                return
-            first = False
-            if head[1] != "ITEM: TIMESTEP":
-                raise DataFormatError(name, head[0], f"expected 'ITEM: TIMESTEP', got {head[1]!r}")
-            _, timestep = number("the timestep")
-            if item is None:  # told by the first frame: an atom dump or a dump local
-                lineno, text = expect("ITEM: NUMBER OF ATOMS or ITEM: NUMBER OF ENTRIES")
-                if text not in ("ITEM: NUMBER OF ATOMS", "ITEM: NUMBER OF ENTRIES"):
-                    raise DataFormatError(
-                        name, lineno, f"expected 'ITEM: NUMBER OF ATOMS' (dump custom) or 'ITEM: NUMBER OF ENTRIES' "
-                        f"(dump local), got {text!r}",
-                    )
-                item = "ATOMS" if text.endswith("ATOMS") else "ENTRIES"
-            else:
-                lineno, text = expect(f"ITEM: NUMBER OF {item}")
-            count_item = f"NUMBER OF {item}"
-            if text != f"ITEM: {count_item}":
-                raise DataFormatError(name, lineno, f"expected 'ITEM: {count_item}', got {text!r}")
-            _, count = number(f"the {count_item.lower()}")
-            if count < 0:
-                raise DataFormatError(name, lineno + 1, f"negative {count_item.lower()}: {count}")
-            lineno, text = expect("ITEM: BOX BOUNDS")
-            if not text.startswith("ITEM: BOX BOUNDS"):
-                raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS', got {text!r}")
-            words = text.split()[3:]
-            triclinic = words[:3] == ["xy", "xz", "yz"]
-            if triclinic:
-                words = words[3:]
-            elif any(w in ("xy", "xz", "yz") for w in words):
-                raise DataFormatError(name, lineno, f"expected 'ITEM: BOX BOUNDS xy xz yz ...' for a triclinic box, got {text!r}")
-            flags = tuple(words[:2]) if len(words) >= 2 else ("pp", "pp")
-            z_flag = words[2] if len(words) >= 3 else "pp"
-            bounds = np.zeros((3, 2))
-            tilts = np.zeros(3)
-            width = 3 if triclinic else 2
-            for axis in range(3):
-                ln, row = expect("box bounds")
-                try:
-                    vals = [float(v) for v in row.split()]
-                except ValueError:
-                    raise DataFormatError(name, ln, f"box bounds are not numbers: {row!r}") from None
-                if len(vals) != width or not np.all(np.isfinite(vals)) or max(map(abs, vals)) > MAX_MAGNITUDE:
-                    what = "two finite box bounds" if width == 2 else "two finite box bounds and a tilt factor"
-                    raise DataFormatError(name, ln, f"expected {what} (|value| <= {MAX_MAGNITUDE:g}), got {row!r}")
-                bounds[axis] = vals[:2]
-                if triclinic:
-                    tilts[axis] = vals[2]
-            if triclinic:  # LAMMPS writes the bounding box of the tilted cell: back to the cell
-                xy, xz, yz = tilts
-                bounds[0] -= (min(0.0, xy, xz, xy + xz), max(0.0, xy, xz, xy + xz))
-                bounds[1] -= (min(0.0, yz), max(0.0, yz))
-            lineno, text = expect(f"ITEM: {item}")
-            if not text.startswith(f"ITEM: {item}"):
-                raise DataFormatError(name, lineno, f"expected 'ITEM: {item} ...', got {text!r}")
-            columns = tuple(text.split()[2:])
-            if not columns or len(set(columns)) != len(columns):
-                raise DataFormatError(name, lineno, f"bad column header {text!r}")
-            rows = []
-            for _ in range(count):
-                nxt = next(lines, None)
-                if nxt is None or nxt[1].strip().startswith("ITEM:"):
-                    at = lineno if nxt is None else nxt[0]
-                    raise DataFormatError(
-                        name, at, f"timestep {timestep}: expected {count} rows, found {len(rows)} (truncated file?)"
-                    )
-                rows.append((nxt[0], nxt[1].strip()))
-            table = parse_rows(name, rows, columns, delimiter=None)
-            yield DumpFrame(int(timestep), bounds[:2].copy(), flags, table, head[0], item,
-                            tuple(float(v) for v in tilts), (float(bounds[2, 0]), float(bounds[2, 1])), z_flag)
+def _bounds(fr: DumpFrame, layout: DumpDimension) -> np.ndarray:
+    """``(d, 2)``: lo and hi of each axis of the frame's cell (the z bounds in 3D only)."""
+    return np.vstack([fr.bounds, fr.z_bounds])[: layout.dim]
 
 
-def _unique_timesteps(frames: Sequence[DumpFrame]) -> list[DumpFrame]:
-    """The frames (of one file or several), or an error at the second frame of a repeated
-    timestep (which one is meant?), naming both places."""
-    seen: dict[int, DumpFrame] = {}
-    for fr in frames:
-        first = seen.get(fr.timestep)
-        if first is not None:
-            where = f"line {first.line}" if first.path == fr.path else f"line {first.line} of {first.path}"
-            raise DataFormatError(
-                fr.path, fr.line, f"timestep {fr.timestep} appears twice (first at {where}); "
-                "a restarted run re-dumps a timestep: keep one copy",
-            )
-        seen[fr.timestep] = fr
-    return list(frames)
+def _alternatives(column_sets: Sequence[Sequence[str]]) -> str:
+    """``x y, xu yu or xs ys``."""
+    words = [" ".join(cols) for cols in column_sets]
+    return ", ".join(words[:-1]) + " or " + words[-1]
 
 
-def read_dump_frame(path: str | os.PathLike, item: str = "ATOMS") -> DumpFrame:
-    """The single frame of a dump written by ``write_dump`` (:func:`read_dump_frames`).
-
-    Raises
-    ------
-    DataFormatError
-        As :func:`read_dump_frames`, or at the second frame if there is more than one.
-    """
-    frames = read_dump_frames(path, item)
-    try:
-        first = next(frames)
-        second = next(frames, None)
-    finally:
-        frames.close()
-    if second is not None:
-        raise DataFormatError(str(path), second.line, f"expected one frame, found a second (timestep {second.timestep})")
-    return first
-
-
-def granular_contacts(
-    entries: DumpFrame,
-    ids: np.ndarray,
-    radii: np.ndarray,
-    *,
-    duplicate_rtol: float = 1e-6,
-) -> Contacts:
-    """The contacts of a ``dump local`` frame in the granular layout (module docstring).
-
-    Parameters
-    ----------
-    entries : DumpFrame
-        The ``ITEM: ENTRIES`` frame, columns :data:`GRANULAR_CONTACT_COLUMNS` by position.
-    ids : ndarray of int, shape (N,)
-        The atom id of each particle index of the sample.
-    radii : ndarray, shape (N,)
-        Radius of each particle index.
-    duplicate_rtol : float
-        Tolerance for the two copies of a contact to agree.
-
-    Returns
-    -------
-    Contacts
-        Each touching pair once, in the order of its first row; indices into ``ids``.
-
-    Raises
-    ------
-    DataFormatError
-        At the row of an unknown atom id, a self-contact, coincident centres, or copies of a
-        contact that disagree.
-    """
-    rtol = check_rtol("duplicate_rtol", duplicate_rtol)
-    t = entries.table
-    if len(t.names) != len(GRANULAR_CONTACT_COLUMNS):
+def _check_frame(fr: DumpFrame, area: str | None, kinetic: bool, layout: DumpDimension) -> None:
+    """Refuse a frame the reading cannot use, at its ``ITEM: TIMESTEP`` line (columns, box, periodicity)."""
+    t, name = fr.table, fr.path
+    if not t.has("id"):
+        raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
+    if not any(all(t.has(c) for c in cols) for cols in layout.positions):
         raise DataFormatError(
-            t.path, entries.line,
-            f"expected the {len(GRANULAR_CONTACT_COLUMNS)} columns {' '.join(GRANULAR_CONTACT_COLUMNS)} of the "
-            f"granular contact layout, got {len(t.names)}: {list(t.names)}",
+            name, fr.line, f"timestep {fr.timestep}: no {_alternatives(layout.positions)} columns in {list(t.names)}"
         )
-    ids = np.asarray(ids, dtype=np.int64)
-    t = t.select(np.any(t.values[:, 2:5] != 0.0, axis=1))  # zero force: neighbours, not a contact
-    pair_ids = np.column_stack([t.int_column(t.names[0]), t.int_column(t.names[1])])
-    order = np.argsort(ids, kind="stable")
-    look = np.searchsorted(ids[order], pair_ids)
-    found = look < len(ids)
-    found[found] = ids[order[look[found]]] == pair_ids[found]
-    if not np.all(found):
-        row, col = np.argwhere(~found)[0]
-        raise t.error(int(row), f"contact refers to atom id {int(pair_ids[row, col])}, which is not in the atom dump")
-    index = order[look]
-    i, j = index[:, 0], index[:, 1]
-    if np.any(i == j):
-        raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
-    values = t.values
-    delta = values[:, 5:7]
-    r = np.sqrt(np.sum(delta**2, axis=1))
-    if np.any(r == 0):
-        raise t.error(int(np.argmax(r == 0)), "the two centres of this contact coincide (dx = dy = 0)")
-    n = delta / r[:, None]
-    force = values[:, 2:3] * n + values[:, 3:5]
-    keep, _ = dedupe_contacts(i, j, force, t.lines, t.path, ids=ids, value_names=("fx", "fy"),
-                              reversed_sign=-1.0, rtol=rtol)
-    i, j, force, n, r = i[keep], j[keep], force[keep], n[keep], r[keep]
-    ri, rj = radii[i], radii[j]
-    half_overlap = 0.5 * (ri + rj - r)
-    branch_i = -n * (ri - half_overlap)[:, None]
-    branch_j = n * (rj - half_overlap)[:, None]
-    return Contacts(i, j, force, branch_i, branch_j)
-
-
-#: The ``compute stress/atom`` components of each dimension, in the package's order:
-#: 2D ``(xx, yy, xy)`` = ``[1] [2] [4]``; 3D Voigt ``(xx, yy, zz, yz, xz, xy)`` = ``[1] [2] [3] [6] [5] [4]``
-#: (LAMMPS' order is ``xx yy zz xy xz yz``).
-STRESS_COMPONENTS: dict[int, tuple[int, ...]] = {2: (1, 2, 4), 3: (1, 2, 3, 6, 5, 4)}
-
-#: The position columns a dump may give, per dimension (wrapped, unwrapped, scaled).
-POSITION_COLUMNS: dict[int, tuple[tuple[str, ...], ...]] = {
-    2: (("x", "y"), ("xu", "yu"), ("xs", "ys")),
-    3: (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")),
-}
-
-
-def _components_text(dim: int) -> str:
-    return ", ".join(f"[{k}]" for k in sorted(STRESS_COMPONENTS[dim]))
-
-
-def _stress_computes(columns: Sequence[str], dim: int = 2) -> list[str]:
-    """The ``c_<name>`` of every compute whose components (``[1] [2] [4]`` in 2D, ``[1]`` to ``[6]``
-    in 3D) are all among ``columns``."""
-    out = []
-    for col in columns:
-        m = re.fullmatch(r"(c_\w+)\[1\]", col)
-        if m and all(f"{m.group(1)}[{k}]" in columns for k in STRESS_COMPONENTS[dim]):
-            out.append(m.group(1))
-    return out
-
-
-def _triple(compute: str, dim: int = 2) -> tuple[str, ...]:
-    """The stress columns of a compute in the package's component order (:data:`STRESS_COMPONENTS`)."""
-    return tuple(f"{compute}[{k}]" for k in STRESS_COMPONENTS[dim])
-
-
-def _resolve_stress(
-    spec: Sequence[str] | None, fr: DumpFrame, *, has_contacts: bool, dim: int = 2
-) -> tuple[tuple[str, ...], ...]:
-    """The stress x area (x volume in 3D) columns, as groups in the package's component order
-    (``(xx, yy, xy)`` triples in 2D, Voigt sixes in 3D) to add, from ``stress_columns`` (or
-    detected) against the header of ``fr``; ``()``: none (the stress comes from contacts)."""
-    cols = fr.table.names
-    size = len(STRESS_COMPONENTS[dim])
-    if spec is None:
-        computes = _stress_computes(cols, dim)
-        if len(computes) > 1:
+    if len(t) == 0:
+        raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
+    if area is not None and not t.has(area):
+        raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no {layout.measure} column {area!r} in {list(t.names)}")
+    if kinetic:
+        missing = [c for c in layout.kinetic_columns if not t.has(c)]
+        if missing:
+            velocities = " ".join(layout.velocities)
             raise DataFormatError(
-                fr.path, fr.line,
-                f"{len(computes)} per-atom stress computes in the header ({', '.join(computes)}): name the ones to "
-                f"use, e.g. stress_columns = {[computes[0]]!r} for one, or {computes[:2]!r} to add them (a virial "
-                "split into pair and fix parts)",
+                name, fr.line, f"timestep {fr.timestep}: the kinetic stress{layout.qualifier} needs the columns "
+                f"{velocities} mass (dump custom ... {velocities} mass); no {' '.join(missing)} in {list(t.names)}",
             )
-        if computes:
-            return (_triple(computes[0], dim),)
-        if not has_contacts:
-            raise DataFormatError(
-                fr.path, fr.line,
-                f"no per-atom stress columns (c_<name>{_components_text(dim)}) in {list(cols)} and no dump local "
-                "contact file: pass stress_columns=... or a dump local file",
-            )
-        return ()
-    groups: list[tuple[str, ...]] = []
-    pending: list[str] = []
-    for entry in spec:
-        if entry in cols or entry.endswith("]") or pending:
-            pending.append(entry)  # a column (a missing one is reported with the others below)
-            if len(pending) == size:
-                groups.append(tuple(pending))
-                pending = []
-        elif all(c in cols for c in _triple(entry, dim)):
-            groups.append(_triple(entry, dim))
-        else:
-            raise DataFormatError(
-                fr.path, fr.line,
-                f"stress_columns entry {entry!r} is neither a column nor a compute with columns "
-                f"{entry}{_components_text(dim)} in {list(cols)}",
-            )
-    if pending:
-        if dim == 2:
-            raise ValueError(
-                f"stress_columns must name columns in threes (xx, yy, xy of each part) or computes, got {list(spec)!r}"
-            )
-        raise ValueError(
-            "stress_columns of a 3D dump must name columns in sixes (xx, yy, zz, yz, xz, xy of each part, the "
-            f"package's Voigt order: c_s[1] c_s[2] c_s[3] c_s[6] c_s[5] c_s[4]) or computes, got {list(spec)!r}"
+    if any(v != 0.0 for v in fr.tilt[layout.n_tilts:]):  # a 2D box tilts in xy only
+        raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: " + TRICLINIC_REFUSAL.format(xz=fr.tilt[1], yz=fr.tilt[2]))
+    flags = (*fr.flags, fr.z_flag)[: layout.dim]
+    if len({f == "pp" for f in flags}) != 1:
+        raise DataFormatError(name, fr.line, f"mixed periodicity {flags} is not supported{layout.periodicity_note}")
+    bounds = _bounds(fr, layout)
+    if np.any(bounds[:, 1] <= bounds[:, 0]):
+        raise DataFormatError(name, fr.line, f"empty box {bounds.tolist()}")
+    measure = 1.0
+    for length in bounds[:, 1] - bounds[:, 0]:  # Python floats: an overflow is inf, an underflow 0
+        measure *= float(length)
+    if not (measure >= np.finfo(float).tiny and np.isfinite(measure)):
+        raise DataFormatError(name, fr.line, f"box {bounds.tolist()} has no usable float64 {layout.unusable_measure}")
+
+
+def _cell(fr: DumpFrame, layout: DumpDimension) -> Box:
+    """The frame's cell: the bounds of its ``layout.dim`` axes, its tilts, ``pp`` or bounded."""
+    bounds = _bounds(fr, layout)
+    lo = bounds[:, 0]
+    return Box(tuple(float(v) for v in bounds[:, 1] - lo), origin=tuple(float(v) for v in lo),
+               periodic=fr.flags[0] == "pp", tilt=fr.tilt[: layout.n_tilts])
+
+
+def _in_rectangle(fr: DumpFrame, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The positions of an orthogonal 2D frame in its box, wrapped when periodic, else refused outside it.
+
+    The arithmetic of the bounds themselves (``lo + mod(x - lo, L)``, a tolerance about ``lo``
+    and ``hi``) and closed intervals in the message, as 2D dumps were always read: the
+    :class:`~stresscorr.box.Box` methods that :func:`_in_cell` uses can differ from it in the
+    last bit at the faces, and name half-open intervals.
+    """
+    lo, hi = fr.bounds[:, 0], fr.bounds[:, 1]
+    length = hi - lo
+    if fr.flags[0] == "pp":
+        x = lo + np.mod(x - lo, length)
+        return np.where(x >= hi, lo, x)  # mod can round up to exactly L
+    tol = 1e-9 * length
+    outside = ~np.all((x >= lo - tol) & (x <= hi + tol), axis=1)
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        raise fr.table.error(
+            k,
+            f"atom id {int(ids[k])} at {tuple(x[k].tolist())} lies outside the box "
+            f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] of timestep {fr.timestep}",
         )
-    return tuple(groups)
+    return x
 
 
-def _frame_dimension(fr: DumpFrame) -> int:
-    """3 when the header has the z column of one of its x y position pairs (``z``, ``zu``, ``zs``), else 2."""
+def _in_cell(fr: DumpFrame, ids: np.ndarray, cell: Box, x: np.ndarray) -> np.ndarray:
+    """The positions of a frame in ``cell`` (2D tilted or 3D): wrapped when periodic, else refused outside it."""
+    if cell.periodic:
+        return cell.wrap(x)
+    outside = ~cell.contains(x)
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        raise fr.table.error(
+            k, f"atom id {int(ids[k])} at {tuple(x[k].tolist())} lies outside the box {cell.extent_text()} "
+            f"of timestep {fr.timestep}",
+        )
+    return x
+
+
+def _atoms_of(fr: DumpFrame, layout: DumpDimension) -> _Atoms:
+    """The atoms of a frame, sorted by id (a repeated id is refused), in (wrapped into) its cell."""
     t = fr.table
-    for cols in POSITION_COLUMNS[3]:
-        if all(t.has(c) for c in cols):
-            return 3
-    return 2
+    ids = t.int_column("id")
+    order = np.argsort(ids, kind="stable")
+    rep = np.flatnonzero(np.diff(ids[order]) == 0)
+    if rep.size:
+        raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
+    cell = _cell(fr, layout)
+    wrapped, unwrapped, scaled = layout.positions
+    if all(t.has(c) for c in wrapped):
+        x = np.column_stack([t.column(c) for c in wrapped])
+    elif all(t.has(c) for c in unwrapped):
+        x = np.column_stack([t.column(c) for c in unwrapped])
+    else:  # scaled coordinates are the fractional coordinates of the cell (tilted or not)
+        x = cell.cartesian(np.column_stack([t.column(c) for c in scaled]))
+    x = _in_rectangle(fr, ids, x) if cell.dim == 2 and not cell.tilted else _in_cell(fr, ids, cell, x)
+    radii = None
+    if t.has("radius"):
+        bad = ~(t.column("radius") > 0)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise t.error(k, f"radius must be > 0, got {float(t.column('radius')[k])!r}")
+        radii = t.column("radius")[order]
+    return _Atoms(ids[order], x[order], radii, order, cell)
 
 
 class LammpsDumpReader(FrameReader):
@@ -587,114 +384,28 @@ class LammpsDumpReader(FrameReader):
                 f"no atom dump (ITEM: ATOMS) among the {len(paths)} file(s): they are all dump local (ITEM: ENTRIES) files",
             )
         # frames of one ensemble in timestep order, whichever file holds them
-        self._frames_data = sorted(_unique_timesteps(atom_frames), key=lambda fr: fr.timestep)
-        self._local_frames = {fr.timestep: fr for fr in _unique_timesteps(local_frames)}
+        self._frames_data = sorted(unique_timesteps(atom_frames), key=lambda fr: fr.timestep)
+        self._local_frames = {fr.timestep: fr for fr in unique_timesteps(local_frames)}
         self.files = list(dict.fromkeys(fr.path for fr in atom_frames)) + list(dict.fromkeys(fr.path for fr in local_frames))
         first = self._frames_data[0]
-        self._dim = self._dimension_of(self._frames_data, dimension)
+        self._layout = DUMP_DIMENSIONS[reading_dimension(self._frames_data, dimension)]
         for fr in self._frames_data:
-            if self._dim == 3:
-                self._check_frame_3d(fr, area, kinetic)
-            else:
-                self._check_frame(fr, area, kinetic)
+            _check_frame(fr, area, kinetic, self._layout)
         if contact_columns is not None:
-            check_column_names("contact_columns", contact_columns, (4, 6) if self._dim == 2 else (5, 8))
+            check_column_names("contact_columns", contact_columns, self._layout.contact_counts)
         self._area = area
         self._kinetic = bool(kinetic)
-        self._stress_columns = _resolve_stress(stress_columns, first, has_contacts=bool(local_frames), dim=self._dim)
+        self._stress_columns = resolve_stress(stress_columns, first, has_contacts=bool(local_frames), dim=self._layout.dim)
         needed = [c for triple in self._stress_columns for c in triple]
         for fr in self._frames_data:
             missing = [c for c in needed if not fr.table.has(c)]
             if missing:
                 raise DataFormatError(fr.path, fr.line, f"timestep {fr.timestep}: no stress column(s) {missing} in {list(fr.table.names)}")
-        atoms_of = self._atoms_3d if self._dim == 3 else self._atoms_of
-        self._atoms = [atoms_of(fr) for fr in self._frames_data]
+        self._atoms = [_atoms_of(fr, self._layout) for fr in self._frames_data]
         self._contacts: list[Contacts | None] = [None] * len(self._frames_data)
         self._frame_local: list[str | None] = [None] * len(self._frames_data)
         if local_frames:
             self._read_local(contact_columns, duplicate_rtol)
-
-    @staticmethod
-    def _dimension_of(frames: Sequence[DumpFrame], dimension: int | None) -> int:
-        """The dimension of the reading: ``dimension``, or that of the first frame's header
-        (:func:`_frame_dimension`), which every frame must share."""
-        if dimension == 2:
-            return 2
-        dims = [_frame_dimension(fr) for fr in frames]
-        if dimension == 3:
-            for fr, d in zip(frames, dims):
-                if d != 3:
-                    raise DataFormatError(
-                        fr.path, fr.line, f"timestep {fr.timestep}: dimension=3 needs x y z, xu yu zu or xs ys zs "
-                        f"columns; got {list(fr.table.names)}",
-                    )
-            return 3
-        for fr, d in zip(frames, dims):
-            if d != dims[0]:
-                first = frames[0]
-                raise DataFormatError(
-                    fr.path, fr.line, f"timestep {fr.timestep} is {d}D (its positions are {list(fr.table.names)}) but "
-                    f"timestep {first.timestep} of {first.path} is {dims[0]}D: one reading is 2D or 3D "
-                    "(dimension=2 reads a 2D run that dumped z as 2D)",
-                )
-        return dims[0]
-
-    @staticmethod
-    def _check_frame_3d(fr: DumpFrame, area: str | None, kinetic: bool) -> None:
-        """:meth:`_check_frame` of a 3D frame."""
-        t, name = fr.table, fr.path
-        if not t.has("id"):
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
-        if len(t) == 0:
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
-        if area is not None and not t.has(area):
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no volume column {area!r} in {list(t.names)}")
-        if kinetic:
-            missing = [c for c in KINETIC_COLUMNS_3D if not t.has(c)]
-            if missing:
-                raise DataFormatError(
-                    name, fr.line, f"timestep {fr.timestep}: the kinetic stress of a 3D dump needs the columns vx vy vz "
-                    f"mass (dump custom ... vx vy vz mass); no {' '.join(missing)} in {list(t.names)}",
-                )
-        flags = (*fr.flags, fr.z_flag)
-        periodic = [f == "pp" for f in flags]
-        if len(set(periodic)) != 1:
-            raise DataFormatError(name, fr.line, f"mixed periodicity {flags} is not supported (pp pp pp, or bounded in all three)")
-        bounds = np.vstack([fr.bounds, fr.z_bounds])
-        if np.any(bounds[:, 1] <= bounds[:, 0]):
-            raise DataFormatError(name, fr.line, f"empty box {bounds.tolist()}")
-        lx, ly, lz = (float(v) for v in bounds[:, 1] - bounds[:, 0])
-        if not (lx * ly * lz >= np.finfo(float).tiny and np.isfinite(lx * ly * lz)):
-            raise DataFormatError(name, fr.line, f"box {bounds.tolist()} has no usable float64 volume")
-
-    @staticmethod
-    def _check_frame(fr: DumpFrame, area: str | None, kinetic: bool) -> None:
-        t, name = fr.table, fr.path
-        if not t.has("id"):
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no 'id' column in {list(t.names)}")
-        if not any(all(t.has(c) for c in pair) for pair in (("x", "y"), ("xu", "yu"), ("xs", "ys"))):
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no x y, xu yu or xs ys columns in {list(t.names)}")
-        if len(t) == 0:
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no atoms")
-        if area is not None and not t.has(area):
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: no area column {area!r} in {list(t.names)}")
-        if kinetic:
-            missing = [c for c in KINETIC_COLUMNS if not t.has(c)]
-            if missing:
-                raise DataFormatError(
-                    name, fr.line, f"timestep {fr.timestep}: the kinetic stress needs the columns vx vy mass "
-                    f"(dump custom ... vx vy mass); no {' '.join(missing)} in {list(t.names)}",
-                )
-        if fr.tilt[1] != 0.0 or fr.tilt[2] != 0.0:
-            raise DataFormatError(name, fr.line, f"timestep {fr.timestep}: " + TRICLINIC_REFUSAL.format(xz=fr.tilt[1], yz=fr.tilt[2]))
-        periodic = [f == "pp" for f in fr.flags]
-        if periodic[0] != periodic[1]:
-            raise DataFormatError(name, fr.line, f"mixed periodicity {fr.flags} is not supported")
-        if np.any(fr.bounds[:, 1] <= fr.bounds[:, 0]):
-            raise DataFormatError(name, fr.line, f"empty box {fr.bounds.tolist()}")
-        lx, ly = (float(v) for v in fr.bounds[:, 1] - fr.bounds[:, 0])
-        if not lx * ly >= np.finfo(float).tiny:
-            raise DataFormatError(name, fr.line, f"box {fr.bounds.tolist()} has no usable float64 area (underflow)")
 
     @property
     def frames(self) -> tuple[int, ...]:
@@ -702,112 +413,6 @@ class LammpsDumpReader(FrameReader):
 
     def _frame_file(self, index: int) -> str:
         return self._frames_data[index].path
-
-    def _atoms_of(self, fr: DumpFrame) -> dict:
-        t = fr.table
-        ids = t.int_column("id")
-        order = np.argsort(ids, kind="stable")
-        rep = np.flatnonzero(np.diff(ids[order]) == 0)
-        if rep.size:
-            raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
-        lo, hi = fr.bounds[:, 0], fr.bounds[:, 1]
-        length = hi - lo
-        if fr.tilt[0] != 0.0:
-            return self._tilted_atoms_of(fr, ids, order)
-        if t.has("x") and t.has("y"):
-            xy = np.column_stack([t.column("x"), t.column("y")])
-        elif t.has("xu") and t.has("yu"):
-            xy = np.column_stack([t.column("xu"), t.column("yu")])
-        else:
-            xy = lo + np.column_stack([t.column("xs"), t.column("ys")]) * length
-        periodic = fr.flags[0] == "pp"
-        if periodic:
-            xy = lo + np.mod(xy - lo, length)
-            xy = np.where(xy >= hi, lo, xy)  # mod can round up to exactly L
-        else:
-            tol = 1e-9 * length
-            outside = ~np.all((xy >= lo - tol) & (xy <= hi + tol), axis=1)
-            if np.any(outside):
-                k = int(np.argmax(outside))
-                raise t.error(
-                    k,
-                    f"atom id {int(ids[k])} at {tuple(xy[k].tolist())} lies outside the box "
-                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] of timestep {fr.timestep}",
-                )
-        radii = None
-        if t.has("radius"):
-            bad = ~(t.column("radius") > 0)
-            if np.any(bad):
-                k = int(np.argmax(bad))
-                raise t.error(k, f"radius must be > 0, got {float(t.column('radius')[k])!r}")
-            radii = t.column("radius")[order]
-        return {"ids": ids[order], "xy": xy[order], "radii": radii, "rows": order, "periodic": periodic,
-                "origin": (float(lo[0]), float(lo[1])), "box": (float(length[0]), float(length[1]))}
-
-    @staticmethod
-    def _radii(t: Table, order: np.ndarray) -> np.ndarray | None:
-        if not t.has("radius"):
-            return None
-        bad = ~(t.column("radius") > 0)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            raise t.error(k, f"radius must be > 0, got {float(t.column('radius')[k])!r}")
-        return t.column("radius")[order]
-
-    def _tilted_atoms_of(self, fr: DumpFrame, ids: np.ndarray, order: np.ndarray) -> dict:
-        """:meth:`_atoms_of` of a triclinic frame: positions in (and wrapped into) the tilted cell."""
-        t = fr.table
-        lo = fr.bounds[:, 0]
-        length = fr.bounds[:, 1] - lo
-        periodic = fr.flags[0] == "pp"
-        cell = Box((float(length[0]), float(length[1])), origin=(float(lo[0]), float(lo[1])), periodic=periodic,
-                   tilt=(fr.tilt[0],))
-        if t.has("x") and t.has("y"):
-            xy = np.column_stack([t.column("x"), t.column("y")])
-        elif t.has("xu") and t.has("yu"):
-            xy = np.column_stack([t.column("xu"), t.column("yu")])
-        else:  # scaled coordinates of a triclinic box are its fractional coordinates
-            xy = cell.cartesian(np.column_stack([t.column("xs"), t.column("ys")]))
-        return self._in_cell(fr, ids, order, cell, xy)
-
-    def _in_cell(self, fr: DumpFrame, ids: np.ndarray, order: np.ndarray, cell: Box, xy: np.ndarray) -> dict:
-        """The atoms of a frame in ``cell`` (2D tilted or 3D): wrapped when periodic, else refused
-        outside it, sorted by id."""
-        t = fr.table
-        if cell.periodic:
-            xy = cell.wrap(xy)
-        else:
-            outside = ~cell.contains(xy)
-            if np.any(outside):
-                k = int(np.argmax(outside))
-                raise t.error(
-                    k, f"atom id {int(ids[k])} at {tuple(xy[k].tolist())} lies outside the box {cell.extent_text()} "
-                    f"of timestep {fr.timestep}",
-                )
-        return {"ids": ids[order], "xy": xy[order], "radii": self._radii(t, order), "rows": order,
-                "periodic": cell.periodic, "origin": cell.origin, "box": cell.lengths, "cell": cell}
-
-    def _atoms_3d(self, fr: DumpFrame) -> dict:
-        """:meth:`_atoms_of` of a 3D frame: positions in (wrapped into) the cell, orthogonal or triclinic."""
-        t = fr.table
-        ids = t.int_column("id")
-        order = np.argsort(ids, kind="stable")
-        rep = np.flatnonzero(np.diff(ids[order]) == 0)
-        if rep.size:
-            raise t.error(int(order[rep[0] + 1]), f"atom id {int(ids[order[rep[0]]])} appears twice at timestep {fr.timestep}")
-        lo = np.array([fr.bounds[0, 0], fr.bounds[1, 0], fr.z_bounds[0]])
-        hi = np.array([fr.bounds[0, 1], fr.bounds[1, 1], fr.z_bounds[1]])
-        periodic = fr.flags[0] == "pp"
-        cell = Box(tuple(float(v) for v in hi - lo), origin=tuple(float(v) for v in lo), periodic=periodic,
-                   tilt=fr.tilt)
-        wrapped, unwrapped, scaled = POSITION_COLUMNS[3]
-        if all(t.has(c) for c in wrapped):
-            xyz = np.column_stack([t.column(c) for c in wrapped])
-        elif all(t.has(c) for c in unwrapped):
-            xyz = np.column_stack([t.column(c) for c in unwrapped])
-        else:  # scaled coordinates are the fractional coordinates of the cell (tilted or not)
-            xyz = cell.cartesian(np.column_stack([t.column(c) for c in scaled]))
-        return self._in_cell(fr, ids, order, cell, xyz)
 
     def _read_local(self, columns: Sequence[str] | None, rtol: float) -> None:
         local = self._local_frames
@@ -818,75 +423,24 @@ class LammpsDumpReader(FrameReader):
                 raise DataFormatError(where, None, f"no contact entries for timestep {fr.timestep} of {fr.path}")
             lf = local[fr.timestep]
             self._frame_local[k] = lf.path
-            t = lf.table
-            name = lf.path
-            d = self._dim
-            short, full = (4, 6) if d == 2 else (5, 8)
-            if columns is not None:
-                names = tuple(columns)
-            else:
-                names = t.names if len(t.names) == full else t.names[:short]
-            if len(names) not in (short, full) or any(not t.has(c) for c in names):
-                what = "id1, id2, fx, fy[, tx, ty]" if d == 2 else "id1, id2, fx, fy, fz[, tx, ty, tz] of a 3D dump"
-                raise DataFormatError(
-                    name, lf.line, f"contact columns {names} ({what}) not all in {list(t.names)}"
-                )
             atoms = self._atoms[k]
-            ids = atoms["ids"]
-            pair_ids = np.column_stack([t.int_column(names[0]), t.int_column(names[1])])
-            look = np.minimum(np.searchsorted(ids, pair_ids), len(ids) - 1)
-            bad = ids[look] != pair_ids
-            if np.any(bad):
-                row, col = np.argwhere(bad)[0]
-                raise t.error(int(row), f"contact refers to atom id {int(pair_ids[row, col])}, which is not at timestep {fr.timestep}")
-            i, j = look[:, 0], look[:, 1]
-            if np.any(i == j):
-                raise t.error(int(np.argmax(i == j)), "an atom in contact with itself")
-            force = np.column_stack([t.column(c) for c in names[2:2 + d]])
-            if len(names) == full:
-                force = force + np.column_stack([t.column(c) for c in names[2 + d:2 + 2 * d]])
-            keep, _ = dedupe_contacts(i, j, force, t.lines, name, ids=ids, value_names=("fx", "fy", "fz")[:d],
-                                      reversed_sign=-1.0, rtol=rtol)
-            rows = np.flatnonzero(keep)
-            i, j, force = i[keep], j[keep], force[keep]
-            if atoms["radii"] is None:
-                raise DataFormatError(fr.path, fr.line, "contacts need a 'radius' column to place the contact points")
-            x = atoms["xy"]
-            d = x[j] - x[i]
-            if "cell" in atoms:  # a tilted cell: images in fractional coordinates
-                d = atoms["cell"].minimum_image(d)
-            elif atoms["periodic"]:
-                box = np.asarray(atoms["box"])
-                d -= box * np.round(d / box)
-            coincident = np.all(d == 0, axis=1)
-            if np.any(coincident):
-                k = int(np.argmax(coincident))
-                raise t.error(
-                    int(rows[k]),
-                    f"atoms {int(ids[i[k]])} and {int(ids[j[k]])} of this contact are at the same position "
-                    f"{tuple(x[i[k]].tolist())} at timestep {fr.timestep}: no contact point",
-                )
-            r = atoms["radii"]
-            b_i = (r[i] / (r[i] + r[j]))[:, None] * d
-            self._contacts[k] = Contacts(i, j, force, b_i, b_i - d)
+            self._contacts[k] = pair_contacts(lf, fr, atoms.ids, atoms.positions, atoms.radii, atoms.cell,
+                                              columns=columns, rtol=rtol)
 
     def _build(self, index: int) -> Sample:
         fr = self._frames_data[index]
         atoms = self._atoms[index]
-        n = len(atoms["ids"])
-        box = atoms["box"]
+        layout = self._layout
+        rows = atoms.rows
+        n = len(atoms.ids)
         if self._area is not None:
-            areas = fr.table.column(self._area)[atoms["rows"]]
+            areas = fr.table.column(self._area)[rows]
             if np.any(areas <= 0):
                 k = int(np.argmax(areas <= 0))
-                what = "volume" if self._dim == 3 else "area"
-                raise fr.table.error(int(atoms["rows"][k]), f"{what} column {self._area!r} must be > 0, got {float(areas[k])!r}")
-        elif self._dim == 3:
-            areas = np.full(n, atoms["cell"].volume / n)
+                raise fr.table.error(int(rows[k]), f"{layout.measure} column {self._area!r} must be > 0, got {float(areas[k])!r}")
         else:
-            areas = np.full(n, box[0] * box[1] / n)
+            areas = np.full(n, atoms.cell.volume / n)
         contacts = self._contacts[index]
-        rows = atoms["rows"]
         if self._stress_columns:
             parts = [np.column_stack([fr.table.column(c)[rows] for c in triple]) for triple in self._stress_columns]
             moment = parts[0]
@@ -895,32 +449,26 @@ class LammpsDumpReader(FrameReader):
                     moment = moment + part
         else:
             moment = stress_from_contacts(n, contacts, 1.0)
-        if self._kinetic and self._dim == 3:
-            m, vx, vy, vz = (fr.table.column(c)[rows] for c in KINETIC_COLUMNS_3D)
+        if self._kinetic:  # -m v_a v_b, the components in the package's order
+            m = fr.table.column("mass")[rows]
+            v = [fr.table.column(c)[rows] for c in layout.velocities]
             with np.errstate(over="ignore"):
-                moment = moment - m[:, None] * np.column_stack([vx * vx, vy * vy, vz * vz, vy * vz, vx * vz, vx * vy])
-        elif self._kinetic:
-            m, vx, vy = (fr.table.column(c)[rows] for c in KINETIC_COLUMNS)
-            with np.errstate(over="ignore"):
-                moment = moment - m[:, None] * np.column_stack([vx * vx, vy * vy, vx * vy])
+                moment = moment - m[:, None] * np.column_stack([v[a] * v[b] for a, b in notation(layout.dim).pairs])
         with np.errstate(over="ignore"):
             stress = moment / areas[:, None]
         bad = ~np.all(np.isfinite(stress), axis=1)
         if np.any(bad):
             k = int(np.argmax(bad))
+            what = layout.measure
             raise fr.table.error(
-                int(rows[k]), f"stress x area / area overflows float64 (area {float(areas[k])!r}): a corrupt area?"
-                if self._dim == 2 else
-                f"stress x volume / volume overflows float64 (volume {float(areas[k])!r}): a corrupt volume?"
+                int(rows[k]), f"stress x {what} / {what} overflows float64 ({what} {float(areas[k])!r}): a corrupt {what}?"
             )
-        cell = atoms["cell"] if "cell" in atoms else Box(box, origin=atoms["origin"], periodic=atoms["periodic"])
         files = [fr.path] + ([self._frame_local[index]] if self._frame_local[index] else [])
         columns = [c for triple in self._stress_columns for c in triple]
-        measure = {"volumes": areas} if self._dim == 3 else {"areas": areas}
         return Sample(
-            atoms["xy"], stress, cell, **measure, radii=atoms["radii"], contacts=contacts,
+            atoms.positions, stress, atoms.cell, **{f"{layout.measure}s": areas}, radii=atoms.radii, contacts=contacts,
             metadata={"format": self.format_name, "frame": fr.timestep, "timestep": fr.timestep,
-                      "files": files, "ids": atoms["ids"].tolist(),
+                      "files": files, "ids": atoms.ids.tolist(),
                       "stress_columns": columns or None, "kinetic": self._kinetic},
         )
 
