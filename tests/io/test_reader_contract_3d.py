@@ -169,5 +169,33 @@ def test_a_missing_optional_package_says_what_to_install(fmt, module, tmp_path, 
         open_frames(tmp_path / "x", format=fmt)
 
 
+@pytest.mark.parametrize("fmt, module, package", [("gsd", "gsd.hoomd", "gsd"), ("extxyz", "ase.io", "ase")])
+def test_the_cli_prints_a_missing_optional_package_in_one_line_and_exits_2(fmt, module, package, tmp_path, monkeypatch,
+                                                                            capsys):
+    """A missing package is under the package's root (the CLI's one line, exit 2: the fix is the user's
+    install) and still an ImportError."""
+    import importlib
+
+    from stresscorr.cli import main
+    from stresscorr.errors import InputError, StresscorrError
+    from stresscorr.io import MissingDependencyError
+
+    assert issubclass(MissingDependencyError, StresscorrError) and issubclass(MissingDependencyError, ImportError)
+    assert not issubclass(MissingDependencyError, ValueError) and MissingDependencyError.exit_status == InputError.exit_status == 2
+    real = importlib.import_module
+
+    def fake(name, *args, **kwargs):
+        if name == module:
+            raise ImportError(f"No module named {name!r}")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib, "import_module", fake)
+    (tmp_path / "x").write_text("")
+    assert main(["analyze", str(tmp_path / "x"), "--format", fmt, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"stresscorr: error: format '{fmt}' needs the package '{package}', which is not installed: "
+                   f"pip install stresscorr[formats] (or pip install {package})\n")
+
+
 def test_new_formats_are_registered_after_the_builtin_ones():
     assert list(FORMATS)[4:6] == ["gsd", "extxyz"]

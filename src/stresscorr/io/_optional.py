@@ -5,14 +5,25 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
+from ..errors import StresscorrError
+
 __all__ = ["MissingDependencyError", "require_module"]
 
 #: The extra that installs every optional reader dependency.
 EXTRA = "formats"
 
 
-class MissingDependencyError(ImportError):
-    """A format whose reader needs a package that is not installed."""
+class MissingDependencyError(StresscorrError, ImportError):
+    """A format whose reader needs a package that is not installed.
+
+    Under the package's root (the CLI prints its one line) and an :class:`ImportError`
+    (``except ImportError`` keeps working). Exit status 2, as for bad input or usage: the
+    fix is the user's, the install command the message names. Not a ``ValueError``: it is
+    no bad value, and code that turns a ``ValueError`` into an option's message must not
+    catch it.
+    """
+
+    exit_status = 2
 
 
 def require_module(module: str, format_name: str, package: str | None = None) -> ModuleType:
