@@ -1,9 +1,11 @@
-"""The ensemble analysis: samples -> correlation maps, profiles, q-cuts, force balance, g(r).
+"""The ensemble analysis: samples -> correlation maps, band modes, profiles, force balance, g(r).
 
-:func:`analyze_samples` runs the estimator over an ensemble and returns an
-:class:`AnalysisResult`, the record every later stage (theory comparison, figures,
-report) reads; ``to_tree``/``from_tree`` map it to and from ``results.h5``. Samples whose
-stress is all zero are left out of the ensemble with a warning (:mod:`stresscorr.screening`).
+:func:`analyze_samples` runs the estimator over an ensemble of 2D or 3D samples and returns
+an :class:`AnalysisResult`, the record every later stage (theory comparison, figures,
+report) reads; ``to_tree``/``from_tree`` map it to and from ``results.h5`` (one layout for
+both dimensions). Samples whose stress is all zero are left out of the ensemble with a
+warning (:mod:`stresscorr.screening`). What the dimension changes (which band modes are
+kept, which profiles are stored) is looked up in :mod:`stresscorr.reduction`.
 """
 
 from __future__ import annotations
@@ -15,15 +17,15 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from .box import Box
 from .errors import InputError
+from .reduction import reduction
 from .sample import Contacts, Sample
 from .screening import Screening, emit, sample_label, zero_stress_reason
-from .theory.notation import COMPONENTS
+from .theory.notation import notation
 
-__all__ = ["AnalysisResult", "BOX_TOLERANCE", "NULL_SEED", "analyze_samples", "shuffled_stresses", "to_map6"]
-
-_NAMES = tuple(COMPONENTS)
-_PAIRS = tuple(COMPONENTS.values())
+__all__ = ["AnalysisResult", "BOX_TOLERANCE", "NULL_SEED", "analyze_samples", "shuffled_stresses", "to_map6",
+           "to_stored"]
 
 
 def show_progress(progress: bool | None) -> bool:
@@ -31,53 +33,63 @@ def show_progress(progress: bool | None) -> bool:
     return sys.stderr.isatty() if progress is None else bool(progress)
 
 
-def to_map6(C: np.ndarray) -> np.ndarray:
-    """The six independent components of ``(..., 3, 3)`` maps, ``(..., 6)`` in COMPONENTS order."""
-    return np.stack([C[..., a, b] for a, b in _PAIRS], axis=-1)
+def to_stored(C: np.ndarray) -> np.ndarray:
+    """The independent components of ``(..., n, n)`` maps, ``(..., n_corr)`` in the storage order of
+    ``notation(d)`` (``n = 3``: 2D, six; ``n = 6``: 3D, 21)."""
+    dim = 2 if C.shape[-1] == 3 else 3
+    return np.stack([C[..., a, b] for a, b in notation(dim).correlation_pairs], axis=-1)
+
+
+#: The 2D name of :func:`to_stored` (six components in COMPONENTS order).
+to_map6 = to_stored
 
 
 @dataclass
 class AnalysisResult:
-    """Everything measured from an ensemble of samples, on one q grid."""
+    """Everything measured from an ensemble of samples, on one q grid, in any dimension ``d``.
 
-    qx: np.ndarray
-    qy: np.ndarray
+    Maps are ``(M,) * d + (n, n)`` in the plain components of ``notation(d)``; wavevectors
+    ``q`` are one array ``(M,) * d + (d,)`` (``qx``, ``qy``, ``qz`` its components); the band
+    modes, their per-sample values and the null's are what the comparison fits and scores
+    (which modes a dimension keeps: :mod:`stresscorr.reduction`).
+    """
+
+    q: np.ndarray
     spacing: float
-    box: tuple[float, float]
+    box: Box
     n_particles: int
     n_samples: int
     mean: np.ndarray
     stderr: np.ndarray
-    theta: np.ndarray
-    profile: dict[str, np.ndarray]
-    profile_stderr: dict[str, np.ndarray]
-    qcuts: dict[float, tuple[dict[str, np.ndarray], dict[str, np.ndarray]]]
     force_balance: float
     force_balance_stderr: float
-    gr_r: np.ndarray
-    gr_g: np.ndarray
-    gr_length: float
     band: tuple[float, float]
     n_theta: int
-    ring_half_width: float
+    #: The band's ``C(theta)`` on the circle (2D; empty in 3D): bin centres and, per component, mean and stderr.
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    profile: dict[str, np.ndarray] = field(default_factory=dict)
+    profile_stderr: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The band's planar cuts (3D; empty in 2D): label -> {"normal", "theta", "mean", "stderr"} (``(n_theta, n_corr)``).
+    cuts: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    qcuts: dict[float, tuple[dict[str, np.ndarray], dict[str, np.ndarray]]] = field(default_factory=dict)
+    ring_half_width: float = 0.0
+    gr_r: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gr_g: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gr_length: float = float("nan")
     snapshot: dict[str, np.ndarray] = field(default_factory=dict)
     #: The largest entry of ``|H_ref H^-1 - 1|`` of the affine maps that put the samples on the
     #: first sample's box (:func:`_conform_box`): the relative stretch of orthogonal boxes, the
     #: strain (shear included) between the tilted cells of a sheared run.
     box_stretch: float = 0.0
-    #: The tilt factors of the first sample's cell (``xy`` in 2D), ``()`` for an orthogonal box;
-    #: ``grid/tilt`` in results.h5 for a tilted cell only (``grid/qx, qy`` are then the Cartesian
-    #: components of its reciprocal-lattice wavevectors ``2 pi H^-T n``).
-    tilt: tuple[float, ...] = ()
-    #: Per-sample maps on the band modes, (n_samples, n_band, 6) in COMPONENTS order, for
-    #: jackknife errors of fitted parameters.
+    #: Flat grid indices of the band modes, and per sample the stored correlations there,
+    #: ``(n_samples, n_band, n_corr)``, for the fits and their jackknife errors.
+    band_modes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     band_samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))
     #: What the ensemble left out and counted: :meth:`stresscorr.screening.Screening.to_dict`.
     screening: dict[str, Any] = field(default_factory=lambda: Screening().to_dict())
-    #: The null baseline: the same maps and profiles of the samples with their per-particle
-    #: stresses shuffled among the particles (:func:`shuffled_stresses`): ``seed``, ``mean``
-    #: (M, M, 3, 3), ``profile`` and ``profile_stderr`` (keyed by component). Empty when not
-    #: computed (results of earlier versions).
+    #: The null baseline: the samples with their per-particle stresses shuffled among the
+    #: particles (:func:`shuffled_stresses`): ``seed`` and ``band_samples`` (as above); results
+    #: of earlier 2D versions hold the binned ``profile`` instead. Empty when not computed.
     null: dict[str, Any] = field(default_factory=dict)
     #: Particles of the first sample before the ``[data]`` selections (walls, psi_6 mask);
     #: ``n_particles`` is what was analysed. Equal without a selection.
@@ -86,71 +98,138 @@ class AnalysisResult:
     def __post_init__(self) -> None:
         if not self.n_particles_total:
             self.n_particles_total = self.n_particles
+        if not isinstance(self.box, Box):
+            self.box = Box(tuple(self.box))
 
+    # ------------------------------------------------------------------ the grid
+    @property
+    def dim(self) -> int:
+        return self.box.dim
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The stored correlation names, ``notation(d).correlation_names``."""
+        return notation(self.dim).correlation_names
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def qx(self) -> np.ndarray:
+        return self.q[..., 0]
+
+    @property
+    def qy(self) -> np.ndarray:
+        return self.q[..., 1]
+
+    @property
+    def qz(self) -> np.ndarray:
+        return self.q[..., 2]
+
+    @property
+    def tilt(self) -> tuple[float, ...]:
+        """The tilt factors of the first sample's cell, ``()`` for an orthogonal box."""
+        return self.box.tilt if self.box.tilted else ()
+
+    @property
+    def band_q(self) -> np.ndarray:
+        """Wavevectors of the band modes, ``(n_band, d)``."""
+        return self.q.reshape(-1, self.dim)[self.band_modes]
+
+    def band_values(self, full_map: np.ndarray) -> np.ndarray:
+        """The stored correlations of a full map ``(M,) * d + (n, n)`` at the band modes, ``(n_band, n_corr)``."""
+        return to_stored(full_map).reshape(-1, len(self.names))[self.band_modes]
+
+    # ------------------------------------------------------------------ results.h5
     def to_tree(self) -> dict[str, Any]:
-        return {
-            "grid": {"qx": self.qx, "qy": self.qy, "spacing": self.spacing, "box": np.asarray(self.box),
+        names = self.names
+        grid = {axis: self.q[..., k] for k, axis in enumerate(("qx", "qy", "qz")[: self.dim])}
+        tree: dict[str, Any] = {
+            "grid": {**grid, "spacing": self.spacing, "box": np.asarray(self.box.lengths),
                      **({"tilt": np.asarray(self.tilt)} if any(self.tilt) else {})},
             "maps": {"mean": self.mean, "stderr": self.stderr},
-            "profiles": {
-                "theta": self.theta,
-                "band": np.asarray(self.band),
-                **{n: {"mean": self.profile[n], "stderr": self.profile_stderr[n]} for n in _NAMES},
-            },
-            "qcuts": {
-                f"{r:g}": {n: {"mean": m[n], "stderr": e[n]} for n in _NAMES} for r, (m, e) in self.qcuts.items()
-            },
+            "qcuts": {f"{r:g}": {n: {"mean": m[n], "stderr": e[n]} for n in names} for r, (m, e) in self.qcuts.items()},
             "qcut_values": np.array(sorted(self.qcuts)),
             "force_balance": {"ratio": self.force_balance, "stderr": self.force_balance_stderr},
-            "pair_distribution": {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length},
             "snapshot": self.snapshot,
             "counts": {"n_particles": self.n_particles, "n_samples": self.n_samples, "n_theta": self.n_theta,
+                       "dim": self.dim,
                        **({"n_particles_total": self.n_particles_total}
                           if self.n_particles_total != self.n_particles else {})},
+            "band": np.asarray(self.band),
+            "band_modes": self.band_modes,
             "ring_half_width": self.ring_half_width,
             "box_stretch": self.box_stretch,
             "band_samples": self.band_samples,
             "screening": json.dumps(self.screening),
-            **({"null": {"seed": self.null["seed"], "mean": self.null["mean"],
-                         **{n: {"profile": self.null["profile"][n], "stderr": self.null["profile_stderr"][n]} for n in _NAMES}}}
-               if self.null else {}),
         }
+        if self.profile:
+            tree["profiles"] = {"theta": self.theta, "band": np.asarray(self.band),
+                                **{n: {"mean": self.profile[n], "stderr": self.profile_stderr[n]} for n in names}}
+        if self.cuts:
+            tree["cuts"] = self.cuts
+        if self.gr_r.size:
+            tree["pair_distribution"] = {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length}
+        if self.null:
+            tree["null"] = {k: v for k, v in self.null.items() if k in ("seed", "band_samples")}
+            if "profile" in self.null:  # read from an earlier version's file
+                tree["null"].update({n: {"profile": self.null["profile"][n], "stderr": self.null["profile_stderr"][n]}
+                                     for n in names})
+        return tree
 
     @classmethod
     def from_tree(cls, tree: dict[str, Any]) -> "AnalysisResult":
+        """The result a :meth:`to_tree` wrote, in any dimension (and the 2D files of earlier versions)."""
+        grid = tree["grid"]
+        axes = [a for a in ("qx", "qy", "qz") if a in grid]
+        q = np.stack([np.asarray(grid[a]) for a in axes], axis=-1)
+        dim = len(axes)
+        names = notation(dim).correlation_names
+        tilt = tuple(np.asarray(grid.get("tilt", ())).tolist())
+        box = Box(tuple(np.asarray(grid["box"]).tolist()), tilt=tilt or None)
         cuts = {}
-        for r in np.atleast_1d(tree["qcut_values"]):
+        for r in np.atleast_1d(tree.get("qcut_values", np.zeros(0))):
             node = tree["qcuts"][f"{float(r):g}"]
-            cuts[float(r)] = ({n: node[n]["mean"] for n in _NAMES}, {n: node[n]["stderr"] for n in _NAMES})
-        prof = tree["profiles"]
+            cuts[float(r)] = ({n: node[n]["mean"] for n in names}, {n: node[n]["stderr"] for n in names})
+        prof = tree.get("profiles")
+        counts = tree["counts"]
+        band = tree["band"] if "band" in tree else prof["band"]
+        spacing = float(grid["spacing"])
+        band_modes = tree.get("band_modes")
+        if band_modes is None:  # an earlier 2D file: every mode of the band
+            from .reduction import reduction
+
+            band_modes = reduction(dim).band_modes(q, spacing, tuple(np.asarray(band).tolist()))
+        gr = tree.get("pair_distribution") or {}
         return cls(
-            qx=tree["grid"]["qx"],
-            qy=tree["grid"]["qy"],
-            spacing=float(tree["grid"]["spacing"]),
-            box=tuple(np.asarray(tree["grid"]["box"]).tolist()),
-            n_particles=int(tree["counts"]["n_particles"]),
-            n_particles_total=int(tree["counts"].get("n_particles_total", tree["counts"]["n_particles"])),
-            n_samples=int(tree["counts"]["n_samples"]),
-            mean=tree["maps"]["mean"],
-            stderr=tree["maps"]["stderr"],
-            theta=prof["theta"],
-            profile={n: prof[n]["mean"] for n in _NAMES},
-            profile_stderr={n: prof[n]["stderr"] for n in _NAMES},
+            q=q,
+            spacing=spacing,
+            box=box,
+            n_particles=int(counts["n_particles"]),
+            n_particles_total=int(counts.get("n_particles_total", counts["n_particles"])),
+            n_samples=int(counts["n_samples"]),
+            mean=np.asarray(tree["maps"]["mean"]),
+            stderr=np.asarray(tree["maps"]["stderr"]),
+            theta=np.asarray(prof["theta"]) if prof else np.zeros(0),
+            profile={n: prof[n]["mean"] for n in names} if prof else {},
+            profile_stderr={n: prof[n]["stderr"] for n in names} if prof else {},
+            cuts={k: {n: np.asarray(a) for n, a in v.items()} for k, v in (tree.get("cuts") or {}).items()},
             qcuts=cuts,
             force_balance=float(tree["force_balance"]["ratio"]),
             force_balance_stderr=float(tree["force_balance"]["stderr"]),
-            gr_r=tree["pair_distribution"]["r"],
-            gr_g=tree["pair_distribution"]["g"],
-            gr_length=float(tree["pair_distribution"]["length"]),
-            band=tuple(np.asarray(prof["band"]).tolist()),
-            n_theta=int(tree["counts"]["n_theta"]),
+            gr_r=np.asarray(gr.get("r", np.zeros(0))),
+            gr_g=np.asarray(gr.get("g", np.zeros(0))),
+            gr_length=float(gr.get("length", float("nan"))),
+            band=tuple(np.asarray(band).tolist()),
+            n_theta=int(counts["n_theta"]),
             ring_half_width=float(tree["ring_half_width"]),
             snapshot=tree.get("snapshot", {}),
             box_stretch=float(tree.get("box_stretch", 0.0)),
-            tilt=tuple(np.asarray(tree["grid"].get("tilt", ())).tolist()),
-            band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, 6)))),
+            band_modes=np.asarray(band_modes, dtype=np.int64),
+            band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, len(names))))),
             screening=Screening.from_dict(json.loads(tree["screening"]) if "screening" in tree else None).to_dict(),
-            null=_null_from_tree(tree.get("null")),
+            null=_null_from_tree(tree.get("null"), names),
         )
 
 
@@ -168,12 +247,16 @@ def shuffled_stresses(sample: Sample, rng: np.random.Generator) -> Sample:
     return sample.replace(stress=np.asarray(sample.stress)[rng.permutation(sample.n_particles)], contacts=None)
 
 
-def _null_from_tree(node: Any) -> dict[str, Any]:
+def _null_from_tree(node: Any, names: tuple[str, ...]) -> dict[str, Any]:
     if not node:
         return {}
-    return {"seed": int(node["seed"]), "mean": np.asarray(node["mean"]),
-            "profile": {n: np.asarray(node[n]["profile"]) for n in _NAMES},
-            "profile_stderr": {n: np.asarray(node[n]["stderr"]) for n in _NAMES}}
+    out: dict[str, Any] = {"seed": int(node["seed"])}
+    if "band_samples" in node:
+        out["band_samples"] = np.asarray(node["band_samples"])
+    elif names[0] in node:  # an earlier version kept the binned profile of the null
+        out["profile"] = {n: np.asarray(node[n]["profile"]) for n in names}
+        out["profile_stderr"] = {n: np.asarray(node[n]["stderr"]) for n in names}
+    return out
 
 
 def _window(option: str, samples_periodic: bool):
@@ -195,6 +278,10 @@ def _conform_box(sample: Sample, reference: Sample, position: int = 0, first_pos
     :data:`BOX_TOLERANCE` are refused. Returns the sample and the relative stretch.
     Tilted (sheared) cells are mapped by :func:`_conform_cell`.
     """
+    if len(sample.box) != len(reference.box):
+        raise ValueError(f"{sample_label(sample, position)} has {len(sample.box)} dimensions, the first sample "
+                         f"({sample_label(reference, first_position)}) {len(reference.box)}: one analysis takes "
+                         "samples of one dimension")
     if sample.cell.tilted or reference.cell.tilted:
         return _conform_cell(sample, reference, position, first_position)
     box = np.asarray(sample.box)
@@ -249,6 +336,14 @@ def _conform_cell(sample: Sample, reference: Sample, position: int, first_positi
     return conformed, strain
 
 
+def _qcut_width(analysis: dict[str, Any], sample: Sample) -> float:
+    width = analysis["q_cut_width"]
+    if width == "auto":
+        # Rings must hold whole modes: 0.6 grid steps either side of |q| a.
+        width = 0.6 * 2 * np.pi * sample.spacing / min(sample.cell.heights)
+    return width
+
+
 def analyze_samples(
     samples: Iterable[Sample],
     analysis: dict[str, Any],
@@ -258,7 +353,7 @@ def analyze_samples(
     log: Callable[[str], None] | None = None,
     screening: Screening | None = None,
 ) -> AnalysisResult:
-    """Run the estimator, profiles, q-cuts, force balance and g(r) over ``samples``.
+    """Run the estimator, profiles, q-cuts, force balance and g(r) over ``samples`` (2D or 3D).
 
     ``analysis`` is the ``[analysis]`` table of a :class:`~stresscorr.config.RunConfig`.
     A sample whose stress is all zero (a frame without contacts) is left out, with one
@@ -271,19 +366,18 @@ def analyze_samples(
     InputError
         If every sample has all-zero stress (nothing to analyse).
     ValueError
-        If there is no sample at all, or the samples' boxes differ by more than
-        :data:`BOX_TOLERANCE`.
+        If there is no sample at all, the samples differ in dimension, or their boxes differ
+        by more than :data:`BOX_TOLERANCE`.
     """
     from tqdm import tqdm
 
-    from .correlation import StressCorrelation, pair_distribution
+    from .correlation import StressCorrelation
 
     est = None
-    band_mask = None
     band_list: list[np.ndarray] = []
+    null_list: list[np.ndarray] = []
     max_stretch = 0.0
-    gr_sum = None
-    gr_length = None
+    gr = _PairDistributionSum(analysis["gr_rmax"])
     first = None
     first_position = 0
     count = 0
@@ -299,10 +393,7 @@ def analyze_samples(
             continue
         if est is None:
             first, first_position = sample, position
-            width = analysis["q_cut_width"]
-            if width == "auto":
-                # Rings must hold whole modes: 0.6 grid steps either side of |q| a.
-                width = 0.6 * 2 * np.pi * sample.spacing / min(sample.cell.heights)
+            rules = reduction(sample.dim)
             est = StressCorrelation(
                 analysis["n_modes"],
                 eps=analysis["eps"],
@@ -312,36 +403,28 @@ def analyze_samples(
                 band=tuple(analysis["q_band"]),
                 n_theta=analysis["n_theta"],
                 rings=tuple(analysis["q_cuts"]),
-                ring_half_width=width,
+                ring_half_width=_qcut_width(analysis, sample),
                 # One finufft thread: bit-identical maps run to run (threaded spreading sums
                 # in a varying order), and faster on small grids and shared cores.
                 finufft_opts={"nthreads": 1},
             )
             # The null baseline: the same estimator (band, bins, window) on stresses shuffled
-            # among the particles; no rings (the q-cuts have no null).
+            # among the particles; no rings, no planar cuts (the null is scored on the band).
             null_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
-                                         band=est.band, n_theta=est.n_theta, finufft_opts={"nthreads": 1})
+                                         band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
             null_rng = np.random.default_rng(NULL_SEED)
         sample, stretch = _conform_box(sample, first, position, first_position)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
         null_est.compute(shuffled_stresses(sample, null_rng), reset=False)
-        if band_mask is None:
-            qa = np.hypot(est.qx, est.qy) * first.spacing
-            band_mask = (qa > est.band[0]) & (qa <= est.band[1])
-        band_list.append(to_map6(est.last_sample_map)[band_mask])
-        if gr_length is None:
-            # The unit (first g(r) peak) and the range are fixed by the first sample, so that
-            # every sample is histogrammed on the same r grid.
-            gr_length = pair_distribution(sample, r_max=1.0, n_bins=1).length
-            gr_rmax = analysis["gr_rmax"]
-            if sample.periodic:
-                gr_rmax = min(gr_rmax, 0.49 * min(sample.cell.heights) / gr_length)
-        pd = pair_distribution(sample, r_max=gr_rmax, n_bins=250, unit=gr_length)
-        if gr_sum is None:
-            gr_r = pd.r
-            gr_sum = np.zeros_like(pd.g)
-        gr_sum = gr_sum + pd.g
+        if not band_list:
+            grid_q = est.q
+            modes = rules.band_modes(grid_q, first.spacing, est.band)
+            if modes.size == 0:
+                raise ValueError(f"no grid mode in the band q a in {est.band} (n_modes = {est.n_modes})")
+        band_list.append(est.correlations_at(modes, of="last"))
+        null_list.append(null_est.correlations_at(modes, of="last"))
+        gr.add(sample)
         count += 1
     if n_excluded:
         if est is None:
@@ -349,40 +432,70 @@ def analyze_samples(
         emit(screening.exclusions_text(count + n_excluded, " and are left out of the averages"), log)
     if est is None:
         raise ValueError("no samples to analyse")
-    prof = est.angular_profile()
-    null_prof = null_est.angular_profile()
-    cuts = {float(r): (dict(p.values), dict(p.stderr)) for r, p in est.q_cuts().items()} if est.rings else {}
+    names = notation(first.dim).correlation_names
+    theta, profile, profile_stderr, cuts = np.zeros(0), {}, {}, {}
+    if rules.stores == "profiles":
+        prof = est.angular_profile()
+        theta, profile, profile_stderr = prof.theta, dict(prof.values), dict(prof.stderr)
+    else:
+        for normal, prof in est.planar_cuts().items():
+            label = "(" + "".join(str(int(round(v))) for v in normal) + ")"
+            cuts[label] = {"normal": np.asarray(normal, dtype=float), "theta": prof.theta,
+                           "mean": np.stack([prof.values[n] for n in names], -1),
+                           "stderr": np.stack([prof.stderr[n] for n in names], -1)}
+    qcuts = {float(r): (dict(p.values), dict(p.stderr)) for r, p in est.q_cuts().items()} if est.rings else {}
     fb = est.force_balance
     snapshot = {"positions": np.asarray(first.positions)}
     if first.radii is not None:
         snapshot["radii"] = np.asarray(first.radii)
     return AnalysisResult(
-        qx=est.qx,
-        qy=est.qy,
+        q=grid_q,
         spacing=first.spacing,
-        box=first.box,
+        box=first.cell,
         n_particles=first.n_particles,
         n_particles_total=int(first.metadata.get("selections", [{"of": first.n_particles}])[0]["of"]),
         n_samples=est.n_samples,
         mean=est.mean,
         stderr=est.stderr,
-        theta=prof.theta,
-        profile=dict(prof.values),
-        profile_stderr=dict(prof.stderr),
-        qcuts=cuts,
+        theta=theta,
+        profile=profile,
+        profile_stderr=profile_stderr,
+        cuts=cuts,
+        qcuts=qcuts,
         force_balance=float(fb.value),
         force_balance_stderr=float(fb.stderr),
-        gr_r=gr_r,
-        gr_g=gr_sum / count,
-        gr_length=float(gr_length),
+        gr_r=gr.r,
+        gr_g=gr.total / count,
+        gr_length=float(gr.length),
         band=tuple(est.band),
         n_theta=est.n_theta,
         ring_half_width=est.ring_half_width,
         snapshot=snapshot,
         box_stretch=max_stretch,
-        tilt=first.cell.tilt if first.cell.tilted else (),
+        band_modes=modes,
         band_samples=np.stack(band_list),
         screening=screening.to_dict(),
-        null={"seed": NULL_SEED, "mean": null_est.mean, "profile": dict(null_prof.values),
-              "profile_stderr": dict(null_prof.stderr)},
+        null={"seed": NULL_SEED, "band_samples": np.stack(null_list)},
     )
+
+
+class _PairDistributionSum:
+    """The sum of the samples' g(r) on one r grid: the unit (the first g(r) peak) and the range are
+    fixed by the first sample, so that every sample is histogrammed on the same grid."""
+
+    def __init__(self, r_max: float):
+        self.r_max = r_max
+        self.length: float | None = None
+        self.r = self.total = None
+
+    def add(self, sample: Sample) -> None:
+        from .correlation import pair_distribution
+
+        if self.length is None:
+            self.length = pair_distribution(sample, r_max=1.0, n_bins=1).length
+            if sample.periodic:
+                self.r_max = min(self.r_max, 0.49 * min(sample.cell.heights) / self.length)
+        pd = pair_distribution(sample, r_max=self.r_max, n_bins=250, unit=self.length)
+        if self.total is None:
+            self.r, self.total = pd.r, np.zeros_like(pd.g)
+        self.total = self.total + pd.g

@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 
 from .analysis import AnalysisResult, analyze_samples
 from .comparison import Comparison, compare_with_theory
-from .config import SCHEMA, RunConfig, parse_config
+from .config import SCHEMA, RunConfig, check_for_dimension, parse_config
 from .figures import FIGURES, make_figures
 from .io.readers import expand_paths
 from .pipeline import load_data_frames, run_pipeline, theory_context
@@ -139,6 +139,7 @@ def analyze(
         screening = Screening()
         frames = load_data_frames(config, screening=screening)
         res = analyze_samples(frames, config.analysis, n_total=len(frames), progress=progress, screening=screening)
+    check_for_dimension(config, res.dim)
     cmp = compare_with_theory(res, config.theory, context=theory_context(config, None))
     return Result(analysis=res, comparison=cmp, config=config, files=tuple(files), out=out)
 
@@ -207,7 +208,7 @@ class Result:
     def _figures(self, wanted: str | None = None) -> dict[str, NotebookFigure]:
         """The figures :func:`stresscorr.figures.make_figures` draws, kept instead of saved;
         with ``wanted``, drawing stops once that one is drawn."""
-        keys = {Path(filename).stem: key for key, (filename, _) in FIGURES.items()}
+        keys = {figure.stem: key for key, figure in FIGURES.items()}
         figures: dict[str, NotebookFigure] = {}
 
         def keep(fig: Figure, stem: Path) -> list[Path]:
@@ -226,7 +227,9 @@ class Result:
     def _plot(self, key: str) -> NotebookFigure:
         figures = self._figures(key)
         if key not in figures:
-            raise ValueError(f"no {key} figure for this result (q-cuts: [analysis] q_cuts is empty)")
+            raise ValueError(f"no {key} figure for this result (q-cuts: [analysis] q_cuts is empty; the 2D figures "
+                             "(maps, profiles, q-cuts, real space) and the 3D ones (slices, sphere, planar cuts) are of "
+                             "their dimension)")
         return figures[key]
 
     def plot_profiles(self) -> NotebookFigure:
@@ -254,8 +257,20 @@ class Result:
         return self._plot("amplitude_shells")
 
     def plot_real_space(self) -> NotebookFigure:
-        """The correlations in real space, measured and predicted (a Figure)."""
+        """The correlations in real space, measured and predicted (a Figure; 2D)."""
         return self._plot("real_space")
+
+    def plot_slices(self) -> NotebookFigure:
+        """Slices through the 3D q grid, measured and fitted (a Figure; 3D)."""
+        return self._plot("slices")
+
+    def plot_sphere(self) -> NotebookFigure:
+        """The band's bins on the sphere, measured and fitted (a Figure; 3D)."""
+        return self._plot("sphere")
+
+    def plot_planar_cuts(self) -> NotebookFigure:
+        """The band on the planar cuts (001), (110), (111) against the fit (a Figure; 3D)."""
+        return self._plot("planar_cuts")
 
     def __repr__(self) -> str:
         a, c = self.analysis, self.comparison

@@ -1,53 +1,58 @@
-"""Theory against measurement: the fitted model, R^2 of the profiles, jackknife errors.
+"""Theory against measurement: the fitted model, R^2 of the profiles, jackknife errors, in 2D and 3D.
 
-:func:`compare_with_theory` fits a model (:mod:`stresscorr.theory.models`) to the
-low-|q| band of the measured maps, evaluates it on the same modes, bins it like the data
-and compares the normalised angular profiles; fitted quantities get jackknife errors over
-samples. With independently measured elastic constants it also fits their prediction,
-where only ``g`` is free. The result is a :class:`Comparison`; its :meth:`~Comparison.to_dict`
+:func:`compare_with_theory` fits a model (:mod:`stresscorr.theory.models`) to the band of the
+measured correlations, evaluates it on the same modes, bins it like the data (on the circle
+in 2D, on equal-solid-angle bins of the hemisphere in 3D: :mod:`stresscorr.reduction`) and
+compares the normalised angular profiles; fitted quantities get jackknife errors over
+samples. With independently measured elastic constants it also fits their prediction, where
+only ``g`` is free. The result is a :class:`Comparison`; its :meth:`~Comparison.to_dict`
 gives the theory keys of ``summary.json`` and :meth:`~Comparison.to_tree` the ``theory``
-group of ``results.h5``.
+group of ``results.h5``. Nothing here depends on the dimension but through the reduction
+table and the models.
 
 Headline numbers and what to compare them with
 ----------------------------------------------
-``theory_r2`` is the configured model's (isotropic by default). Beside it:
-``theory_r2_stderr``, the jackknife error of each component's R^2 over samples (leave one
-sample out, refit, rebin, recompute; frames of one experiment are not independent, so
-their errors are optimistic); ``theory_r2_null``, the same R^2 of the same fitted
-prediction against the profiles of the samples with their per-particle stresses shuffled
-among the particles (:func:`stresscorr.analysis.shuffled_stresses`, seed recorded): what
-the procedure gives a field without spatial structure.
+``theory_model`` is the configured model (``[theory] model``, isotropic by default) in both
+dimensions, and ``theory_r2`` its R^2 per component; ``best_model`` is the AIC best of the
+model selection. Beside them: ``theory_r2_stderr``, the jackknife error of each component's
+R^2 over samples (leave one sample out, refit, rebin, recompute; frames of one experiment
+are not independent, so their errors are optimistic); ``theory_r2_null``, the same R^2 of
+the same fitted prediction against the profiles of the samples with their per-particle
+stresses shuffled among the particles (:func:`stresscorr.analysis.shuffled_stresses`, seed
+recorded): what the procedure gives a field without spatial structure; ``models``, every
+single model of the dimension fitted alone by least squares (its parameters with jackknife
+errors, R^2 and the AIC of its weighted least squares).
 
 With an elastic tensor and ``k_B T`` (``context``) the thermal prediction has no free
 parameter; ``thermal_amplitude_ratio`` is the fitted amplitude of its shape over the
 predicted one (least squares with the fit's weights, jackknife error). Every applicable
 model is fitted and ranked (:mod:`stresscorr.selection`), the amplitude of the best one is
-fitted per ``|q|`` shell and ``C(r)`` computed in real space (:mod:`stresscorr.views`).
+fitted per ``|q|`` shell and, in 2D, ``C(r)`` computed in real space (:mod:`stresscorr.views`).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .analysis import AnalysisResult, to_map6
-from .fitting import FitResult, compare_profiles, fit_model
-from .selection import ModelSelection, select_models
-from .theory.models import FreeThermalModel, Model, NotApplicable, ScaledModel, families, from_config
-from .theory.notation import COMPONENTS
+from .analysis import AnalysisResult
+from .fitting import FitResult, FitTarget, compare_profiles, fit, predicted_at_points, stored
+from .reduction import Bins, reduction
+from .selection import ModelSelection, mode_points, select_models
+from .theory.models import (MODELS, FreeThermalModel, Model, NotApplicable, ScaledModel, applicable,
+                            config_choices, families, from_config)
 from .theory.tensors import ElasticTensor
 from .views import AmplitudeShells, RealSpace, amplitude_shells, real_space
 
-__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "ThermalAmplitude", "compare_with_theory"]
-
-_NAMES = tuple(COMPONENTS)
-_PAIRS = tuple(COMPONENTS.values())
+__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "ModelFit", "ThermalAmplitude",
+           "compare_with_theory"]
 
 #: The keys :meth:`Comparison.to_dict` gives ``summary.json``.
 SUMMARY_KEYS = (
+    "dim",
     "theory_model",
     "theory_r2",
     "theory_r2_mean",
@@ -66,6 +71,11 @@ SUMMARY_KEYS = (
     "thermal_inputs",
     "thermal_amplitude_ratio",
     "thermal_amplitude_ratio_stderr",
+    "fit",
+    "derived",
+    "models",
+    "angular_bins",
+    "n_band_modes",
     "model_selection",
     "best_model",
     "best_family",
@@ -81,6 +91,115 @@ SUMMARY_KEYS = (
 #: How the null baseline is made (``summary.json`` ``theory_null``).
 NULL_METHOD = ("per-particle stresses shuffled among the particles (one permutation per sample), the same "
                "estimator, band and bins; R^2 against the same fitted prediction")
+
+
+# ---------------------------------------------------------------------------- the ensemble's band
+@dataclass(frozen=True, eq=False)
+class _Band:
+    """The band of one analysis as the comparison reads it: the reduction, the bins, the target
+    of the fits, and the per-sample bins (for profiles and the jackknife)."""
+
+    res: AnalysisResult
+    rules: Any
+    bins: Bins
+    target: FitTarget
+    per_sample: np.ndarray  # (S, n_bins, n_corr)
+
+    @classmethod
+    def of(cls, res: AnalysisResult) -> "_Band":
+        rules = reduction(res.dim)
+        bins = rules.bins(res.band_q, res.n_theta)
+        return cls(res, rules, bins, rules.target(res, bins), bins.apply(res.band_samples))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.res.names
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.per_sample.shape[0])
+
+    def profile(self, values_at_points: np.ndarray, target: FitTarget | None = None) -> dict[str, np.ndarray]:
+        """Bin means keyed by component, of values at the target's fitted points."""
+        target = self.target if target is None else target
+        binned = values_at_points if target.operator is not None else self.bins.apply(values_at_points)
+        return {n: binned[:, k] for k, n in enumerate(self.names)}
+
+    def measured_profile(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The measured bins (mean over samples of the per-sample bins) and their standard errors."""
+        S = self.n_samples
+        mean = self.per_sample.mean(axis=0)
+        err = self.per_sample.std(axis=0, ddof=1) / np.sqrt(S) if S > 1 else np.full_like(mean, np.nan)
+        return ({n: mean[:, k] for k, n in enumerate(self.names)}, {n: err[:, k] for k, n in enumerate(self.names)})
+
+    def leave_one_out(self, i: int) -> FitTarget:
+        return self.rules.leave_one_out(self.target, self.res.band_samples, self.per_sample, i)
+
+
+def _refit(band: _Band, model: Model, full: FitResult, target: FitTarget) -> FitResult:
+    start = full.values[1:] if (band.rules.jackknife_from_fit and model.separable) else None
+    return fit(model, target, start=start)
+
+
+def _jackknife(band: _Band, numbers: Callable[[FitTarget], dict[str, float]]) -> dict[str, float]:
+    """Jackknife standard errors (leave one sample out) of the numbers ``numbers(target)`` returns.
+
+    The least-squares covariance treats every (q, component) point as independent, but
+    C(q) = C(-q) and, for force-balanced stresses, all six components at one q come from
+    the same |psi(q)|^2: it underestimates the errors 3.5-4x (measured on exact Airy
+    fields). Resampling whole samples avoids any such assumption: on exact isotropic Airy
+    fields (32 x 32 particles) the jackknife error of gY was 0.69x the observed scatter with
+    8 samples and 1.6x with 20 (25-40 repetitions; the scatter of a ratio fit to exponential
+    data is itself heavy-tailed). Needs >= 3 samples; returns {} otherwise.
+    """
+    n = band.n_samples
+    if n < 3:
+        return {}
+    values = [numbers(band.leave_one_out(i)) for i in range(n)]
+    out = {}
+    for key in values[0]:
+        x = np.array([v[key] for v in values], dtype=float)
+        out[key] = float(np.sqrt((n - 1) / n * np.sum((x - x.mean()) ** 2)))
+    return out
+
+
+def _r2_numbers(band: _Band, f: FitResult, target: FitTarget) -> dict[str, float]:
+    """R^2 per component (``r2:<name>``) and their mean (``r2:mean``) of a fit against its own target."""
+    r2 = compare_profiles(band.profile(target.y, target), band.profile(predicted_at_points(f, target), target))
+    return {**{f"r2:{n}": v for n, v in r2.items()}, "r2:mean": float(np.nanmean(list(r2.values())))}
+
+
+# ---------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class ModelFit:
+    """One model fitted alone to the band by least squares (summary.json ``models``)."""
+
+    fit: FitResult
+    r2: dict[str, float]
+    predicted: dict[str, np.ndarray]  # the prediction binned like the data
+    jackknife: dict[str, float]
+
+    @property
+    def aic(self) -> float:
+        """``wrss + 2 k``: the Akaike criterion of the weighted least squares."""
+        return float(self.fit.wrss + 2 * self.fit.model.n_params)
+
+    def at_bounds(self) -> list[str]:
+        lo, hi = self.fit.model.bounds
+        out = []
+        for name, v, a, b in zip(self.fit.model.param_names, self.fit.values, lo, hi):
+            if np.isfinite(a) and np.isfinite(b):
+                if min(v - a, b - v) <= 1e-3 * (b - a):
+                    out.append(name)
+            elif (np.isfinite(a) and v <= a) or (np.isfinite(b) and v >= b):
+                out.append(name)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        f = self.fit
+        return {"label": f.model.label, "aic": self.aic, "chi2": f.wrss, "n_data": f.n_data, "params": dict(f.params),
+                "theory_r2_mean": float(np.nanmean(list(self.r2.values()))), "at_bounds": self.at_bounds(),
+                "stderr": dict(self.jackknife)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +253,7 @@ class Comparison:
     theory_map: np.ndarray
     theory_profile: dict[str, np.ndarray]
     theory_profile_normalised: dict[str, np.ndarray]
+    measured_profile: dict[str, np.ndarray]
     measured_profile_normalised: dict[str, np.ndarray]
     measured_stderr_normalised: dict[str, np.ndarray]
     r2: dict[str, float]
@@ -141,6 +261,10 @@ class Comparison:
     r2_paper_normalisation: dict[str, float]
     jackknife: bool
     elastic_parameters: dict[str, float]
+    bins: Bins
+    n_band_modes: int
+    fit_jackknife: dict[str, float] = field(default_factory=dict)
+    models: dict[str, ModelFit] = field(default_factory=dict)
     measured: MeasuredTensorComparison | None = None
     #: Jackknife error of each R^2 (NaN without a jackknife).
     r2_stderr: dict[str, float] | None = None
@@ -159,6 +283,10 @@ class Comparison:
     selection_note: str = ""
     shells: AmplitudeShells | None = None
     real: RealSpace | None = None
+
+    @property
+    def dim(self) -> int:
+        return self.model.dim
 
     @property
     def chi2_reduced(self) -> float:
@@ -180,7 +308,9 @@ class Comparison:
 
     def to_dict(self) -> dict[str, Any]:
         """The theory keys of ``summary.json`` (:data:`SUMMARY_KEYS`)."""
+        jk = self.fit_jackknife
         return {
+            "dim": self.dim,
             "theory_model": self.model.label,
             "theory_r2": self.r2,
             "theory_r2_mean": self.r2_mean,
@@ -199,6 +329,11 @@ class Comparison:
             "thermal_inputs": self.thermal_inputs,
             "thermal_amplitude_ratio": None if self.thermal is None else self.thermal.ratio,
             "thermal_amplitude_ratio_stderr": None if self.thermal is None else self.thermal.ratio_stderr,
+            "fit": {k: {"value": v, "stderr": jk.get(k)} for k, v in self.fit.params.items()},
+            "derived": {k: {"value": v, "stderr": jk.get(k)} for k, v in self.fit.derived.items()},
+            "models": {name: m.to_dict() for name, m in self.models.items()},
+            "angular_bins": reduction(self.dim).describe(self.bins),
+            "n_band_modes": self.n_band_modes,
             **self._selection_dict(),
             "amplitude_shells": None if self.shells is None else self.shells.to_dict(),
             "amplitude_crossover_qa": None if self.shells is None else self.shells.crossover,
@@ -216,25 +351,17 @@ class Comparison:
         """The ``theory`` group of ``results.h5``.
 
         ``model`` is the name of the first part (the elastic model; earlier versions wrote
-        the configured ``[theory] model`` there), ``coefficients`` the fitted quartic form.
+        the configured ``[theory] model`` there), ``coefficients`` the fitted 2D quartic form.
         """
         tree: dict[str, Any] = {"model": self.model.parts[0].name}
         if self.fit.coefficients is not None:
             tree["coefficients"] = self.fit.coefficients
         tree["maps"] = self.theory_map
-        tree.update({n: {"profile": self.theory_profile[n]} for n in _NAMES})
+        tree.update({n: {"profile": v} for n, v in self.theory_profile.items()})
         if self.selection is not None:
             tree["selection"] = {"best_model": self.selection.best.name,
                                  "table": json.dumps(self.selection.to_list(), default=float)}
         return tree
-
-
-def _binned(map33: np.ndarray, res: AnalysisResult, qa_range: tuple[float, float]) -> dict[str, np.ndarray]:
-    from .correlation import AngularBinning
-
-    binning = AngularBinning(res.qx, res.qy, res.spacing, qa_range, res.n_theta)
-    values = binning.apply(to_map6(map33))
-    return {n: values[:, k] for k, n in enumerate(_NAMES)}
 
 
 def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -242,6 +369,15 @@ def _normalised(profile: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     if not np.isfinite(peak) or peak <= 0:
         raise ValueError(f"cannot normalise the angular profile: max C_xxxx(theta) = {peak!r}")
     return {n: v / peak for n, v in profile.items()}
+
+
+def check_model_for(name: str, dim: int) -> None:
+    """Refuse a configured model without a form in ``dim`` dimensions (``InputError`` naming it)."""
+    if not applicable(name, dim):
+        from .errors import InputError
+
+        raise InputError(f"[theory] model = {name!r} does not apply to {dim}D data; choose one of "
+                         f"{', '.join(map(repr, config_choices(dim)))}")
 
 
 def compare_with_theory(
@@ -252,109 +388,115 @@ def compare_with_theory(
     context: Mapping[str, Any] | None = None,
     selection: bool | None = None,
 ) -> Comparison:
-    """Fit a model to the band of the measured maps; R^2 of the normalised profiles.
+    """Fit a model to the band of the measured correlations; R^2 of the normalised profiles.
 
     ``theory`` is a model or a ``[theory]`` table (``model``, ``noise``, ``selection``). The
-    prediction is evaluated on the very q points of the measurement and binned in the same
+    prediction is evaluated on the very modes of the measurement and binned in the same
     way, so both profiles average the same modes. ``context`` holds what the thermal models
     need: ``tensor`` (an :class:`ElasticTensor`) and ``kT``, with ``tensor_origin`` and
     ``kT_origin`` saying where they came from. ``selection`` (default: the table's
     ``selection``, else true) fits and ranks every applicable model.
     """
     context = dict(context or {})
-    model = theory if isinstance(theory, Model) else from_config(theory, context)
+    dim = res.dim
+    if isinstance(theory, Model):
+        model = theory
+    else:
+        check_model_for(theory["model"], dim)
+        model = from_config(theory, context, dim=dim)
     if selection is None:
         selection = bool(theory.get("selection", True)) if isinstance(theory, Mapping) else True
-    qa = np.hypot(res.qx, res.qy) * res.spacing
-    lo, hi = res.band
-    mask = (qa > lo) & (qa <= hi)
-    stderr = res.stderr
-    if not np.all(np.isfinite(stderr[mask])):
-        # One sample: no scatter. Fall back to equal weights (chi2 then has no absolute meaning).
-        stderr = np.ones_like(res.mean) * np.nanmax(np.abs(res.mean[mask]))
-    fit = fit_model(model, res.qx, res.qy, res.mean, stderr, mask)
-    theory_map = fit.correlations(res.qx, res.qy)
-    theory_profile = _binned(theory_map, res, res.band)
+    band = _Band.of(res)
+    target = band.target
+    the_fit = fit(model, target)
+    theory_map = the_fit.correlations(res.q)
+    theory_profile = band.profile(predicted_at_points(the_fit, target))
+    measured_profile, measured_stderr = band.measured_profile()
     # Normalisation: both profiles are divided by the maximum of the *fitted* C_xxxx profile.
     # The paper divides the data by its own maximum, which is biased upwards by noise (by
     # 30% with 12 samples of 3600 particles, measured); that R^2 is reported as well.
     peak = float(np.nanmax(theory_profile["xxxx"]))
     if not np.isfinite(peak) or peak <= 0:
         raise ValueError(f"the fitted {model.name} model has max C_xxxx(theta) = {peak!r}; cannot normalise")
-    measured_norm = {n: v / peak for n, v in res.profile.items()}
+    measured_norm = {n: v / peak for n, v in measured_profile.items()}
     theory_norm = {n: v / peak for n, v in theory_profile.items()}
     r2 = compare_profiles(measured_norm, theory_norm)
-    r2_paper = compare_profiles(_normalised(res.profile), _normalised(theory_profile))
+    r2_paper = compare_profiles(_normalised(measured_profile), _normalised(theory_profile))
 
-    def refit(mean_map):
-        f = fit_model(model, res.qx, res.qy, mean_map, stderr, mask)
-        # R^2 as above, of the left-out ensemble against its own fit (R^2 does not depend on
-        # the common normalisation).
-        r2_loo = compare_profiles(_binned(mean_map, res, res.band), _binned(f.correlations(res.qx, res.qy), res, res.band))
-        return {**f.derived, **f.params, **{f"r2:{n}": v for n, v in r2_loo.items()},
-                "r2:mean": float(np.nanmean(list(r2_loo.values())))}
+    def numbers(t: FitTarget) -> dict[str, float]:
+        f = _refit(band, model, the_fit, t)
+        return {**f.derived, **f.params, **_r2_numbers(band, f, t)}
 
-    jack = _jackknife(res, mask, refit)
+    jack = _jackknife(band, numbers)
     params: dict[str, float] = {}
     for r in model.reported:
-        params[r.label] = fit.value(r.key)
+        params[r.label] = the_fit.value(r.key)
         if r.error_label is not None:
-            params[r.error_label] = jack.get(r.key, fit.error(r.key))
-    r2_stderr = {n: jack.get(f"r2:{n}", float("nan")) for n in _NAMES}
+            params[r.error_label] = jack.get(r.key, the_fit.error(r.key))
+    r2_stderr = {n: jack.get(f"r2:{n}", float("nan")) for n in res.names}
     measured = None
     if measured_tensor is not None:
-        measured = _compare_measured_tensor(res, measured_tensor, stderr, mask, model)
+        measured = _compare_measured_tensor(band, measured_tensor, model)
 
     # The null baseline: the shuffled stresses' profiles against the same prediction.
     r2_null, null_seed, null_note = None, None, ""
-    if res.null:
-        r2_null = compare_profiles(res.null["profile"], theory_profile)
+    null_profile = _null_profile(band)
+    if null_profile is not None:
+        r2_null = compare_profiles(null_profile, theory_profile)
         null_seed = int(res.null["seed"])
     else:
         null_note = ("not computed: results.h5 was written by an earlier version without the null maps "
                      "(run again into a fresh directory)")
 
     thermal_inputs = _thermal_inputs(context)
-    thermal = _thermal_amplitude(res, context, stderr, mask)
+    thermal = _thermal_amplitude(band, context)
     chosen = None
     selection_note = "" if selection else "not run ([theory] selection = false)"
     if selection:
         try:
-            chosen = select_models(res.qx, res.qy, res.mean, stderr, mask, res.n_samples, context=context)
+            points = mode_points(res.band_q, res.band_values(res.mean), res.n_samples)
+            chosen = select_models(target, points, context=context)
         except ValueError as exc:
             selection_note = f"not run: {exc}"
     # The views use the best model of the selection (else the configured one).
     if chosen is not None:
         view_model, view_params = chosen.best.model, np.array([chosen.best.params[n] for n in chosen.best.model.param_names])
     else:
-        view_model, view_params = model, fit.values
-    view_map = view_model.correlations(view_params, res.qx, res.qy)
-    weights = _component_weights(stderr, mask)
-    shells = amplitude_shells(res.qx, res.qy, res.spacing, res.mean, view_map, weights, model=view_model.name)
-    real_maps = {"measured": res.mean, model.name: theory_map}
-    if view_model.name != model.name:
-        real_maps[view_model.name] = view_map
-    real = real_space(res.qx, res.qy, tuple(res.box), res.spacing, real_maps, smoothing=float(res.band[1]))
+        view_model, view_params = model, the_fit.values
+    view_map = view_model.correlations(view_params, res.q)
+    shells = amplitude_shells(res.q, res.spacing, res.mean, view_map, _component_weights(band),
+                              model=view_model.name, tol=band.rules.pair_tolerance(res))
+    real = None
+    if band.rules.real_space:
+        real_maps = {"measured": res.mean, model.name: theory_map}
+        if view_model.name != model.name:
+            real_maps[view_model.name] = view_map
+        real = real_space(res.q, res.box.lengths, res.spacing, real_maps, smoothing=float(res.band[1]))
     return Comparison(
         model=model,
-        fit=fit,
+        fit=the_fit,
         theory_map=theory_map,
         theory_profile=theory_profile,
         theory_profile_normalised=theory_norm,
+        measured_profile=measured_profile,
         measured_profile_normalised=measured_norm,
-        measured_stderr_normalised={n: res.profile_stderr[n] / peak for n in _NAMES},
+        measured_stderr_normalised={n: measured_stderr[n] / peak for n in res.names},
         r2=r2,
         r2_mean=float(np.nanmean(list(r2.values()))),
         r2_paper_normalisation=r2_paper,
         jackknife=bool(jack),
         elastic_parameters=params,
+        bins=band.bins,
+        n_band_modes=int(res.band_modes.size),
+        fit_jackknife=jack,
+        models=_single_models(band, context),
         measured=measured,
         r2_stderr=r2_stderr,
         r2_mean_stderr=jack.get("r2:mean", float("nan")),
         r2_null=r2_null,
         null_seed=null_seed,
         null_note=null_note,
-        thermal_share=_share(model, fit, res, mask),
+        thermal_share=_share(model, the_fit, band),
         thermal_inputs=thermal_inputs,
         thermal=thermal,
         selection=chosen,
@@ -364,24 +506,55 @@ def compare_with_theory(
     )
 
 
-def _component_weights(stderr: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """The fit's component weights ``1 / median stderr`` over the band (:func:`fit_model`)."""
-    err = to_map6(stderr)[mask]
-    out = np.ones(6)
-    for k in range(6):
-        pos = err[:, k][err[:, k] > 0]
-        out[k] = 1.0 / np.median(pos) if pos.size else 1.0
+def _null_profile(band: _Band) -> dict[str, np.ndarray] | None:
+    null = band.res.null
+    if not null:
+        return None
+    if "band_samples" in null:
+        binned = band.bins.apply(null["band_samples"]).mean(axis=0)
+        return {n: binned[:, k] for k, n in enumerate(band.names)}
+    return dict(null["profile"])  # an earlier version's binned null
+
+
+def _single_models(band: _Band, context: Mapping[str, Any]) -> dict[str, ModelFit]:
+    """Every single frozen or thermal model of the dimension, fitted alone, with R^2 and jackknife errors."""
+    dim = band.res.dim
+    out: dict[str, ModelFit] = {}
+    for name, cls in MODELS.items():
+        if dim not in cls.dims or cls.family is None:
+            continue
+        try:
+            model = cls.for_dim(dim, **{k: v for k, v in context.items() if k in cls.options and v is not None})
+        except NotApplicable:
+            continue
+        f = fit(model, band.target)
+        r2 = compare_profiles(band.profile(band.target.y), band.profile(predicted_at_points(f, band.target)))
+
+        def numbers(t: FitTarget, model=model, f=f) -> dict[str, float]:
+            fi = _refit(band, model, f, t)
+            shape = {n: fi.params[n] for n in getattr(model, "shape_names", ())}
+            return {**fi.params, "r2_mean": _r2_numbers(band, fi, t)["r2:mean"],
+                    **(model.shape_derived(np.array(list(shape.values()))) if model.separable else fi.derived)}
+
+        out[name] = ModelFit(f, r2, band.profile(predicted_at_points(f, band.target)), _jackknife(band, numbers))
     return out
 
 
-def _share(model: Model, fit: FitResult, res: AnalysisResult, mask: np.ndarray) -> float | None:
+def _component_weights(band: _Band) -> np.ndarray:
+    """The fit's component weights (one per stored component)."""
+    w = np.asarray(band.target.weights, dtype=float)
+    return w if w.ndim == 1 else w[0]
+
+
+def _share(model: Model, the_fit: FitResult, band: _Band) -> float | None:
     """Thermal share of a mixed model's prediction over the band (trace of C), else None."""
     if families(model) != ("frozen", "thermal"):
         return None
     total = thermal = 0.0
-    for part, p in model.split(fit.values):
-        C = part.correlations(p, res.qx[mask], res.qy[mask])
-        trace = float(np.sum(C[..., 0, 0] + C[..., 1, 1] + C[..., 2, 2]))
+    n = model.n_components
+    for part, p in model.split(the_fit.values):
+        C = part.correlations(p, band.res.band_q)
+        trace = float(np.sum(np.sum([C[..., a, a] for a in range(n)], axis=0)))
         total += trace
         thermal += trace if getattr(part, "family", None) == "thermal" else 0.0
     return thermal / total if total > 0 else None
@@ -398,68 +571,37 @@ def _thermal_inputs(context: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _thermal_amplitude(res: AnalysisResult, context: Mapping[str, Any], stderr: np.ndarray, mask: np.ndarray) -> ThermalAmplitude | None:
+def _thermal_amplitude(band: _Band, context: Mapping[str, Any]) -> ThermalAmplitude | None:
     """The free amplitude of the thermal shape over the predicted one (None without tensor or kT)."""
     if context.get("tensor") is None or context.get("kT") is None:
         return None
     try:
-        model = FreeThermalModel(context["tensor"], context["kT"])
+        model = FreeThermalModel.for_dim(band.res.dim, tensor=context["tensor"], kT=context["kT"])
     except NotApplicable:
         return None
-    fit = fit_model(model, res.qx, res.qy, res.mean, stderr, mask)
-    jack = _jackknife(res, mask, lambda m: fit_model(model, res.qx, res.qy, m, stderr, mask).derived)
-    ratio = fit.derived["thermal_amplitude_ratio"]
-    return ThermalAmplitude(fit, float(context["kT"]), ratio, jack.get("thermal_amplitude_ratio", fit.derived_stderr["thermal_amplitude_ratio"]))
+    the_fit = fit(model, band.target)
+    jack = _jackknife(band, lambda t: fit(model, t).derived)
+    ratio = the_fit.derived["thermal_amplitude_ratio"]
+    return ThermalAmplitude(the_fit, float(context["kT"]), ratio,
+                            jack.get("thermal_amplitude_ratio", the_fit.derived_stderr["thermal_amplitude_ratio"]))
 
 
-def _jackknife(res: AnalysisResult, mask: np.ndarray, fit: Callable[[np.ndarray], dict[str, float]]) -> dict[str, float]:
-    """Jackknife standard errors (leave one sample out) of the numbers ``fit(mean_map)`` returns.
-
-    The least-squares covariance treats every (q, component) point as independent, but
-    C(q) = C(-q) and, for force-balanced stresses, all six components at one q come from
-    the same |psi(q)|^2: it underestimates the errors 3.5-4x (measured on exact Airy
-    fields). Resampling whole samples avoids any such assumption: on exact isotropic Airy
-    fields (32 x 32 particles) the jackknife error of gY was 0.69x the observed scatter with
-    8 samples and 1.6x with 20 (25-40 repetitions; the scatter of a ratio fit to exponential
-    data is itself heavy-tailed). Needs >= 3 samples; returns {} otherwise.
-    """
-    band = res.band_samples
-    n = band.shape[0]
-    if n < 3 or band.shape[1] != int(mask.sum()):
-        return {}
-    total = band.sum(axis=0)
-    values: list[dict[str, float]] = []
-    for i in range(n):
-        loo = (total - band[i]) / (n - 1)
-        mean_map = res.mean.copy()
-        for k, (a, b) in enumerate(_PAIRS):
-            mean_map[..., a, b][mask] = loo[:, k]
-            mean_map[..., b, a][mask] = loo[:, k]
-        values.append(fit(mean_map))
-    out = {}
-    for key in values[0]:
-        x = np.array([v[key] for v in values], dtype=float)
-        out[key] = float(np.sqrt((n - 1) / n * np.sum((x - x.mean()) ** 2)))
-    return out
-
-
-def _compare_measured_tensor(
-    res: AnalysisResult, tensor: ElasticTensor, stderr: np.ndarray, mask: np.ndarray, model: Model
-) -> MeasuredTensorComparison:
+def _compare_measured_tensor(band: _Band, tensor: ElasticTensor, model: Model) -> MeasuredTensorComparison:
     """The prediction with independently measured elastic constants: only g is fitted."""
     scaled = ScaledModel.from_tensor(tensor)
-    fit = fit_model(scaled, res.qx, res.qy, res.mean, stderr, mask)
-    jack = _jackknife(res, mask, lambda m: fit_model(scaled, res.qx, res.qy, m, stderr, mask).derived)
-    theory_profile = _binned(fit.correlations(res.qx, res.qy), res, res.band)
+    the_fit = fit(scaled, band.target)
+    jack = _jackknife(band, lambda t: {"g": _refit(band, scaled, the_fit, t).value("g")})
+    theory_profile = band.profile(predicted_at_points(the_fit, band.target))
+    measured, _ = band.measured_profile()
     peak = float(np.nanmax(theory_profile["xxxx"]))
-    r2 = compare_profiles({n: v / peak for n, v in res.profile.items()}, {n: v / peak for n, v in theory_profile.items()})
+    r2 = compare_profiles({n: v / peak for n, v in measured.items()}, {n: v / peak for n, v in theory_profile.items()})
     values = model.tensor_values(tensor)
     implied = {r.tensor_label: values[r.key] for r in model.reported if r.tensor_label is not None}
     return MeasuredTensorComparison(
         tensor=tensor,
-        fit=fit,
-        g=fit.derived["g"],
-        g_stderr=jack.get("g", fit.derived_stderr["g"]),
+        fit=the_fit,
+        g=the_fit.value("g"),
+        g_stderr=jack.get("g", the_fit.error("g")),
         r2=r2,
         r2_mean=float(np.nanmean(list(r2.values()))),
         implied=implied,

@@ -284,6 +284,25 @@ def _check_thermal_inputs(out: dict[str, dict[str, Any]], source: str) -> None:
         raise ConfigError(f"{where} needs k_B T: set [theory] kT (data have no [simulation] temperature)")
 
 
+def check_for_dimension(config: "RunConfig", dim: int) -> None:
+    """Refuse, before any work, a key the user set that cannot apply to ``dim``-dimensional samples
+    (a model without a form there, a tensor of another dimension); defaults always apply.
+
+    Raises :class:`ConfigError` naming the file, the table and key, and the dimension.
+    """
+    from .theory.models import applicable, config_choices
+
+    th = config.theory
+    name = th["model"] + ("+noise" if th.get("noise") and "noise" not in th["model"].split("+") else "")
+    if not applicable(name, dim):
+        raise ConfigError(f"{config.source}: [theory] model = {th['model']!r} does not apply to {dim}D data; "
+                          f"choose one of {', '.join(map(repr, config_choices(dim)))}")
+    tensor = given_tensor(th)
+    if tensor is not None and tensor.dim != dim:
+        raise ConfigError(f"{config.source}: [theory] elastic_constants gives a {tensor.dim}D tensor "
+                          f"({', '.join(th['elastic_constants'])}); the data are {dim}D")
+
+
 def _table(value):
     _require(isinstance(value, dict), value, "be a table of [simulation] keys (e.g. {n_x = 40, n_y = 36})")
     return dict(value)

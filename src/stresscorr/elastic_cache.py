@@ -63,11 +63,15 @@ def measured_elastic_tensor(config: RunConfig, out_dir: Path, seed: int, log: Ca
 
 
 def load_elastic(out_dir: Path):
-    """The elastic constants cached by an earlier run, or None."""
+    """The elastic constants cached by an earlier run (2D or 3D), or None."""
+    import numpy as np
+
     from .theory import ElasticTensor
 
     try:
         record = json.loads((out_dir / "elastic" / "elastic.json").read_text())
+        if "voigt" in record:  # a 3D measurement: the whole Voigt matrix
+            return ElasticTensor.from_matrix(np.array(record["voigt"]), notation="voigt"), record
         c = record["constants"]
         return ElasticTensor.rectangular(c["C11"], c["C22"], c["C12"], c["C66"]), record
     except (FileNotFoundError, json.JSONDecodeError, KeyError):
@@ -85,13 +89,13 @@ def _measured_3d(sim, out_dir: Path, seed: int, log: Callable[[str], None], path
     import numpy as np
 
     from .samples.elastic import measure_elastic_constants
-    from .theory import ElasticTensor3D
+    from .theory import ElasticTensor
 
     try:
         cached = json.loads(path.read_text())
         if cached.get("key") == key:
             log(f"stresscorr: elastic constants up to date, reusing {path}")
-            return ElasticTensor3D.from_matrix(np.array(cached["voigt"]), notation="voigt"), cached
+            return ElasticTensor.from_matrix(np.array(cached["voigt"]), notation="voigt"), cached
     except (FileNotFoundError, json.JSONDecodeError, KeyError):
         pass
     log(f"stresscorr: measuring the 3D elastic constants of seed {seed}{what} (six strains, both signs), "

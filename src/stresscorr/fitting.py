@@ -16,6 +16,18 @@ C_B)/g q_x^2 q_y^2``, axes along the bonds), ``general`` (all five coefficients)
 white-noise term ``noise``, added to any of them (``isotropic+noise``).
 :func:`fit_model` fits any model; :func:`fit_quartic` is the same by name.
 
+Any dimension
+-------------
+A fit runs on a :class:`FitTarget`: the measured values at the points fitted (the band
+modes, or angular bins of them: :mod:`stresscorr.reduction` says which per dimension), one
+weight per component, and the basis of the band modes on which the model is evaluated (a
+linear ``operator``, the binning, takes the model's values at the modes to the points).
+Models that are ``amplitude x shape`` (``separable``, the 3D amplitude-shape models of
+:mod:`stresscorr.theory.models.stress_only`) are fitted by variable projection: the amplitude
+in closed form, the shape parameters by ``least_squares`` within their bounds from the model's
+start and a small grid of starts (or from a given start: the jackknife's leave-one-out fits
+start from the full fit). Every other model is fitted as below.
+
 Fits are weighted least squares over the ``(q, component)`` points of the low-|q| band,
 with :func:`scipy.optimize.least_squares`; parameter standard errors come from the
 Jacobian, scaled by the reduced chi-square. The default weighting (``"component"``) gives
@@ -44,19 +56,29 @@ also add a dependency (with asteval, uncertainties, dill) for ~20 lines of bookk
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Callable, Mapping
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from .theory.models import FitData, Model, get_model
-from .theory.notation import COMPONENTS
-from .theory.predictions import AiryBasis, quartic_coefficients, quartic_correlations
+from .theory.notation import notation
+from .theory.predictions import Basis, quartic_coefficients, quartic_correlations
 
-__all__ = ["FitResult", "compare_profiles", "fit_model", "fit_quartic", "model_maps", "r_squared", "theory_coefficients"]
+__all__ = ["FitResult", "FitTarget", "compare_profiles", "fit", "fit_model", "fit_quartic", "model_maps", "r_squared",
+           "target_from_maps", "theory_coefficients"]
 
-_ROWS = np.array(list(COMPONENTS.values()))
+
+def _rows(dim: int) -> tuple[np.ndarray, np.ndarray]:
+    pairs = np.array(notation(dim).correlation_pairs)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def stored(C: np.ndarray) -> np.ndarray:
+    """``(..., n, n)`` predictions as their stored components ``(..., n_corr)``."""
+    rows, cols = _rows(2 if C.shape[-1] == 3 else 3)
+    return C[..., rows, cols]
 
 
 def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
@@ -73,33 +95,69 @@ def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
     return float(1.0 - np.sum((y - f) ** 2) / ss_tot)
 
 
-def model_maps(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-    """``A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0.
+def model_maps(coefficients: np.ndarray, q: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+    """``A_a A_b / D(q)`` for 2D quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0.
 
     ``noise`` (six values in the order xxxx, yyyy, xyxy, xxyy, xxxy, yyxy) adds a constant
     term at every ``q != 0``. The ``general`` (``+noise``) model evaluated at these values.
     """
     if noise is None:
-        return quartic_correlations(coefficients, qx, qy)
+        return quartic_correlations(coefficients, q)
     model = get_model("general+noise")
-    return model.correlations(np.concatenate([np.asarray(coefficients, dtype=float), np.asarray(noise, dtype=float)]), qx, qy)
+    return model.correlations(np.concatenate([np.asarray(coefficients, dtype=float), np.asarray(noise, dtype=float)]), q)
 
 
 def theory_coefficients(tensor, g: float = 1.0) -> np.ndarray:
-    """Quartic coefficients ``(d40, d31, d22, d13, d04)`` of ``D = A.S.A / g`` for a tensor."""
+    """Quartic coefficients ``(d40, d31, d22, d13, d04)`` of ``D = A.S.A / g`` for a 2D tensor."""
     return quartic_coefficients(tensor, g=g)
+
+
+@dataclass(frozen=True, eq=False)
+class FitTarget:
+    """What a fit runs on (module docstring, Any dimension).
+
+    ``basis`` holds the ``n`` band modes (wavevectors ``(n, d)``) and ``values`` the measured
+    stored correlations there ``(n, n_corr)`` (starting values are computed from them);
+    ``y`` are the values fitted ``(k, n_corr)`` (``values`` itself, or the bins of them);
+    ``operator`` takes the model's stored values at the modes to the fitted points (None:
+    the identity); ``weights`` is one weight per component ``(n_corr,)`` (or per point,
+    ``(k, n_corr)``); ``err`` the measured standard errors at the fitted points (for ``chi2``;
+    None: not known).
+    """
+
+    basis: Basis
+    values: np.ndarray
+    y: np.ndarray
+    weights: np.ndarray
+    err: np.ndarray | None = None
+    operator: Callable[[np.ndarray], np.ndarray] | None = None
+
+    @property
+    def dim(self) -> int:
+        return self.basis.dim
+
+    def at_points(self, model_values: np.ndarray) -> np.ndarray:
+        """The model's stored values at the modes ``(n, n_corr)`` taken to the fitted points."""
+        return model_values if self.operator is None else self.operator(model_values)
+
+    def with_values(self, values: np.ndarray, y: np.ndarray, weights: np.ndarray | None = None) -> "FitTarget":
+        """The same target with other measured values (a leave-one-out ensemble)."""
+        return replace(self, values=values, y=y, weights=self.weights if weights is None else weights)
 
 
 @dataclass
 class FitResult:
-    """Outcome of :func:`fit_model` (values, errors, goodness of fit), like lmfit's ``ModelResult``.
+    """Outcome of :func:`fit` (values, errors, goodness of fit), like lmfit's ``ModelResult``.
 
     ``chi2`` is ``sum ((model - mean) / stderr)^2`` over the fitted points with the measured
     standard errors, ``dof`` the number of those points minus the parameters. With few
     samples ``chi2 / dof`` exceeds 1 even for a perfect model, because ``|s(q)|^2`` is
     exponentially distributed and its estimated error is correlated with its estimated
     mean: measured on exact synthetic Airy fields, 2.3 for 12 samples and 1.14 for 40.
-    Modes ``q`` and ``-q`` carry the same information and are both counted.
+    In 2D the fitted points are the band modes and ``q`` and ``-q`` carry the same
+    information and are both counted. ``wrss`` is the weighted sum of squared residuals the
+    fit minimised over ``n_data`` values (the least-squares ``chi^2`` with the component
+    weights).
     """
 
     model: Model
@@ -112,6 +170,8 @@ class FitResult:
     covariance: np.ndarray | None = None
     success: bool = True
     message: str = ""
+    wrss: float = float("nan")
+    n_data: int = 0
 
     @property
     def values(self) -> np.ndarray:
@@ -120,13 +180,13 @@ class FitResult:
 
     @property
     def coefficients(self) -> np.ndarray | None:
-        """The fitted quartic form ``(d40, d31, d22, d13, d04)`` (None if the model has none)."""
+        """The fitted 2D quartic form ``(d40, d31, d22, d13, d04)`` (None if the model has none)."""
         return self.model.quartic_coefficients(self.values)
 
     @property
     def noise(self) -> np.ndarray | None:
-        """The fitted white-noise term (xxxx, yyyy, xyxy, xxyy, xxxy, yyxy), or None."""
-        names = [f"noise_{n}" for n in COMPONENTS]
+        """The fitted white-noise term (its parameters in the stored order), or None."""
+        names = [f"noise_{n}" for n in notation(self.model.dim).correlation_names]
         if not all(n in self.params for n in names):
             return None
         return np.array([self.params[n] for n in names])
@@ -143,9 +203,9 @@ class FitResult:
         """The least-squares standard error of :meth:`value`."""
         return self.derived_stderr[key] if key in self.derived else self.stderr[key]
 
-    def correlations(self, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-        """The fitted prediction ``C_ab(q)``, shape ``broadcast(qx, qy).shape + (3, 3)``; 0 at q = 0."""
-        return self.model.correlations(self.values, qx, qy)
+    def correlations(self, q: np.ndarray) -> np.ndarray:
+        """The fitted prediction ``C_ab(q)``, shape ``q.shape[:-1] + (n, n)``; 0 at q = 0."""
+        return self.model.correlations(self.values, q)
 
     def report(self) -> str:
         lines = [f"model {self.model.name}: chi2 = {self.chi2:.4g}, dof = {self.dof}, reduced chi2 = {self.redchi:.4g}"]
@@ -158,8 +218,7 @@ class FitResult:
 
 
 def fit_quartic(
-    qx: np.ndarray,
-    qy: np.ndarray,
+    q: np.ndarray,
     mean: np.ndarray,
     stderr: np.ndarray,
     mask: np.ndarray,
@@ -169,19 +228,46 @@ def fit_quartic(
     noise: bool = False,
     base: np.ndarray | None = None,
 ) -> FitResult:
-    """:func:`fit_model` for a model given by name: ``model`` (``+noise`` when ``noise``).
+    """:func:`fit_model` for a 2D model given by name: ``model`` (``+noise`` when ``noise``).
 
     ``base`` is the fixed shape ``D_0`` (5 quartic coefficients) of the ``"scaled"`` model.
     """
     options = {} if base is None else {"base": base}
-    return fit_model(get_model(model + ("+noise" if noise else ""), **options), qx, qy, mean, stderr, mask,
+    return fit_model(get_model(model + ("+noise" if noise else ""), **options), q, mean, stderr, mask,
                      weighting=weighting)
+
+
+def target_from_maps(
+    q: np.ndarray, mean: np.ndarray, stderr: np.ndarray, mask: np.ndarray, *, weighting: str = "component"
+) -> FitTarget:
+    """The :class:`FitTarget` of the modes in ``mask`` of measured maps (the fit of every mode).
+
+    ``weighting``: ``1 / median stderr`` per component (``"component"``, default, unbiased) or
+    ``1 / stderr`` per point (``"pointwise"``).
+    """
+    q = np.asarray(q, dtype=float)
+    dim = q.shape[-1]
+    rows, cols = _rows(dim)
+    mask = np.asarray(mask, dtype=bool) & np.any(q != 0, axis=-1)
+    if mask.sum() < 3:
+        raise ValueError(f"need at least 3 q points to fit, got {int(mask.sum())}")
+    y = mean[mask][:, rows, cols]
+    err = stderr[mask][:, rows, cols]
+    if weighting not in ("component", "pointwise"):
+        raise ValueError(f"unknown weighting {weighting!r}; choose 'component' or 'pointwise'")
+    positive = err[err > 0]
+    floor = np.median(positive) * 1e-3 if positive.size else 1.0
+    if weighting == "pointwise":
+        w = 1.0 / np.maximum(err, floor)
+    else:
+        per_component = np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else floor for k in range(err.shape[1])])
+        w = np.broadcast_to(1.0 / np.maximum(per_component, floor), err.shape)
+    return FitTarget(Basis.at(q[mask]), y, y, w, err)
 
 
 def fit_model(
     model: Model,
-    qx: np.ndarray,
-    qy: np.ndarray,
+    q: np.ndarray,
     mean: np.ndarray,
     stderr: np.ndarray,
     mask: np.ndarray,
@@ -195,35 +281,36 @@ def fit_model(
     model : Model
         E.g. ``get_model("isotropic")``, ``get_model("square+noise")``,
         ``ScaledModel.from_tensor(tensor)``. A model without free parameters is evaluated.
-    qx, qy : ndarray, shape (M, M)
-    mean, stderr : ndarray, shape (M, M, 3, 3)
+    q : ndarray, shape (M,) * d + (d,)
+    mean, stderr : ndarray, shape (M,) * d + (n, n)
         Measured ensemble mean and standard error.
-    mask : ndarray of bool, shape (M, M)
+    mask : ndarray of bool, shape (M,) * d
         The q points to fit (e.g. the low-|q| band; q = 0 is always left out).
     weighting : {"component", "pointwise"}
         ``1 / median stderr`` per component (default, unbiased) or ``1 / stderr`` per point.
     """
     if not isinstance(model, Model):
         raise TypeError(f"model must be a stresscorr.theory.models.Model, got {type(model).__name__}")
-    mask = np.asarray(mask, dtype=bool) & ((np.asarray(qx) != 0) | (np.asarray(qy) != 0))
-    if mask.sum() < 3:
-        raise ValueError(f"need at least 3 q points to fit, got {int(mask.sum())}")
-    y = mean[mask][:, _ROWS[:, 0], _ROWS[:, 1]]
-    err = stderr[mask][:, _ROWS[:, 0], _ROWS[:, 1]]
-    if weighting not in ("component", "pointwise"):
-        raise ValueError(f"unknown weighting {weighting!r}; choose 'component' or 'pointwise'")
-    positive = err[err > 0]
-    floor = np.median(positive) * 1e-3 if positive.size else 1.0
-    if weighting == "pointwise":
-        w = 1.0 / np.maximum(err, floor)
-    else:
-        per_component = np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else floor for k in range(err.shape[1])])
-        w = np.broadcast_to(1.0 / np.maximum(per_component, floor), err.shape)
-    basis = AiryBasis.at(np.asarray(qx)[mask], np.asarray(qy)[mask])
-    p0, scale = model.guess(FitData(basis, y))
+    return fit(model, target_from_maps(q, mean, stderr, mask, weighting=weighting))
+
+
+def fit(model: Model, target: FitTarget, *, start: np.ndarray | None = None) -> FitResult:
+    """Fit ``model`` to ``target`` (module docstring); ``start``: the shape parameters of a
+    separable model to search from (else its start and a grid of starts)."""
+    if not isinstance(model, Model):
+        raise TypeError(f"model must be a stresscorr.theory.models.Model, got {type(model).__name__}")
+    if model.separable:
+        return _fit_separable(model, target, start)
+    return _fit_least_squares(model, target)
+
+
+def _fit_least_squares(model: Model, target: FitTarget) -> FitResult:
+    basis, y, err, w = target.basis, target.y, target.err, target.weights
+    rows, cols = _rows(basis.dim)
+    p0, scale = model.guess(FitData(basis, target.values))
 
     def predict(p):
-        return model.predict(p, basis)[:, _ROWS[:, 0], _ROWS[:, 1]]
+        return target.at_points(model.predict(p, basis)[:, rows, cols])
 
     def residuals(p_scaled):
         r = (predict(p_scaled * scale) - y) * w
@@ -248,32 +335,82 @@ def fit_model(
     except np.linalg.LinAlgError:
         cov = np.full((p.size, p.size), np.nan)
         perr = np.full(p.size, np.nan)
-    # Goodness of fit against the measured point-by-point errors (see FitResult.chi2).
+    chi2, dof = _chi2(predict(p), y, err, p.size)
+    return _result(model, p, perr, cov, chi2, dof, success, message, chi2_fit, int(fun.size))
+
+
+def _chi2(predicted: np.ndarray, y: np.ndarray, err: np.ndarray | None, n_params: int) -> tuple[float, int]:
+    """Goodness of fit against the measured point-by-point errors (see :attr:`FitResult.chi2`)."""
+    if err is None:
+        return float("nan"), int(y.size - n_params)
     with np.errstate(divide="ignore", invalid="ignore"):
-        pull = (predict(p) - y) / err
+        pull = (predicted - y) / err
     # Structural zeros (e.g. sigma_xx = 0 exactly on the q_y = 0 axis of an Airy field) have
     # a round-off stderr; they carry no information and are left out of chi2.
     tiny = 1e-6 * np.array([np.median(err[:, k][err[:, k] > 0]) if np.any(err[:, k] > 0) else 0.0 for k in range(err.shape[1])])
     ok = np.isfinite(pull) & (err > tiny)
-    chi2 = float(np.sum(pull[ok] ** 2))
-    dof = int(ok.sum() - p.size)
+    return float(np.sum(pull[ok] ** 2)), int(ok.sum() - n_params)
+
+
+def _result(model, p, perr, cov, chi2, dof, success, message, wrss, n_data) -> FitResult:
     params = dict(zip(model.param_names, map(float, p)))
     errors = dict(zip(model.param_names, map(float, perr)))
     derived, derived_err = model.derived(params, errors, cov)
-    return FitResult(
-        model=model,
-        params=params,
-        stderr=errors,
-        chi2=chi2,
-        dof=dof,
-        derived=derived,
-        derived_stderr=derived_err,
-        covariance=cov,
-        success=success,
-        message=message,
-    )
+    return FitResult(model=model, params=params, stderr=errors, chi2=chi2, dof=dof, derived=derived,
+                     derived_stderr=derived_err, covariance=cov, success=success, message=message, wrss=wrss,
+                     n_data=n_data)
+
+
+def _fit_separable(model: Model, target: FitTarget, start: np.ndarray | None) -> FitResult:
+    """Variable projection: the amplitude in closed form, the shape by least squares (module docstring)."""
+    basis, y_all = target.basis, target.y
+    rows, cols = _rows(basis.dim)
+    ok = np.all(np.isfinite(y_all), axis=1)
+    w = np.asarray(target.weights, dtype=float)
+
+    def unit_at_points(shape: np.ndarray) -> np.ndarray:
+        return target.at_points(model.unit(shape, basis)[:, rows, cols])
+
+    def evaluate(shape: np.ndarray) -> tuple[float, np.ndarray]:
+        unit = unit_at_points(shape)[ok]
+        x, y = unit * w, y_all[ok] * w
+        amp = float(np.sum(x * y) / np.sum(x * x))
+        return amp, (y - amp * x).ravel()
+
+    lo_all, hi_all = model.bounds
+    lo, hi = lo_all[1:], hi_all[1:]
+    success, message = True, "amplitude in closed form"
+    if lo.size:
+        if start is not None:
+            starts = [np.clip(np.asarray(start, dtype=float), lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))]
+        else:
+            starts = [np.array(model.shape_start, dtype=float)]
+            grid = [np.linspace(l + 0.15 * (h - l), h - 0.15 * (h - l), 3) for l, h in zip(lo, np.minimum(hi, 2.0))]
+            starts += [np.array(p) for p in np.stack(np.meshgrid(*grid, indexing="ij"), -1).reshape(-1, len(lo))]
+        best = None
+        for x0 in starts:
+            sol = least_squares(lambda s: evaluate(s)[1], x0, bounds=(lo, hi), x_scale="jac")
+            if best is None or sol.cost < best.cost:
+                best = sol
+        shape, success, message = best.x, bool(best.success), str(best.message)
+    else:
+        shape = np.zeros(0)
+    amp, resid = evaluate(shape)
+    p = np.concatenate([[amp], shape])
+    predicted = amp * unit_at_points(shape)
+    chi2, dof = _chi2(predicted, y_all, target.err, p.size)
+    nan = np.full(p.size, np.nan)
+    return _result(model, p, nan, np.full((p.size, p.size), np.nan), chi2, dof, success, message,
+                   float(np.sum(resid**2)), int(resid.size))
+
+
+def predicted_at_points(fit_result: FitResult, target: FitTarget) -> np.ndarray:
+    """The fitted model's stored values at the target's fitted points ``(k, n_corr)``."""
+    rows, cols = _rows(target.dim)
+    model_values = fit_result.model.predict(fit_result.values, target.basis)[:, rows, cols]
+    return target.at_points(model_values)
 
 
 def compare_profiles(measured: Mapping[str, np.ndarray], predicted: Mapping[str, np.ndarray]) -> dict[str, float]:
     """R^2 per component between two sets of profiles keyed by component name."""
-    return {name: r_squared(measured[name], predicted[name]) for name in COMPONENTS}
+    return {name: r_squared(measured[name], predicted[name]) for name in measured}

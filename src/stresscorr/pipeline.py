@@ -1,4 +1,4 @@
-"""The main job: configuration -> samples -> correlations -> theory -> figures -> report.
+"""The main job, for 2D and 3D samples alike: configuration -> samples -> correlations -> theory -> figures -> report.
 
 Stages and what each leaves in the output directory ``DIR``:
 
@@ -10,120 +10,41 @@ Stages and what each leaves in the output directory ``DIR``:
 
 Rerunning with the same ``DIR`` reuses every finished stage whose inputs did not change:
 ``DIR/stages.json`` records, per stage, a digest of the configuration and of the sample
-files it consumed.
+files it consumed (:mod:`stresscorr.stages`). The summary is put together in
+:mod:`stresscorr.summary`, the figures in :mod:`stresscorr.figures`, the report in
+:mod:`stresscorr.report`; what the dimension changes, in :mod:`stresscorr.reduction`.
 """
 
 from __future__ import annotations
 
-import errno
-import hashlib
 import json
 import sys
 import time
-from contextlib import contextmanager
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import numpy as np
-
 from .analysis import AnalysisResult, analyze_samples, show_progress
 from .comparison import compare_with_theory
-from .config import RunConfig
+from .config import RunConfig, check_for_dimension
 from .elastic_cache import copy_label, load_elastic, measured_elastic_tensor
 from .errors import InputError, RunError
-from .figures import FIGURES, make_figures
-from .locking import LOCK_NAME, DirectoryLock
-from .results import digest, versions, write_json
+from .figures import FIGURES, expected_figures, make_figures
+from .results import digest, read_tree, versions, write_json, write_tree
 from .sample import Sample
 from .screening import Screening, screen_tensile
-from .theory.notation import COMPONENTS
+from .stages import Stages, file_digest, locked, provenance, sample_digest
+from .summary import build_summary, snapshot_decorrelation
 
-__all__ = ["AnalysisResult", "analyze_samples", "compare_with_theory", "run_pipeline"]
-
-_NAMES = tuple(COMPONENTS)
+__all__ = ["AnalysisResult", "analyze_samples", "compare_with_theory", "finish_run", "report_from_directory",
+           "run_pipeline"]
 
 
 def _log_default(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-class _Stages:
-    """Per-stage records in ``DIR/stages.json``: the digest of the stage's inputs and the
-    SHA-256 of each file it wrote.
-
-    A stage is reused only when its digest matches *and* every file it recorded is still
-    there with the same checksum: a file truncated or corrupted by a crash (or by hand) makes
-    the stage run again. A truncated ``stages.json`` is read as empty (every stage reruns;
-    finished samples are verified separately and kept). When a later stage rewrites a file
-    that an earlier one recorded (the theory group added to ``results.h5``), the earlier
-    stage's checksum follows, because the rewrite keeps that stage's content.
-    """
-
-    def __init__(self, out_dir: Path):
-        self.dir = out_dir
-        self.path = out_dir / "stages.json"
-        try:
-            raw = json.loads(self.path.read_text(encoding="utf-8"))
-        except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
-            raw = {}
-        # Records of older versions (a bare digest string) carry no checksums: not reused.
-        self.done = {k: v for k, v in raw.items() if isinstance(v, dict) and "digest" in v} if isinstance(raw, dict) else {}
-
-    def _name(self, path: Path) -> str:
-        return Path(path).resolve().relative_to(self.dir.resolve()).as_posix()
-
-    def fresh(self, stage: str, digest: str, outputs: Sequence[Path]) -> bool:
-        record = self.done.get(stage)
-        if record is None or record["digest"] != digest or not all(p.exists() for p in outputs):
-            return False
-        for name, sha in record.get("files", {}).items():
-            path = self.dir / name
-            if not path.is_file() or _file_digest([path])[0] != sha:
-                return False
-        return True
-
-    def mark(self, stage: str, digest: str, outputs: Sequence[Path] = ()) -> None:
-        files = {self._name(p): _file_digest([p])[0] for p in outputs}
-        for record in self.done.values():
-            for name in files.keys() & record.get("files", {}).keys():
-                record["files"][name] = files[name]
-        self.done[stage] = {"digest": digest, "files": files}
-        write_json(self.path, self.done)
-
-    def unmark(self, stage: str) -> None:
-        """Forget a stage before recomputing it, so that a run killed halfway never pairs
-        the old digest with new (or half-written) outputs."""
-        if self.done.pop(stage, None) is not None:
-            write_json(self.path, self.done)
-
-    def key(self, stage: str) -> str:
-        record = self.done.get(stage)
-        return record["digest"] if record else "none"
-
-
-def _sample_digest(samples: Sequence[Sample]) -> str:
-    h = hashlib.sha256()
-    for s in samples:
-        for arr in (s.positions, s.stress, s.areas, np.asarray(s.box), np.asarray(s.origin)):
-            h.update(np.ascontiguousarray(arr, dtype=float).tobytes())
-        h.update(b"p" if s.periodic else b"b")
-    return h.hexdigest()[:16]
-
-
-def _file_digest(paths: Sequence[Path]) -> list[str]:
-    out = []
-    for p in paths:
-        h = hashlib.sha256()
-        with open(p, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
-        out.append(h.hexdigest()[:16])
-    return out
-
-
-_ELASTIC_3D = ("{source}: [theory] measure_elastic needs simulated samples (the strains are applied to the "
-               "sample's periodic box); these 3D samples are data: set measure_elastic = false")
+_NOT_SIMULATED = ("{source}: [theory] measure_elastic needs simulated samples (the strains are applied to the "
+                  "sample's periodic box); these samples are data: set measure_elastic = false")
 
 
 def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, log: Callable[[str], None]):
@@ -203,31 +124,8 @@ def run_pipeline(
     second run on the same ``DIR`` is refused at once.
     """
     out_dir = Path(out_dir)
-    with _locked(out_dir, "stresscorr run", log):
+    with locked(out_dir, "stresscorr run", log):
         return _run_stages(config, out_dir, progress=progress, log=log, samples=samples)
-
-
-@contextmanager
-def _locked(out_dir: Path, command: str, log: Callable[[str], None]):
-    """Create ``out_dir``, hold its lock, and turn a full disk or an unwritable directory into
-    one :class:`RunError` that says what was kept."""
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        lock = DirectoryLock(out_dir / LOCK_NAME, what=f"output directory {out_dir}", command=command, log=log)
-        lock.acquire()
-    except PermissionError as exc:
-        raise RunError(f"cannot write to the output directory {out_dir}: {exc.strerror or exc}") from exc
-    try:
-        yield lock
-    except OSError as exc:
-        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise RunError(f"{out_dir}: no space left on the device while writing {exc.filename or 'a result'}; "
-                           "finished samples and stages are kept, free some space and rerun the same command") from exc
-        if exc.errno in (errno.EACCES, errno.EROFS):
-            raise RunError(f"cannot write to {exc.filename or out_dir}: {exc.strerror}") from exc
-        raise
-    finally:
-        lock.release()
 
 
 def _run_stages(
@@ -238,9 +136,7 @@ def _run_stages(
     log: Callable[[str], None],
     samples: Sequence[Sample] | None,
 ) -> dict[str, Any]:
-    from .results import read_tree, write_tree
-
-    stages = _Stages(out_dir)
+    stages = Stages(out_dir)
     timings: dict[str, float] = {}
     failed: list[dict] = []
     seeds: list[int] = []
@@ -250,11 +146,11 @@ def _run_stages(
     elastic_seed = None
     if samples is not None:
         sample_list = list(samples)
-        inputs_digest = _sample_digest(sample_list)
+        inputs_digest = sample_digest(sample_list)
         sample_iter, n_total = sample_list, len(sample_list)
     elif config.run["source"] == "simulation":
         paths, loader, failed, seeds = _simulated_samples(config, out_dir, progress, log)
-        inputs_digest = digest(_file_digest(paths))
+        inputs_digest = digest(file_digest(paths))
         from .io.npz import count_frames
 
         # every frame of every seed (a thermal sample's snapshots): the jackknife runs over frames,
@@ -275,7 +171,7 @@ def _run_stages(
         paths = [Path(p) for p in expand_paths(config.data["paths"])]  # patterns: the files they match now
         if not all(path.is_file() for path in paths):
             load_data_frames(config)  # the reader's own error: wrong number of files, missing file
-        inputs_digest = digest([config.data, _file_digest(paths)])
+        inputs_digest = digest([config.data, file_digest(paths)])
 
         def frames():
             yield from load_data_frames(config, log=log, screening=screening)
@@ -288,14 +184,9 @@ def _run_stages(
         system = config.run["name"]
 
     dim, sample_iter = _dimension(config, sample_iter, samples)
-    if dim == 3:
-        from .pipeline3d import run_3d_stages
-
-        if config.theory["measure_elastic"] and elastic_seed is None:
-            raise InputError(_ELASTIC_3D.format(source=config.source))
-        return run_3d_stages(config, out_dir, stages, sample_iter, n_total=n_total, inputs_digest=inputs_digest,
-                             seeds=seeds, failed=failed, timings=timings, system=system, progress=progress,
-                             log=log, screening=screening, elastic_seed=elastic_seed)
+    check_for_dimension(config, dim)
+    if config.theory["measure_elastic"] and elastic_seed is None:
+        raise InputError(_NOT_SIMULATED.format(source=config.source))
 
     results_path = out_dir / "results.h5"
     corr_digest = digest([config.analysis, inputs_digest, versions()["stresscorr"]])
@@ -309,12 +200,12 @@ def _run_stages(
         res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress, log=log,
                               screening=screening)
         # Saved before anything else can fail: the maps are the expensive part.
-        write_tree(results_path, res.to_tree(), attrs=_provenance(config, seeds, system))
+        write_tree(results_path, res.to_tree(), attrs=provenance(config, seeds, system))
         stages.mark("correlations", corr_digest, [results_path])
     timings["correlations"] = time.perf_counter() - t0
 
     elastic = None
-    if config.theory["measure_elastic"] and elastic_seed is not None:
+    if config.theory["measure_elastic"]:
         t0 = time.perf_counter()
         elastic = measured_elastic_tensor(config, out_dir, elastic_seed, log)
         timings["elastic"] = time.perf_counter() - t0
@@ -362,11 +253,6 @@ def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:
     return context
 
 
-def _provenance(config: RunConfig, seeds: Sequence[int], system: str) -> dict[str, Any]:
-    return {"stresscorr_version": versions()["stresscorr"], "config": config.to_dict(), "seeds": list(seeds),
-            "system": system}
-
-
 def finish_run(
     config: RunConfig,
     out_dir: str | Path,
@@ -381,11 +267,9 @@ def finish_run(
     elastic: tuple | None = None,
 ) -> dict[str, Any]:
     """Theory comparison, figures, ``summary.json`` and ``report.html`` for an analysis
-    already saved in ``DIR/results.h5``."""
-    from .results import write_tree
-
+    already saved in ``DIR/results.h5`` (2D or 3D)."""
     out_dir = Path(out_dir)
-    stages = _Stages(out_dir)
+    stages = Stages(out_dir)
     timings = dict(timings or {})
     results_path = out_dir / "results.h5"
     seeds = list(seeds)
@@ -400,7 +284,7 @@ def finish_run(
         stages.unmark("theory")
         tree = res.to_tree()
         tree["theory"] = cmp.to_tree()
-        write_tree(results_path, tree, attrs=_provenance(config, seeds, system))
+        write_tree(results_path, tree, attrs=provenance(config, seeds, system))
         stages.mark("theory", theory_digest, [results_path])
 
     # How each simulated sample ran (steps used, convergence traces), from its file's header.
@@ -408,85 +292,29 @@ def finish_run(
 
     runs = sample_runs(out_dir, seeds) if seeds and config.run["source"] == "simulation" else []
     traces = [r.pop("convergence") for r in runs if "convergence" in r]
-    snapshots = _snapshot_decorrelation(runs, log)
+    snapshots = snapshot_decorrelation(runs, log)
 
     t0 = time.perf_counter()
     fig_dir = out_dir / "figures"
     fig_digest = digest([theory_digest, config.run["name"], len(traces)])
-    fig_paths = [fig_dir / name for name, _ in FIGURES.values()]
-    title = config.run["name"]
-    expected = [p for p in fig_paths if (p.name != "qcuts.png" or res.qcuts) and (p.name != "convergence.png" or traces)]
-    if force_figures or not stages.fresh("figures", fig_digest, expected):
+    if force_figures or not stages.fresh("figures", fig_digest, expected_figures(res, cmp, fig_dir, traces)):
         stages.unmark("figures")
-        written = make_figures(res, cmp, fig_dir, title=title, convergence=traces,
+        written = make_figures(res, cmp, fig_dir, title=config.run["name"], convergence=traces,
                                tolerances=config.simulation_config().to_dict() if traces else None)
         stages.mark("figures", fig_digest, written)
     else:
         log("stresscorr: figures up to date")
     timings["figures"] = time.perf_counter() - t0
 
-    theory = cmp.to_dict()
-    summary = {
-        "system": system,
-        "name": config.run["name"],
-        "n_particles": res.n_particles_total,
-        "n_particles_analysed": res.n_particles,
-        "n_samples": res.n_samples,
-        "n_failed": len(failed),
-        "failed_samples": failed,
-        **Screening.from_dict(res.screening).to_dict(),  # n_excluded, excluded_samples, tensile...
-        "force_balance_ratio": res.force_balance,
-        "force_balance_stderr": res.force_balance_stderr,
-        "force_balance_reference": 0.5,
-        **{k: v for k, v in theory.items() if k != "measured_tensor_comparison"},
-        "elastic_constants_measured": None if elastic is None else {
-            k: elastic[1].get(k) for k in ("constants", "bulk_modulus", "mu_p", "mu_s", "linearity", "seed", "amplitudes",
-                                           "simulation_overrides", "n_particles")
-        },
-        "measured_tensor_comparison": theory["measured_tensor_comparison"],
-        "q_band": list(res.band),
-        "spacing": res.spacing,
-        "box": list(res.box),
-        "box_stretch_max": res.box_stretch,
-        "stresscorr_version": versions()["stresscorr"],
-        "versions": dict(versions()),
-        "config": config.to_dict(),
-        "seeds": seeds,
-        "sample_steps": runs,
-        "snapshot_decorrelation": snapshots,
-        "timings": timings,
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-    }
+    summary = build_summary(config, res, cmp, system=system, seeds=seeds, failed=failed, runs=runs,
+                            snapshots=snapshots, timings=timings, elastic=elastic)
     from .report import write_report
 
     t0 = time.perf_counter()
-    write_report(out_dir, summary, FIGURES, comparison=cmp)
+    write_report(out_dir, summary, {k: (f.file, f.caption) for k, f in FIGURES.items()}, comparison=cmp)
     timings["report"] = time.perf_counter() - t0
     write_json(out_dir / "summary.json", summary)
     return summary
-
-
-def _snapshot_decorrelation(runs: Sequence[dict], log: Callable[[str], None]) -> dict[str, Any] | None:
-    """The lag-1 correlation of consecutive thermal snapshots over the samples (None without
-    thermal samples), logged as a warning when above the threshold
-    (:mod:`stresscorr.samples.thermal`)."""
-    found = [(r["seed"], r["decorrelation"]) for r in runs if r.get("decorrelation")]
-    if not found:
-        return None
-    lags = [d["lag1"] for _, d in found if d.get("lag1") is not None]
-    out = {
-        "lag1_per_sample": {str(seed): d.get("lag1") for seed, d in found},
-        "lag1_max": max(lags) if lags else None,
-        "threshold": found[0][1].get("threshold"),
-        "snapshot_every": found[0][1].get("snapshot_every"),
-        "n_frames": sum(int(r.get("n_frames") or 1) for r in runs if r.get("decorrelation")),
-        "too_close": any(d.get("too_close") for _, d in found),
-    }
-    if out["too_close"]:
-        log(f"stresscorr: warning: consecutive thermal snapshots are correlated (lag-1 correlation of the "
-            f"low-|q| stress modes up to {out['lag1_max']:.2f} > {out['threshold']}): the error bars are "
-            "understated; raise [simulation] snapshot_every")
-    return out
 
 
 def _known_keys(raw: dict[str, Any], log: Callable[[str], None]) -> dict[str, Any]:
@@ -514,19 +342,21 @@ def report_from_directory(out_dir: str | Path, *, log: Callable[[str], None] = _
     path = out_dir / "results.h5"
     if not path.exists():
         raise FileNotFoundError(f"{path}: no results; run 'stresscorr run' or 'stresscorr analyze' first")
-    with _locked(out_dir, "stresscorr report", log):
+    with locked(out_dir, "stresscorr report", log):
         return _report(out_dir, path, log)
 
 
 def _report(out_dir: Path, path: Path, log: Callable[[str], None]) -> dict[str, Any]:
     from .config import parse_config
-    from .results import read_tree
 
     tree = read_tree(path)
     try:
         config = parse_config(_known_keys(tree["config"], log), source=str(path))
         res = AnalysisResult.from_tree(tree)
     except KeyError as exc:
+        if "analysis3d" in tree:
+            raise ValueError(f"{path}: a 3D result of an earlier version (its 'analysis3d' layout); run the "
+                             "analysis again into a fresh directory") from None
         raise ValueError(f"{path}: not a stresscorr result file (missing {exc})") from None
     previous = {}
     try:

@@ -153,7 +153,6 @@ def write_report(
     em = s.get("elastic_constants_measured")
     mc = cmp.measured
     if em and mc:
-        c = em["constants"]
         parts.append("<h2>Independently measured elastic constants</h2>")
         parts.append(
             "<p>Measured on sample 0 (seed " + html.escape(str(em.get("seed"))) + ")"
@@ -164,11 +163,7 @@ def write_report(
             f"linearity {_fmt(em.get('linearity')) if len(em.get('amplitudes', [])) > 1 else 'not tested: one amplitude'}). With this tensor the prediction has a single free number, "
             "the ensemble prefactor g (k<sub>B</sub>T or the angoricity).</p>"
         )
-        rows = "".join(f"<tr><td>{k}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in c.items())
-        rows += f"<tr><td>K</td><td class='num'>{_fmt(em['bulk_modulus'])}</td></tr>"
-        rows += f"<tr><td>&mu;<sub>p</sub> = (C11 &minus; C12)/2</td><td class='num'>{_fmt(em['mu_p'])}</td></tr>"
-        rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em['mu_s'])}</td></tr>"
-        parts.append(f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>")
+        parts.append(_constants_table(em))
         r2rows = "".join(
             f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td></tr>" for k, v in mc.r2.items()
         )
@@ -180,6 +175,7 @@ def write_report(
             parts.append(
                 f"<p>{html.escape(label)}: {_fmt(value)} (the fitted value is in the table above).</p>"
             )
+    parts.extend(_models_section(s))
 
     parts.append("<h2>Force balance</h2>")
     fb = s.get("force_balance_ratio")
@@ -219,6 +215,44 @@ def write_report(
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text("\n".join(parts), encoding="utf-8")
     tmp.replace(out)
+    return out
+
+
+def _constants_table(em: Mapping[str, Any]) -> str:
+    """The measured constants: the 2D ones (C11, C22, C12, C66, K, mu_p, mu_s) or the 3D Voigt matrix."""
+    if em.get("voigt") is not None:
+        rows = "".join("<tr>" + "".join(f"<td class='num'>{_fmt(float(v))}</td>" for v in row) + "</tr>" for row in em["voigt"])
+        cubic = em.get("cubic") or {}
+        text = ("<p>Cubic constants: " + ", ".join(f"{html.escape(k)} = {_fmt(v)}" for k, v in cubic.items()) + ".</p>"
+                if cubic else "")
+        return f"<p>Voigt matrix (xx, yy, zz, yz, xz, xy):</p><table>{rows}</table>{text}"
+    c = em.get("constants") or {}
+    rows = "".join(f"<tr><td>{k}</td><td class='num'>{_fmt(v)}</td></tr>" for k, v in c.items())
+    rows += f"<tr><td>K</td><td class='num'>{_fmt(em.get('bulk_modulus'))}</td></tr>"
+    rows += f"<tr><td>&mu;<sub>p</sub> = (C11 &minus; C12)/2</td><td class='num'>{_fmt(em.get('mu_p'))}</td></tr>"
+    rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em.get('mu_s'))}</td></tr>"
+    return f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>"
+
+
+def _models_section(s: Mapping[str, Any]) -> list[str]:
+    """Every single model fitted alone by least squares (summary.json ``models``)."""
+    models = s.get("models") or {}
+    if not models:
+        return []
+    bins = s.get("angular_bins") or {}
+    out = ["<h2>Each model fitted alone</h2>",
+           f"<p>Least squares on the band ({s.get('n_band_modes', '?')} modes, {html.escape(str(bins.get('rule', '')))}; "
+           f"{_fmt(bins.get('modes_per_bin', '?'))} modes per bin): the parameters with jackknife errors, the mean "
+           "R<sup>2</sup> of the binned prediction, and the AIC of the weighted least squares (&chi;<sup>2</sup> with one "
+           "weight per component + 2 k; the model selection above uses the likelihood instead).</p>",
+           "<table><tr><th>model</th><th>AIC</th><th>mean R<sup>2</sup></th><th>parameters</th></tr>"]
+    for name, m in sorted(models.items(), key=lambda item: item[1]["aic"]):
+        err = m.get("stderr", {})
+        params = ", ".join(f"{html.escape(k)} = {_fmt(v)}" + (f" &plusmn; {_fmt(err[k])}" if k in err else "")
+                           + (" (at its bound)" if k in m.get("at_bounds", ()) else "") for k, v in m["params"].items())
+        out.append(f"<tr><td>{html.escape(m['label'])}</td><td class='num'>{_fmt(m['aic'])}</td>"
+                   f"<td class='num'>{_fmt(m['theory_r2_mean'])}</td><td>{params}</td></tr>")
+    out.append("</table>")
     return out
 
 

@@ -59,10 +59,11 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from scipy.optimize import minimize
 
-from .fitting import FitResult, fit_model
-from .theory.models import FitData, Model, NoiseModel, NotApplicable, build_model, families, family_label
-from .theory.notation import COMPONENTS
-from .theory.predictions import AiryBasis
+from .fitting import FitResult, FitTarget, fit
+from .reduction import one_of_each_pair
+from .theory.models import MODELS, FitData, Model, NoiseModel, NotApplicable, build_model, families, family_label
+from .theory.notation import notation
+from .theory.predictions import Basis
 
 __all__ = [
     "LIKELIHOOD",
@@ -77,26 +78,40 @@ __all__ = [
     "select_models",
 ]
 
-_ROWS = np.array(list(COMPONENTS.values()))
-_DIAG = np.array([a == b for a, b in COMPONENTS.values()])
 
-#: How :attr:`ModelSelection.method` names the likelihood.
-LIKELIHOOD = (
-    "per-component Gaussian-field likelihood with the model's own variance: Gamma (Whittle) for "
-    "C_xxxx, C_yyyy, C_xyxy, Gaussian with variance (C_aa C_bb + C_ab^2)/2n for the others; each "
-    "q/-q pair once, the axes q_x = 0 and q_y = 0 left out; chi2 = -2 log L against the saturated model"
-)
+
+def _pairs(dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """The stored components' ``(row, column)`` and which are diagonal, of ``dim`` dimensions."""
+    pairs = np.array(notation(dim).correlation_pairs)
+    return pairs, pairs[:, 0] == pairs[:, 1]
+
+def likelihood_text(dim: int = 2) -> str:
+    """How :attr:`ModelSelection.method` names the likelihood of ``dim``-dimensional data."""
+    nt = notation(dim)
+    diagonal = [f"C_{n}" for n, (a, b) in zip(nt.correlation_names, nt.correlation_pairs) if a == b]
+    zeros = [f"q_{c} = 0" for c in "xyz"[:dim]]
+    where = "axes" if dim == 2 else "planes"
+    return ("per-component Gaussian-field likelihood with the model's own variance: Gamma (Whittle) for "
+            f"{', '.join(diagonal)}, Gaussian with variance (C_aa C_bb + C_ab^2)/2n for the others; each "
+            f"q/-q pair once, the {where} {', '.join(zeros[:-1])} and {zeros[-1]} left out; chi2 = -2 log L against "
+            "the saturated model")
+
+
+#: How :attr:`ModelSelection.method` names the likelihood (2D).
+LIKELIHOOD = likelihood_text(2)
 
 
 @dataclass(frozen=True, eq=False)
 class ModePoints:
-    """The modes the likelihood uses: one of each ``q, -q`` pair of the band, off the axes.
+    """The modes the likelihood uses: one of each ``q, -q`` pair of the band, no wavevector
+    component zero (where force-balanced models predict exact zeros: ``q_x s_xx = 0`` on the
+    ``q_x`` axis in 2D; a rank-one misfit ``C_xyxy = 0`` where ``n_x n_y = 0`` in 3D).
 
-    ``values`` are the measured means there, shape ``(k, 6)`` in COMPONENTS order, from
+    ``values`` are the measured means there, shape ``(k, n_corr)`` in the stored order, from
     ``n`` samples.
     """
 
-    basis: AiryBasis
+    basis: Basis
     values: np.ndarray
     n: int
 
@@ -104,25 +119,31 @@ class ModePoints:
     def n_points(self) -> int:
         return int(self.values.size)
 
+    @property
+    def n_components(self) -> int:
+        return int(self.values.shape[1])
 
-def mode_points(qx: np.ndarray, qy: np.ndarray, mean: np.ndarray, mask: np.ndarray, n: int) -> ModePoints:
-    """:class:`ModePoints` of the modes in ``mask`` with ``q_y > 0`` and ``q_x != 0``."""
-    qx, qy = np.asarray(qx), np.asarray(qy)
-    keep = np.asarray(mask, dtype=bool) & (qy > 0) & (qx != 0)
+
+def mode_points(q: np.ndarray, values: np.ndarray, n: int) -> ModePoints:
+    """:class:`ModePoints` of band modes ``q`` ``(k, d)`` with measured stored means ``values``
+    ``(k, n_corr)``: the modes of each pair with the first non-zero component from the last
+    positive and no component zero."""
+    q = np.asarray(q, dtype=float)
+    keep = one_of_each_pair(q) & np.all(q != 0, axis=-1)
     if keep.sum() < 2:
         raise ValueError(f"need at least 2 modes off the axes for the likelihood, got {int(keep.sum())}")
-    values = np.asarray(mean)[keep][:, _ROWS[:, 0], _ROWS[:, 1]]
-    return ModePoints(AiryBasis.at(qx[keep], qy[keep]), values, int(n))
+    return ModePoints(Basis.at(q[keep]), np.asarray(values)[keep], int(n))
 
 
 def deviance(C: np.ndarray, points: ModePoints) -> float:
-    """``-2 log L`` of predicted ``C`` (shape ``(k, 3, 3)``) against the saturated model.
+    """``-2 log L`` of predicted ``C`` (shape ``(k, n, n)``) against the saturated model.
 
     Infinite where the prediction is not a covariance the likelihood can take (NaN, or a
     diagonal entry <= 0).
     """
-    c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
-    if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
+    pairs, diag = _pairs(points.basis.dim)
+    c6 = C[:, pairs[:, 0], pairs[:, 1]]
+    if not np.all(np.isfinite(c6)) or np.any(c6[:, diag] <= 0):
         return float("inf")
     with np.errstate(all="ignore"):  # a structural zero of the data is an infinite term, not a warning
         value = float(_terms(c6, points).sum())
@@ -132,25 +153,26 @@ def deviance(C: np.ndarray, points: ModePoints) -> float:
 def _terms(c6: np.ndarray, points: ModePoints) -> np.ndarray:
     n = points.n
     y = points.values
+    pairs, diag = _pairs(points.basis.dim)
     tiny = np.finfo(float).tiny
-    x = np.maximum(y[:, _DIAG], tiny) / c6[:, _DIAG]
-    diag = 2.0 * n * (x - np.log(x) - 1.0)
-    a_idx = _ROWS[~_DIAG, 0]
-    b_idx = _ROWS[~_DIAG, 1]
-    diag_index = {a: k for k, (a, b) in enumerate(COMPONENTS.values()) if a == b}
+    x = np.maximum(y[:, diag], tiny) / c6[:, diag]
+    diag_terms = 2.0 * n * (x - np.log(x) - 1.0)
+    a_idx = pairs[~diag, 0]
+    b_idx = pairs[~diag, 1]
+    diag_index = {a: k for k, (a, b) in enumerate(pairs.tolist()) if a == b}
     ca = c6[:, [diag_index[a] for a in a_idx]]
     cb = c6[:, [diag_index[b] for b in b_idx]]
     ya = np.maximum(y[:, [diag_index[a] for a in a_idx]], tiny)
     yb = np.maximum(y[:, [diag_index[b] for b in b_idx]], tiny)
-    V = 0.5 * (ca * cb + c6[:, ~_DIAG] ** 2)
-    Vsat = 0.5 * (ya * yb + y[:, ~_DIAG] ** 2)
-    off = n * (y[:, ~_DIAG] - c6[:, ~_DIAG]) ** 2 / V + np.log(V / Vsat)
-    return np.concatenate([diag, off], axis=1)
+    V = 0.5 * (ca * cb + c6[:, ~diag] ** 2)
+    Vsat = 0.5 * (ya * yb + y[:, ~diag] ** 2)
+    off = n * (y[:, ~diag] - c6[:, ~diag]) ** 2 / V + np.log(V / Vsat)
+    return np.concatenate([diag_terms, off], axis=1)
 
 
 class _Coordinates:
     """The coordinates the likelihood fit works in: a model's parameters in units of their
-    starting sizes, except white noise, written as ``N = L L^T`` (six Cholesky entries), so
+    starting sizes, except white noise, written as ``N = L L^T`` (its Cholesky entries, six in 2D), so
     that every noise term the fit tries is a covariance (positive semi-definite).
 
     Without that, ``thermal + noise`` with ``N = -k_B T V`` is ``-C_frozen`` (thermal +
@@ -160,10 +182,14 @@ class _Coordinates:
     def __init__(self, model: Model, points: ModePoints, start: np.ndarray):
         self.model = model
         self.noise = np.zeros(model.n_params, dtype=bool)
+        self.n = model.n_components
+        self.block = notation(model.dim).n_correlations
+        self.pairs = notation(model.dim).correlation_pairs
+        self.tril = np.tril_indices(self.n)  # row by row: l11, l21, l22, l31, ...
         offset = 0
         for part, p in model.split(np.zeros(model.n_params)):
             if isinstance(part, NoiseModel):
-                self.noise[offset:offset + 6] = True
+                self.noise[offset:offset + self.block] = True
             offset += p.size
         _, sizes = model.guess(FitData(points.basis, points.values))
         self.scale = np.where(np.abs(start) > 0, np.abs(start), np.abs(sizes))
@@ -176,24 +202,27 @@ class _Coordinates:
     def params(self, z: np.ndarray) -> np.ndarray:
         p = z * self.scale
         if self.noise.any():
-            idx = np.flatnonzero(self.noise).reshape(-1, 6)
+            idx = np.flatnonzero(self.noise).reshape(-1, self.block)
             for block in idx:
-                l11, l21, l22, l31, l32, l33 = z[block]
-                L = np.array([[l11, 0, 0], [l21, l22, 0], [l31, l32, l33]]) * np.sqrt(self.noise_scale)
+                L = np.zeros((self.n, self.n))
+                L[self.tril] = z[block]
+                L = L * np.sqrt(self.noise_scale)
                 N = L @ L.T
-                p[block] = [N[0, 0], N[1, 1], N[2, 2], N[0, 1], N[0, 2], N[1, 2]]
+                p[block] = [N[a, b] for a, b in self.pairs]
         return p
 
     def coordinates(self, p: np.ndarray) -> np.ndarray:
         z = np.asarray(p, dtype=float) / self.scale
         if self.noise.any():
-            for block in np.flatnonzero(self.noise).reshape(-1, 6):
+            for block in np.flatnonzero(self.noise).reshape(-1, self.block):
                 n = p[block] / self.noise_scale
-                N = np.array([[n[0], n[3], n[4]], [n[3], n[1], n[5]], [n[4], n[5], n[2]]])
+                N = np.empty((self.n, self.n))
+                for value, (a, b) in zip(n, self.pairs):
+                    N[a, b] = N[b, a] = value
                 w, v = np.linalg.eigh(N)
                 N = (v * np.maximum(w, 1e-6 * max(1.0, w.max()))) @ v.T  # nearest covariance
                 L = np.linalg.cholesky(N)
-                z[block] = [L[0, 0], L[1, 0], L[1, 1], L[2, 0], L[2, 1], L[2, 2]]
+                z[block] = L[self.tril]
         return np.clip(z, self.lower, self.upper)
 
     def at_bound(self, z: np.ndarray) -> np.ndarray:
@@ -231,9 +260,9 @@ def fit_likelihood(model: Model, points: ModePoints, start: np.ndarray) -> tuple
     return coords.params(z), best, bool(np.isfinite(best) and best < penalty)
 
 
-#: Components per mode: the most that one number of information can be counted in the
-#: composite likelihood (all six components of a frozen mode are multiples of |psi(q)|^2).
-_MAX_OVERCOUNT = 6
+# Components per mode (6 in 2D, 21 in 3D) are the most that one number of information can be
+# counted in the composite likelihood (all six 2D components of a frozen mode are multiples of
+# |psi(q)|^2): effective_parameters keeps its estimate below that many times m.
 
 
 def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -> float:
@@ -246,10 +275,11 @@ def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -
     (Takeuchi; Varin & Vidoni, Biometrika 92, 519, 2005). Numerical derivatives in the
     fit's coordinates (:class:`_Coordinates`); parameters at a bound are not counted, and
     directions the data do not determine (a frozen amplitude run off to zero) add nothing to
-    the trace. The value is kept between ``m`` and ``6 m`` (``m`` the parameters not at a
-    bound): below ``m`` a model would pay less than the plain AIC for parameters the data do
-    not need, and an estimate above ``6 m`` (every component counting the same number) is a
-    badly wrong model's score scatter, not what its AIC should charge.
+    the trace. The value is kept between ``m`` and ``c m`` (``m`` the parameters not at a
+    bound, ``c`` the components per mode: 6 in 2D, 21 in 3D): below ``m`` a model would pay less
+    than the plain AIC for parameters the data do not need, and an estimate above ``c m`` (every
+    component counting the same number) is a badly wrong model's score scatter, not what its
+    AIC should charge.
     """
     k = model.n_params
     if k == 0:
@@ -262,10 +292,12 @@ def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -
         return 0.0
     h = 1e-4 * np.maximum(1.0, np.abs(z0))
 
+    pairs, diag = _pairs(points.basis.dim)
+
     def per_mode(z):
         C = model.predict(coords.params(z), points.basis)
-        c6 = C[:, _ROWS[:, 0], _ROWS[:, 1]]
-        if not np.all(np.isfinite(c6)) or np.any(c6[:, _DIAG] <= 0):
+        c6 = C[:, pairs[:, 0], pairs[:, 1]]
+        if not np.all(np.isfinite(c6)) or np.any(c6[:, diag] <= 0):
             return None
         with np.errstate(all="ignore"):
             d = _terms(c6, points).sum(axis=1)
@@ -306,7 +338,7 @@ def effective_parameters(model: Model, points: ModePoints, params: np.ndarray) -
     value = 0.5 * float(np.trace(inv @ (grads.T @ grads)))
     if not np.isfinite(value):
         return float(m)
-    return float(np.clip(value, m, _MAX_OVERCOUNT * m))
+    return float(np.clip(value, m, points.n_components * m))
 
 
 @dataclass(frozen=True)
@@ -360,6 +392,7 @@ class ModelSelection:
     n_points: int
     n_samples: int
     method: str = LIKELIHOOD
+    n_components: int = 6
 
     @property
     def best(self) -> SelectionEntry:
@@ -392,25 +425,30 @@ class ModelSelection:
             "best_family": best.family,
             "model_families": self.families,
             "model_selection_method": (
-                f"{self.method}; {self.n_points} points ({self.n_points // 6} modes) from {self.n_samples} samples, "
-                "treated as independent; AIC = chi2 + 2 effective_n_params (tr J H^-1, between n_params and 6 n_params)"
+                f"{self.method}; {self.n_points} points ({self.n_points // self.n_components} modes) from {self.n_samples} "
+                f"samples, treated as independent; AIC = chi2 + 2 effective_n_params (tr J H^-1, between n_params and "
+                f"{self.n_components} n_params)"
             ),
             "model_selection_not_applicable": dict(self.not_applicable),
             "best_model_chi2_per_point": best.chi2 / best.n_points,
         }
 
 
-#: Frozen (force-balanced) models the selection tries; ``scaled`` needs a tensor.
-FROZEN_MODELS = ("isotropic", "square", "general", "scaled")
+def _frozen_models(dim: int) -> list[str]:
+    """The frozen (force-balanced) models of ``dim`` dimensions, in registry order (2D: isotropic,
+    square, general, scaled; 3D: the stress-only and misfit models). ``scaled`` needs a tensor."""
+    return [n for n, cls in MODELS.items() if cls.family == "frozen" and dim in cls.dims]
+
+
 #: Thermal models; both need a tensor, ``thermal`` also ``k_B T``.
 THERMAL_MODELS = ("thermal", "thermal_free")
 
 
-def candidate_names() -> list[str]:
+def candidate_names(dim: int = 2) -> list[str]:
     """The models of the selection: each frozen model alone, + thermal, each with or without
     white noise; the thermal ones alone and + noise; noise alone (the unbalanced baseline)."""
     names = []
-    for f in FROZEN_MODELS:
+    for f in _frozen_models(dim):
         names += [f, f + "+noise", f + "+thermal", f + "+thermal+noise"]
     for t in THERMAL_MODELS:
         names += [t, t + "+noise"]
@@ -418,15 +456,16 @@ def candidate_names() -> list[str]:
     return names
 
 
-def _thermal_share(model: Model, params: np.ndarray, basis: AiryBasis) -> float | None:
+def _thermal_share(model: Model, params: np.ndarray, basis: Basis) -> float | None:
     fams = families(model)
     if fams != ("frozen", "thermal"):
         return None
     total = 0.0
     thermal = 0.0
+    n = model.n_components
     for part, p in model.split(params):
         C = part.predict(p, basis)
-        trace = float(np.nansum(C[..., 0, 0] + C[..., 1, 1] + C[..., 2, 2]))
+        trace = float(np.nansum(np.sum([C[..., a, a] for a in range(n)], axis=0)))
         total += trace
         if getattr(part, "family", None) == "thermal":
             thermal += trace
@@ -434,33 +473,31 @@ def _thermal_share(model: Model, params: np.ndarray, basis: AiryBasis) -> float 
 
 
 def select_models(
-    qx: np.ndarray,
-    qy: np.ndarray,
-    mean: np.ndarray,
-    stderr: np.ndarray,
-    mask: np.ndarray,
-    n_samples: int,
+    target: FitTarget,
+    points: ModePoints,
     *,
     context: Mapping[str, Any] | None = None,
     names: Sequence[str] | None = None,
 ) -> ModelSelection:
-    """Fit every applicable model of ``names`` (default :func:`candidate_names`) and rank them by AIC.
+    """Fit every applicable model of ``names`` (default :func:`candidate_names` of the dimension)
+    and rank them by AIC.
 
-    ``mean``, ``stderr`` and ``mask`` are those of the headline fit (the least-squares step
-    uses the same weights); ``context`` holds ``tensor`` and ``kT`` for the models that
-    need them. A model that cannot be built (:class:`~stresscorr.theory.models.NotApplicable`)
-    is left out, with the reason in :attr:`ModelSelection.not_applicable`.
+    ``target`` is the headline fit's (the least-squares step uses the same points and weights),
+    ``points`` the modes of the likelihood (:func:`mode_points`); ``context`` holds ``tensor`` and
+    ``kT`` for the models that need them. A model that cannot be built
+    (:class:`~stresscorr.theory.models.NotApplicable`) is left out, with the reason in
+    :attr:`ModelSelection.not_applicable`.
     """
-    points = mode_points(qx, qy, mean, mask, n_samples)
+    dim = target.dim
     entries = []
     skipped: dict[str, str] = {}
-    for name in names or candidate_names():
+    for name in names or candidate_names(dim):
         try:
-            model = build_model(name, context)
+            model = build_model(name, context, dim=dim)
         except NotApplicable as exc:
             skipped[name] = str(exc)
             continue
-        ls = fit_model(model, qx, qy, mean, stderr, mask)
+        ls = fit(model, target)
         params, chi2, ok = fit_likelihood(model, points, ls.values)
         k = effective_parameters(model, points, params)
         entries.append(SelectionEntry(
@@ -478,4 +515,5 @@ def select_models(
     if not entries:
         raise ValueError("no model of the selection is applicable: " + "; ".join(skipped.values()))
     entries.sort(key=lambda e: (e.aic, e.n_params))
-    return ModelSelection(tuple(entries), skipped, points.n_points, int(n_samples))
+    return ModelSelection(tuple(entries), skipped, points.n_points, int(points.n), likelihood_text(dim),
+                          n_components=points.n_components)

@@ -38,13 +38,12 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import to_map6
+from .analysis import to_stored
 from .fitting import r_squared
-from .theory.notation import COMPONENTS
+from .reduction import one_of_each_pair, wavenumber
+from .theory.notation import notation
 
 __all__ = ["AmplitudeShells", "RealSpace", "amplitude_shells", "real_space"]
-
-_NAMES = tuple(COMPONENTS)
 
 
 @dataclass(frozen=True)
@@ -77,8 +76,7 @@ class AmplitudeShells:
 
 
 def amplitude_shells(
-    qx: np.ndarray,
-    qy: np.ndarray,
+    q: np.ndarray,
     spacing: float,
     mean: np.ndarray,
     predicted: np.ndarray,
@@ -88,21 +86,24 @@ def amplitude_shells(
     width: float = 0.25,
     qa_max: float = 3.0,
     min_modes: int = 4,
+    tol: float = 0.0,
 ) -> AmplitudeShells:
-    """Scale factor of ``predicted`` against ``mean`` (both ``(M, M, 3, 3)``) per ``|q| a`` shell.
+    """Scale factor of ``predicted`` against ``mean`` (both ``(M,) * d + (n, n)`` on the grid ``q``)
+    per ``|q| a`` shell.
 
-    ``weights`` are the six component weights of the fit (``1 / median stderr``). Shells run
+    ``weights`` are the component weights of the fit (one per stored component). Shells run
     from 0 in steps of ``width`` up to ``qa_max`` or the largest ``|q| a`` the grid holds in
-    every direction; shells with fewer than ``min_modes`` modes are left out.
+    every direction; shells with fewer than ``min_modes`` modes are left out. ``tol``: how far
+    from 0 a wavevector component counts as zero when one of each pair ``q, -q`` is taken.
     """
-    qx, qy = np.asarray(qx), np.asarray(qy)
-    qa = np.hypot(qx, qy) * spacing
-    reach = min(float(np.max(np.abs(qx))), float(np.max(np.abs(qy)))) * spacing
+    q = np.asarray(q, dtype=float)
+    qa = wavenumber(q) * spacing
+    reach = min(float(np.max(np.abs(q[..., k]))) for k in range(q.shape[-1])) * spacing
     top = min(qa_max, reach)
     edges = np.arange(0.0, top + 1e-9, width)
-    half = (qy > 0) | ((qy == 0) & (qx > 0))  # one of each q, -q pair
-    y = to_map6(mean)
-    f = to_map6(predicted)
+    half = one_of_each_pair(q, tol)
+    y = to_stored(mean)
+    f = to_stored(predicted)
     w2 = np.asarray(weights, dtype=float) ** 2
     num = np.sum(w2 * f * y, axis=-1)
     den = np.sum(w2 * f * f, axis=-1)
@@ -181,45 +182,48 @@ class RealSpace:
         }
 
 
-def _to_real(map33: np.ndarray, box: tuple[float, float], filt: np.ndarray) -> np.ndarray:
-    """``(1/A) sum_q F C(q) e^{i q.r}`` for maps on the estimator's centred grid -> ``(M, M, 6)``, centred."""
-    m6 = to_map6(map33) * filt[..., None]
-    M = m6.shape[0]
-    area = float(box[0] * box[1])
-    out = np.empty_like(m6)
-    for k in range(6):
+def _to_real(full_map: np.ndarray, box: tuple[float, ...], filt: np.ndarray) -> np.ndarray:
+    """``(1/V) sum_q F C(q) e^{i q.r}`` for maps on the estimator's centred grid -> ``(M,) * d + (n_corr,)``, centred."""
+    stored = to_stored(full_map) * filt[..., None]
+    M = stored.shape[0]
+    d = len(box)
+    volume = float(np.prod(box))
+    out = np.empty_like(stored)
+    axes = tuple(range(d))
+    for k in range(stored.shape[-1]):
         # Centred q grid (n = -M/2 .. M/2-1) -> FFT order, inverse transform, back to centred r.
-        spectrum = np.fft.ifftshift(m6[..., k])
-        out[..., k] = np.fft.fftshift(np.fft.ifft2(spectrum).real) * (M * M) / area
+        spectrum = np.fft.ifftshift(stored[..., k], axes=axes)
+        out[..., k] = np.fft.fftshift(np.fft.ifftn(spectrum, axes=axes).real, axes=axes) * (M**d) / volume
     return out
 
 
 def real_space(
-    qx: np.ndarray,
-    qy: np.ndarray,
-    box: tuple[float, float],
+    q: np.ndarray,
+    box: tuple[float, ...],
     spacing: float,
     maps: dict[str, np.ndarray],
     *,
     smoothing: float = 1.0,
     r_min: float = 3.0,
 ) -> RealSpace:
-    """``C_ab(r)`` of each map (``name -> (M, M, 3, 3)`` on the grid ``qx, qy``; the first is
+    """``C_ab(r)`` of each map (``name -> (M,) * d + (n, n)`` on the grid ``q``; the first is
     the measurement), smoothed by ``exp(-(|q| a)^2 / 2 smoothing^2)``.
 
     The decay exponent of each is the slope of ``log rms(r)`` against ``log r`` over
-    ``r_min a <= r <= L/4`` (``rms``: over the angle and the six components); the pattern R^2
+    ``r_min a <= r <= L/4`` (``rms``: over the angle and the components); the pattern R^2
     compares every other map with the first over the same annulus, component by component.
+    ``x``, ``y`` of the result are the first two axes of the ``r`` grid.
     """
+    q = np.asarray(q, dtype=float)
+    d = q.shape[-1]
+    names_c = notation(d).correlation_names
     names = list(maps)
     M = next(iter(maps.values())).shape[0]
-    filt = np.exp(-0.5 * (np.hypot(qx, qy) * spacing / smoothing) ** 2)
+    filt = np.exp(-0.5 * (wavenumber(q) * spacing / smoothing) ** 2)
     n = np.arange(M) - M // 2
-    x = n * box[0] / M / spacing
-    y = n * box[1] / M / spacing
-    X, Y = np.meshgrid(x, y, indexing="ij")
-    R = np.hypot(X, Y)
-    real = {name: _to_real(m, box, filt) for name, m in maps.items()}
+    axes = [n * L / M / spacing for L in box]
+    R = wavenumber(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1))
+    real = {name: _to_real(m, tuple(box), filt) for name, m in maps.items()}
     r_max = 0.25 * min(box) / spacing
     r_min = min(r_min, 0.5 * r_max)  # a small box: the annulus shrinks with it
     annulus = (R >= r_min) & (R <= r_max)
@@ -236,6 +240,6 @@ def real_space(
         exponent[name] = float(np.polyfit(np.log(centres[ok]), np.log(prof[ok]), 1)[0]) if ok.sum() >= 3 else float("nan")
     first = names[0]
     pattern = {other: {comp: r_squared(real[first][..., k][annulus], real[other][..., k][annulus])
-                       for k, comp in enumerate(_NAMES)} for other in names[1:]}
-    out_maps = {name: {comp: c[..., k] for k, comp in enumerate(_NAMES)} for name, c in real.items()}
-    return RealSpace(x, y, out_maps, centres, rms, exponent, (float(r_min), float(r_max)), pattern, float(smoothing))
+                       for k, comp in enumerate(names_c)} for other in names[1:]}
+    out_maps = {name: {comp: c[..., k] for k, comp in enumerate(names_c)} for name, c in real.items()}
+    return RealSpace(axes[0], axes[1], out_maps, centres, rms, exponent, (float(r_min), float(r_max)), pattern, float(smoothing))

@@ -1,13 +1,11 @@
-r"""Pair distribution function ``g(r)`` of a 2D sample.
+r"""Pair distribution function ``g(r)`` of a 2D or 3D sample.
 
-(2D only: the shell area ``pi((r + dr)^2 - r^2)`` below; the pair counting and the
-periodic images come from the sample's :class:`~stresscorr.box.Box` in any dimension.)
+.. math::  g(r) = \frac{V}{N (N - 1)} \frac{\#\{(i \ne j): r_{ij} \in [r, r + dr)\}}{v_d((r + dr)^d - r^d)},
 
-.. math::  g(r) = \frac{A}{N (N - 1)} \frac{\#\{(i \ne j): r_{ij} \in [r, r + dr)\}}{\pi((r + dr)^2 - r^2)},
-
-counting ordered pairs, so that an ideal gas (uniform, independent positions) has
+with the shell measure of the dimension, ``v_2 = pi`` (an annulus) and ``v_3 = 4 pi / 3`` (a
+spherical shell), ``V`` the area (volume), counting ordered pairs, so that an ideal gas (uniform, independent positions) has
 ``g = 1`` exactly in expectation. Distances are minimum-image in a periodic box (then
-``r_max`` must stay below half the shorter box side). For a bounded sample the area ``A``
+``r_max`` must stay below half the shorter box side). For a bounded sample ``V``
 is ``sum_p a_p`` and no edge correction is made: ``g`` is biased low at large ``r`` by
 about ``perimeter x r / (pi A)``.
 
@@ -93,12 +91,17 @@ def _tilted_counts(sample: Sample, edges: np.ndarray) -> np.ndarray:
     return images.count_neighbors(own, edges).astype(float)
 
 
+#: The volume of a ball of radius r is ``v_d r^d``: ``(v_d, d)`` by dimension.
+_BALL = {2: (np.pi, 2), 3: (4.0 * np.pi / 3.0, 3)}
+
+
 def _histogram(sample: Sample, tree: cKDTree | None, edges: np.ndarray) -> np.ndarray:
     n = sample.n_particles
     area = sample.box_area if sample.periodic else float(np.sum(sample.areas))
     cumulative = _tilted_counts(sample, edges) if tree is None else tree.count_neighbors(tree, edges).astype(float)
     shell = np.diff(cumulative)
-    return shell * area / (n * (n - 1) * np.pi * np.diff(edges**2))
+    v, power = _BALL[sample.dim]
+    return shell * area / (n * (n - 1) * v * np.diff(edges**power))
 
 
 def pair_distribution(

@@ -27,7 +27,7 @@ def plot_theory(tensor, *, g: float = 1.0, qmax: float = 1.0, n_grid: int = 101,
     profiles = angular_profiles(tensor, theta, g=g)
     q = np.linspace(-qmax, qmax, n_grid)
     qx, qy = np.meshgrid(q, q, indexing="xy")
-    C = stress_correlations(tensor, qx, qy, g=g)
+    C = stress_correlations(tensor, np.stack([qx, qy], axis=-1), g=g)
     peak = profiles["xxxx"].max()
     fig = _figure(FULL_WIDTH, 6.4)
     sub_top, sub_bottom = fig.subfigures(2, 1, height_ratios=[1, 1.15])

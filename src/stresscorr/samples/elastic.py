@@ -186,10 +186,10 @@ class ElasticResult3D:
     responses: dict = field(repr=False)
 
     def tensor(self):
-        """The :class:`~stresscorr.theory.ElasticTensor3D` of the first amplitude."""
-        from ..theory import ElasticTensor3D
+        """The 3D :class:`~stresscorr.theory.ElasticTensor` of the first amplitude."""
+        from ..theory import ElasticTensor
 
-        return ElasticTensor3D.from_matrix(self.voigt[self.amplitudes[0]], notation="voigt")
+        return ElasticTensor.from_matrix(self.voigt[self.amplitudes[0]], notation="voigt")
 
     def linearity(self) -> float:
         """Largest relative change of a constant between amplitudes, over ``max |C|`` (0 if one)."""

@@ -10,7 +10,7 @@ place where the Airy vector is built, and the 3D restriction to divergence-free 
 from .models import MODELS, Model, get_model
 from .notation import COMPONENT_LABELS, COMPONENTS
 from .predictions import (
-    AiryBasis,
+    Basis,
     airy_correlator,
     airy_vector,
     angular_profiles,
@@ -25,15 +25,13 @@ from .predictions import (
     triangular_correlations,
 )
 from .tensors import ElasticTensor
-from .tensors3d import ElasticTensor3D
 
 __all__ = [
     "COMPONENTS",
     "COMPONENT_LABELS",
     "MODELS",
-    "AiryBasis",
+    "Basis",
     "ElasticTensor",
-    "ElasticTensor3D",
     "Model",
     "airy_correlator",
     "airy_vector",

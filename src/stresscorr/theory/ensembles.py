@@ -74,9 +74,8 @@ from __future__ import annotations
 import numpy as np
 
 from .notation import notation
-from .predictions import _check_g, _check_tensor, _components, _wavevector_components
+from .predictions import _check_g, _tensor_wavevectors, wavevectors
 from .tensors import ElasticTensor
-from .tensors3d import ElasticTensor3D
 
 __all__ = [
     "frozen_stress_correlations",
@@ -85,23 +84,21 @@ __all__ = [
     "thermal_stress_correlations",
 ]
 
-Tensor = ElasticTensor | ElasticTensor3D
-
-
-def gradient_operator(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None) -> np.ndarray:
-    """``B(q)``, shape ``broadcast(q).shape + (n, d)``: engineering strain ``e = i B u``, divergence ``i B^T s``.
+def gradient_operator(q: np.ndarray) -> np.ndarray:
+    """``B(q)``, shape ``q.shape[:-1] + (n, d)``: engineering strain ``e = i B u``, divergence ``i B^T s``.
 
     Rows in the plain component order of the dimension, ``(xx, yy, xy)`` in 2D and
     ``(xx, yy, zz, yz, xz, xy)`` in 3D; columns ``(u_x, u_y[, u_z])``. Row ``(i, i)`` has
     ``q_i`` in column ``i``; row ``(i, j)``, ``i < j``, has ``q_j`` in column ``i`` and ``q_i``
     in column ``j`` (``2 u_ij = i (q_i u_j + q_j u_i)``).
     """
-    q = _wavevector_components(_components(qx, qy, qz))
-    nt = notation(len(q))
-    out = np.zeros(q[0].shape + (nt.n_components, len(q)))
+    q = wavevectors(q)
+    d = q.shape[-1]
+    nt = notation(d)
+    out = np.zeros(q.shape[:-1] + (nt.n_components, d))
     for a, (i, j) in enumerate(nt.pairs):
-        out[..., a, i] = q[j]
-        out[..., a, j] = q[i]
+        out[..., a, i] = q[..., j]
+        out[..., a, j] = q[..., i]
     return out
 
 
@@ -119,36 +116,21 @@ def _thermal_projection(V: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
-def _voigt(tensor: Tensor) -> np.ndarray:
-    return _check_tensor(tensor).voigt
-
-
-def _operator(tensor: Tensor, qx, qy, qz) -> np.ndarray:
-    q = _components(qx, qy, qz)
-    if len(q) != tensor.dim:
-        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
-    return gradient_operator(*q)
-
-
-def thermal_stress_correlations(
-    tensor: Tensor, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, kT: float
-) -> np.ndarray:
-    """Harmonic thermal ``C_ab(q) = k_B T [V B (B^T V B)^-1 B^T V]_ab``, shape ``broadcast(q).shape + (n, n)``.
+def thermal_stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, kT: float) -> np.ndarray:
+    """Harmonic thermal ``C_ab(q) = k_B T [V B (B^T V B)^-1 B^T V]_ab``, shape ``q.shape[:-1] + (n, n)``.
 
     The stress correlations of an elastic solid at temperature ``T`` (equipartition of
     its displacement modes), in the plain components of the tensor's dimension
-    (``(xx, yy, xy)``; 3D: ``(xx, yy, zz, yz, xz, xy)``, give ``qz``) and the estimator's
-    normalisation ``<s_a(q) s_b(q)^*> / V_box``; zero at ``q = 0``. ``tensor`` is the
-    phonon stiffness (module docstring).
+    (``(xx, yy, xy)``; 3D: ``(xx, yy, zz, yz, xz, xy)``; ``q`` of shape ``(..., d)``) and the
+    estimator's normalisation ``<s_a(q) s_b(q)^*> / V_box``; zero at ``q = 0``. ``tensor`` is
+    the phonon stiffness (module docstring).
     """
     kT = _check_g(kT)
-    V = _voigt(tensor)
-    return kT * _thermal_projection(V, _operator(tensor, qx, qy, qz))
+    tensor, q = _tensor_wavevectors(tensor, q)
+    return kT * _thermal_projection(tensor.voigt, gradient_operator(q))
 
 
-def frozen_stress_correlations(
-    tensor: Tensor, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, g: float = 1.0
-) -> np.ndarray:
+def frozen_stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
     """Stress-only (force-balanced) ``C = g [V - V B (B^T V B)^-1 B^T V]``, by conditioning.
 
     Equal to :func:`~stresscorr.theory.predictions.stress_correlations` (the Airy form in
@@ -157,14 +139,17 @@ def frozen_stress_correlations(
     is not a fluctuation).
     """
     g = _check_g(g)
-    V = _voigt(tensor)
-    B = _operator(tensor, qx, qy, qz)
+    tensor, q = _tensor_wavevectors(tensor, q)
+    V = tensor.voigt
+    B = gradient_operator(q)
     out = g * (V - _thermal_projection(V, B))
     at_zero = ~np.any(B != 0, axis=(-2, -1))
     out[at_zero] = 0.0
     return out
 
 
-def local_stress_covariance(tensor: Tensor, *, g: float = 1.0) -> np.ndarray:
+def local_stress_covariance(tensor: ElasticTensor, *, g: float = 1.0) -> np.ndarray:
     """``g V``: the white covariance that the thermal and frozen parts add up to at every q."""
-    return _check_g(g) * _voigt(tensor)
+    if not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    return _check_g(g) * tensor.voigt

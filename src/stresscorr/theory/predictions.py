@@ -46,7 +46,7 @@ with five coefficients,
 ``d_40 = S_22/g``, ``d_31 = -2 S_26/g``, ``d_22 = (2 S_12 + S_66)/g``, ``d_13 = -2 S_16/g``,
 ``d_04 = S_11/g`` (:func:`quartic_coefficients`), and ``C = A A^T / D``
 (:func:`quartic_correlations`). This module is the one place where the Airy vector and
-the quartic monomials are built: :class:`AiryBasis` holds both at a set of wavevectors,
+the quartic monomials are built: :class:`Basis` holds both at a set of wavevectors,
 and every model of :mod:`stresscorr.theory.models` evaluates its prediction on one.
 
 Three dimensions: the restriction to divergence-free stresses
@@ -123,16 +123,17 @@ docs/theory.md).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from .notation import COMPONENTS, notation, real_array
-from .tensors import ElasticTensor, _check_positive, _Stiffness
-from .tensors3d import ElasticTensor3D
+from .notation import COMPONENTS, notation
+from .tensors import ElasticTensor, _check_positive
+from ..validation import real_array
 
 __all__ = [
     "QUARTIC_COEFFICIENTS",
-    "AiryBasis",
+    "Basis",
     "airy_correlator",
     "airy_vector",
     "angular_profiles",
@@ -148,6 +149,7 @@ __all__ = [
     "transverse_projector",
     "transverse_stress_correlations",
     "triangular_correlations",
+    "wavevectors",
 ]
 
 
@@ -163,24 +165,34 @@ def _check_g(g: float) -> float:
     return g
 
 
-def _wavevectors(qx: np.ndarray, qy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    qx = real_array(qx, "qx")
-    qy = real_array(qy, "qy")
-    try:
-        qx, qy = np.broadcast_arrays(qx, qy)
-    except ValueError as exc:
-        raise ValueError(f"qx and qy must broadcast together, got shapes {qx.shape} and {qy.shape}") from exc
-    for name, q in (("qx", qx), ("qy", qy)):
-        if not np.all(np.isfinite(q)):
-            bad = tuple(int(k) for k in np.argwhere(~np.isfinite(q))[0])
-            where = f"{name}[{', '.join(map(str, bad))}]" if bad else name
-            raise ValueError(f"qx and qy must be finite; {where} = {float(q[bad])!r}")
-    return qx, qy
+def wavevectors(q: np.ndarray, dim: int | None = None) -> np.ndarray:
+    """``q`` as a finite float array of shape ``(..., d)``, ``d`` = 2 or 3 (``dim`` if given).
+
+    The one check of the wavevectors every function here takes: the last axis holds the
+    Cartesian components ``(q_x, q_y[, q_z])``.
+    """
+    q = real_array(q, "q")
+    if q.ndim == 0 or q.shape[-1] not in (2, 3) or (dim is not None and q.shape[-1] != dim):
+        want = f"(..., {dim})" if dim is not None else "(..., 2) or (..., 3)"
+        raise ValueError(f"q must have shape {want} (the last axis the Cartesian components), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        bad = tuple(int(k) for k in np.argwhere(~np.isfinite(q))[0])
+        raise ValueError(f"q must be finite; q[{', '.join(map(str, bad))}] = {float(q[bad])!r}")
+    return q
 
 
-def airy_vector(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """Plain Airy vector ``A(q) = (q_y^2, q_x^2, -q_x q_y)``, shape ``qx.shape + (3,)``."""
-    qx, qy = _wavevectors(qx, qy)
+def _tensor_wavevectors(tensor: object, q: np.ndarray) -> tuple[ElasticTensor, np.ndarray]:
+    tensor = _check_tensor(tensor)
+    q = real_array(q, "q")
+    if q.ndim == 0 or q.shape[-1] != tensor.dim:
+        raise ValueError(f"a {tensor.dim}D tensor takes wavevectors q of shape (..., {tensor.dim}), got {q.shape}")
+    return tensor, wavevectors(q, tensor.dim)
+
+
+def airy_vector(q: np.ndarray) -> np.ndarray:
+    """Plain Airy vector ``A(q) = (q_y^2, q_x^2, -q_x q_y)`` of 2D wavevectors ``q`` ``(..., 2)``: ``(..., 3)``."""
+    q = wavevectors(q, 2)
+    qx, qy = q[..., 0], q[..., 1]
     return np.stack([qy * qy, qx * qx, -qx * qy], axis=-1)
 
 
@@ -193,48 +205,78 @@ def _quartic_monomials(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class AiryBasis:
-    """The Airy vector at a set of wavevectors, and what every prediction is built from.
+class Basis:
+    """Wavevectors ``q`` ``(..., d)`` and what the predictions of a model are built from there.
 
-    Build it with :meth:`at`. ``products[..., a, b] = A_a A_b`` (the transverse basis:
-    every force-balanced correlation is a multiple of it) and ``monomials`` the five
-    monomials of ``D(q)`` in the order of :data:`QUARTIC_COEFFICIENTS`; both are computed
-    once, so that a fit evaluates its model many times at the same points cheaply.
+    Build it with :meth:`at`. In 2D: ``products[..., a, b] = A_a A_b`` (the Airy vector's outer
+    product: every force-balanced correlation is a multiple of it) and ``monomials``, the five
+    monomials of ``D(q)`` in the order of :data:`QUARTIC_COEFFICIENTS`. Both are computed once
+    (on first use), so that a fit evaluates its model many times at the same points cheaply.
     """
 
-    qx: np.ndarray
-    qy: np.ndarray
-    products: np.ndarray
-    monomials: np.ndarray
+    q: np.ndarray
 
     @classmethod
-    def at(cls, qx: np.ndarray, qy: np.ndarray) -> "AiryBasis":
-        """The basis at wavevectors ``(qx, qy)`` (broadcastable arrays, any units)."""
-        qx, qy = _wavevectors(qx, qy)
-        A = airy_vector(qx, qy)
-        return cls(qx, qy, A[..., :, None] * A[..., None, :], _quartic_monomials(qx, qy))
+    def at(cls, q: np.ndarray) -> "Basis":
+        """The basis at wavevectors ``q`` (``(..., d)``, any units)."""
+        return cls(wavevectors(q))
+
+    @property
+    def dim(self) -> int:
+        return int(self.q.shape[-1])
 
     @property
     def shape(self) -> tuple[int, ...]:
-        """Shape of the wavevector arrays (predictions have ``shape + (3, 3)``)."""
-        return self.qx.shape
+        """Shape of the set of wavevectors (predictions have ``shape + (n, n)``)."""
+        return self.q.shape[:-1]
 
     @property
+    def qx(self) -> np.ndarray:
+        return self.q[..., 0]
+
+    @property
+    def qy(self) -> np.ndarray:
+        return self.q[..., 1]
+
+    @cached_property
     def at_zero(self) -> np.ndarray:
         """True at ``q = 0``, the mean stress, where no model predicts anything."""
-        return (self.qx == 0) & (self.qy == 0)
+        return np.all(self.q == 0, axis=-1)
+
+    @cached_property
+    def products(self) -> np.ndarray:
+        """``A_a A_b`` of the 2D Airy vector, ``shape + (3, 3)``."""
+        A = airy_vector(self.q)
+        return A[..., :, None] * A[..., None, :]
+
+    @cached_property
+    def monomials(self) -> np.ndarray:
+        """The five monomials of the 2D quartic form ``D(q)``, ``shape + (5,)``."""
+        q = wavevectors(self.q, 2)
+        return _quartic_monomials(q[..., 0], q[..., 1])
+
+
+class AiryBasis(Basis):  # TEMPORARY shim during the one-stack change (removed with models.py)
+    @classmethod
+    def at(cls, qx, qy=None):
+        if qy is None:
+            return Basis.at(qx)
+        qx, qy = np.broadcast_arrays(np.asarray(qx, dtype=float), np.asarray(qy, dtype=float))
+        return Basis.at(np.stack([qx, qy], axis=-1))
 
 
 def quartic_coefficients(tensor: ElasticTensor, *, g: float = 1.0) -> np.ndarray:
-    """Coefficients ``(d40, d31, d22, d13, d04)`` of ``D(q) = A.S.A / g`` for a tensor."""
+    """Coefficients ``(d40, d31, d22, d13, d04)`` of ``D(q) = A.S.A / g`` for a 2D tensor."""
     if not isinstance(tensor, ElasticTensor):
         raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
+    if tensor.dim != 2:
+        raise ValueError(f"the quartic form D(q) = A.S.A is of a 2D tensor, got a {tensor.dim}D one")
     S = tensor.compliance("voigt") / _check_g(g)
     return np.array([S[1, 1], -2 * S[1, 2], 2 * S[0, 1] + S[2, 2], -2 * S[0, 2], S[0, 0]])
 
 
-def quartic_prediction(coefficients: np.ndarray, basis: AiryBasis) -> np.ndarray:
-    """``A_a A_b / D(q)`` on a basis, NaN where ``D(q) <= 0`` (q = 0, or not a positive form).
+def quartic_prediction(coefficients: np.ndarray, basis: Basis) -> np.ndarray:
+    """``A_a A_b / D(q)`` on a 2D basis, NaN where ``D(q) <= 0`` (q = 0, or not a positive form).
 
     NaN marks "no prediction here": a fit penalises it, :func:`quartic_correlations`
     writes 0 there. Shape ``basis.shape + (3, 3)``.
@@ -244,13 +286,13 @@ def quartic_prediction(coefficients: np.ndarray, basis: AiryBasis) -> np.ndarray
     return basis.products / D[..., None, None]
 
 
-def quartic_correlations(coefficients: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+def quartic_correlations(coefficients: np.ndarray, q: np.ndarray) -> np.ndarray:
     """``C_ab(q) = A_a A_b / D(q)`` for quartic coefficients ``(d40, d31, d22, d13, d04)``.
 
     Equal to :func:`stress_correlations` for ``quartic_coefficients(tensor, g=g)``;
-    0 at ``q = 0`` and wherever ``D(q) <= 0``. Shape ``broadcast(qx, qy).shape + (3, 3)``.
+    0 at ``q = 0`` and wherever ``D(q) <= 0``. Shape ``q.shape[:-1] + (3, 3)``.
     """
-    C = quartic_prediction(coefficients, AiryBasis.at(qx, qy))
+    C = quartic_prediction(coefficients, Basis.at(q))
     return np.where(np.isnan(C), 0.0, C)
 
 
@@ -259,13 +301,14 @@ def _airy_quadratic_form(tensor: ElasticTensor, A: np.ndarray) -> np.ndarray:
     return np.einsum("...i,ij,...j->...", A, S, A)
 
 
-def airy_correlator(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g: float = 1.0) -> np.ndarray:
-    """Airy-potential correlator ``<|psi(q)|^2> / A_box = g / (A.S.A)``; 0 at ``q = 0``.
+def airy_correlator(tensor: ElasticTensor, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
+    """Airy-potential correlator ``<|psi(q)|^2> / A_box = g / (A.S.A)`` of a 2D tensor; 0 at ``q = 0``.
 
     Scales as ``|q|^-4``; for an isotropic solid it equals ``g Y / |q|^4``.
     """
     g = _check_g(g)
-    A = airy_vector(qx, qy)
+    tensor, q = _tensor_wavevectors(tensor, q)
+    A = airy_vector(q)
     denom = _airy_quadratic_form(tensor, A)
     out = np.zeros(denom.shape)
     nonzero = denom > 0.0
@@ -273,14 +316,7 @@ def airy_correlator(tensor: ElasticTensor, qx: np.ndarray, qy: np.ndarray, *, g:
     return out
 
 
-def stress_correlations(
-    tensor: ElasticTensor | ElasticTensor3D,
-    qx: np.ndarray,
-    qy: np.ndarray,
-    qz: np.ndarray | None = None,
-    *,
-    g: float = 1.0,
-) -> np.ndarray:
+def stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
     """Predicted stress-only correlations ``C_ab(q)``, plain components, for a 2D or 3D tensor.
 
     2D: ``C_ab = g A_a A_b / (A.S.A)`` (the Airy form), components ``(xx, yy, xy)``.
@@ -290,33 +326,26 @@ def stress_correlations(
 
     Parameters
     ----------
-    tensor : ElasticTensor or ElasticTensor3D
-        The solid's stiffness; its dimension decides how many wavevector components it takes.
-    qx, qy : array_like
-        Wavevector components (any broadcastable shapes, any units).
-    qz : array_like, optional
-        The third component, for (and only for) a 3D tensor.
+    tensor : ElasticTensor
+        The solid's stiffness; its dimension ``d`` is that of the wavevectors.
+    q : array_like, shape (..., d)
+        Wavevectors, the last axis their Cartesian components (any units).
     g : float, keyword-only
         Ensemble prefactor: ``k_B T`` or the Edwards angoricity (stress units x area in 2D,
         x volume in 3D).
 
     Returns
     -------
-    ndarray, shape ``broadcast(qx, qy[, qz]).shape + (n, n)``
+    ndarray, shape ``q.shape[:-1] + (n, n)``
         ``n = 3`` in 2D, 6 in 3D. Symmetric in the last two axes; zero at ``q = 0``.
         Normalised as ``<s_a(q) s_b(q)^*> / V_box`` with ``s(q) = sum_p v_p sigma_p
         e^{-i q.r_p}`` (``v_p`` the particle's area or volume).
     """
     g = _check_g(g)
-    if isinstance(tensor, ElasticTensor3D):
-        if qz is None:
-            raise TypeError("a 3D tensor needs three wavevector components: stress_correlations(tensor, qx, qy, qz)")
-        return transverse_stress_correlations(tensor, qx, qy, qz, g=g)
-    if not isinstance(tensor, ElasticTensor):
-        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
-    if qz is not None:
-        raise TypeError("a 2D tensor takes two wavevector components (qx, qy), got qz as well")
-    A = airy_vector(qx, qy)
+    tensor, q = _tensor_wavevectors(tensor, q)
+    if tensor.dim == 3:
+        return transverse_stress_correlations(tensor, q, g=g)
+    A = airy_vector(q)
     denom = _airy_quadratic_form(tensor, A)
     scale = np.zeros(denom.shape)
     nonzero = denom > 0.0
@@ -325,43 +354,17 @@ def stress_correlations(
     return scale[..., None, None] * (A[..., :, None] * A[..., None, :])
 
 
-_AXIS_NAMES = ("qx", "qy", "qz")
-
-
-def _wavevector_components(q: tuple) -> tuple[np.ndarray, ...]:
-    """``(qx, qy[, qz])`` as broadcast, finite float arrays (the messages of :func:`_wavevectors` in 2D)."""
-    names = _AXIS_NAMES[: len(q)]
-    listed = " and ".join(names) if len(names) == 2 else f"{', '.join(names[:-1])} and {names[-1]}"
-    q = tuple(real_array(c, name) for c, name in zip(q, names))
-    try:
-        q = tuple(np.broadcast_arrays(*q))
-    except ValueError as exc:
-        shapes = [str(c.shape) for c in q]
-        shown = " and ".join(shapes) if len(shapes) == 2 else f"{', '.join(shapes[:-1])} and {shapes[-1]}"
-        raise ValueError(f"{listed} must broadcast together, got shapes {shown}") from exc
-    for name, c in zip(names, q):
-        if not np.all(np.isfinite(c)):
-            bad = tuple(int(k) for k in np.argwhere(~np.isfinite(c))[0])
-            where = f"{name}[{', '.join(map(str, bad))}]" if bad else name
-            raise ValueError(f"{listed} must be finite; {where} = {float(c[bad])!r}")
-    return q
-
-
-def _components(qx, qy, qz) -> tuple:
-    return (qx, qy) if qz is None else (qx, qy, qz)
-
-
-def transverse_projector(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None) -> np.ndarray:
-    """``P(q) = 1 - q q^T / |q|^2``, shape ``broadcast(q).shape + (d, d)``; 0 at ``q = 0`` (by convention).
+def transverse_projector(q: np.ndarray) -> np.ndarray:
+    """``P(q) = 1 - q q^T / |q|^2``, shape ``q.shape[:-1] + (d, d)``; 0 at ``q = 0`` (by convention).
 
     ``P X P`` is divergence free (``q_i (P X P)_ij = 0``) for every symmetric ``X``.
     """
-    q = _wavevector_components(_components(qx, qy, qz))
-    vec = np.stack(q, axis=-1)
+    vec = wavevectors(q)
+    d = vec.shape[-1]
     q2 = np.sum(vec * vec, axis=-1)
-    out = np.zeros(q2.shape + (len(q), len(q)))
+    out = np.zeros(q2.shape + (d, d))
     ok = q2 > 0
-    out[ok] = np.eye(len(q)) - vec[ok][:, :, None] * vec[ok][:, None, :] / q2[ok][:, None, None]
+    out[ok] = np.eye(d) - vec[ok][:, :, None] * vec[ok][:, None, :] / q2[ok][:, None, None]
     return out
 
 
@@ -376,36 +379,26 @@ def _stress_operator(P: np.ndarray, dim: int) -> np.ndarray:
     return out
 
 
-def _check_tensor(tensor: object) -> _Stiffness:
-    if not isinstance(tensor, (ElasticTensor, ElasticTensor3D)):
-        raise TypeError(f"tensor must be an ElasticTensor or ElasticTensor3D, got {type(tensor).__name__}")
+def _check_tensor(tensor: object) -> ElasticTensor:
+    if not isinstance(tensor, ElasticTensor):
+        raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
     return tensor
 
 
-def transverse_stress_correlations(
-    tensor: ElasticTensor | ElasticTensor3D,
-    qx: np.ndarray,
-    qy: np.ndarray,
-    qz: np.ndarray | None = None,
-    *,
-    g: float = 1.0,
-) -> np.ndarray:
+def transverse_stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
     """The stress-only Gaussian restricted to divergence-free stresses, any dimension.
 
     ``C = g W^-1 Pi (Pi S Pi + c (1 - Pi))^-1 Pi W^-1`` (module docstring) in the plain
-    components of the tensor's dimension, shape ``broadcast(q).shape + (n, n)``; 0 at
+    components of the tensor's dimension, shape ``q.shape[:-1] + (n, n)``; 0 at
     ``q = 0``. For a 2D tensor it equals the Airy form of :func:`stress_correlations`
     (to rounding); for a 3D tensor :func:`stress_correlations` is this function.
     """
     g = _check_g(g)
-    tensor = _check_tensor(tensor)
-    q = _components(qx, qy, qz)
-    if len(q) != tensor.dim:
-        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
+    tensor, q = _tensor_wavevectors(tensor, q)
     dim = tensor.dim
     w = notation(dim).mandel_weights
     # Pi in the orthonormal (Mandel) basis: W T(P) W^-1, symmetric since P is
-    Pi = w[:, None] * _stress_operator(transverse_projector(*q), dim) / w[None, :]
+    Pi = w[:, None] * _stress_operator(transverse_projector(q), dim) / w[None, :]
     Pi = 0.5 * (Pi + np.swapaxes(Pi, -1, -2))
     S = tensor.compliance("mandel")
     c = float(np.trace(S)) / S.shape[0]
@@ -416,23 +409,20 @@ def transverse_stress_correlations(
     return C / (w[:, None] * w[None, :])
 
 
-def isotropic_stress_correlations(
-    K: float, mu: float, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray | None = None, *, g: float = 1.0
-) -> np.ndarray:
+def isotropic_stress_correlations(K: float, mu: float, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
     """Closed form for an isotropic solid in ``d = 2`` or 3 dimensions (module docstring).
 
     ``C_ijkl = 2 g mu [(P_ik P_jl + P_il P_jk) / 2 + lambda / (lambda + 2 mu) P_ij P_kl]``,
     ``lambda = K - 2 mu / d``, ``P = 1 - q q^T / |q|^2``; plain components of the notation of
-    ``d`` dimensions, shape ``broadcast(q).shape + (n, n)``; 0 at ``q = 0``. ``K`` and ``mu``
-    are the moduli of that dimension (area moduli in 2D).
+    ``d = q.shape[-1]`` dimensions, shape ``q.shape[:-1] + (n, n)``; 0 at ``q = 0``. ``K`` and
+    ``mu`` are the moduli of that dimension (area moduli in 2D).
     """
     g = _check_g(g)
     K = _check_positive("K", K)
     mu = _check_positive("mu", mu)
-    q = _components(qx, qy, qz)
-    dim = len(q)
+    P = transverse_projector(q)
+    dim = P.shape[-1]
     lam = K - 2.0 * mu / dim
-    P = transverse_projector(*q)
     nt = notation(dim)
     n = nt.n_components
     out = np.empty(P.shape[:-2] + (n, n))
@@ -450,7 +440,7 @@ def angular_profiles(tensor: ElasticTensor, theta: np.ndarray, *, g: float = 1.0
     ``theta`` is the angle of ``q`` from the ``q_x`` axis (counter-clockwise).
     """
     theta = np.asarray(theta, dtype=float)
-    C = stress_correlations(tensor, np.cos(theta), np.sin(theta), g=g)
+    C = stress_correlations(tensor, np.stack([np.cos(theta), np.sin(theta)], axis=-1), g=g)
     return {name: C[..., i, j] for name, (i, j) in COMPONENTS.items()}
 
 
@@ -514,18 +504,12 @@ def square_correlations(
     )
 
 
-def misfit_stress(tensor: ElasticTensor | ElasticTensor3D, qx: np.ndarray, qy: np.ndarray,
-                  qz: np.ndarray | None = None) -> np.ndarray:
+def misfit_stress(tensor: ElasticTensor, q: np.ndarray) -> np.ndarray:
     """``s(n) = K(n) : 1``, the stress of a unit dilation centre at wavevector ``q`` (module docstring,
-    Frozen misfit), plain components of the tensor's dimension, shape ``broadcast(q).shape + (n,)``;
+    Frozen misfit), plain components of the tensor's dimension, shape ``q.shape[:-1] + (n,)``;
     0 at ``q = 0``. Transverse, ``n_i s_ij = 0``."""
-    tensor = _check_tensor(tensor)
-    q = _components(qx, qy, qz)
-    if len(q) != tensor.dim:
-        raise TypeError(f"a {tensor.dim}D tensor takes {tensor.dim} wavevector components, got {len(q)}")
-    q = _wavevector_components(q)
+    tensor, vec = _tensor_wavevectors(tensor, q)
     dim = tensor.dim
-    vec = np.stack(q, axis=-1)
     q2 = np.sum(vec * vec, axis=-1)
     ok = q2 > 0
     n = np.zeros_like(vec)
@@ -542,11 +526,10 @@ def misfit_stress(tensor: ElasticTensor | ElasticTensor3D, qx: np.ndarray, qy: n
     return out
 
 
-def misfit_stress_correlations(tensor: ElasticTensor | ElasticTensor3D, qx: np.ndarray, qy: np.ndarray,
-                               qz: np.ndarray | None = None, *, g: float = 1.0) -> np.ndarray:
+def misfit_stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, g: float = 1.0) -> np.ndarray:
     """Correlations of the frozen stress of random dilation centres, ``C_ab = g s_a(n) s_b(n)``
-    (module docstring, Frozen misfit): plain components, shape ``broadcast(q).shape + (n, n)``, 0 at
+    (module docstring, Frozen misfit): plain components, shape ``q.shape[:-1] + (n, n)``, 0 at
     ``q = 0``; ``g`` the variance of the dilational eigenstrain times the volume (area in 2D)."""
     g = _check_g(g)
-    s = misfit_stress(tensor, qx, qy, qz)
+    s = misfit_stress(tensor, q)
     return g * s[..., :, None] * s[..., None, :]
