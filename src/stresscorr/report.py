@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
 
 from .elastic_cache import copy_label
+from .results import atomic_write
 
 if TYPE_CHECKING:
     from .comparison import Comparison
@@ -211,11 +212,7 @@ def write_report(
     parts.append(f"<p>Seeds: {html.escape(', '.join(map(str, s.get('seeds', []))))}</p>")
     parts.append(f"<pre>{html.escape(json.dumps(s.get('config', {}), indent=2))}</pre>")
     parts.append("</body></html>")
-    out = run_dir / "report.html"
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    tmp.replace(out)
-    return out
+    return atomic_write(run_dir / "report.html", "\n".join(parts).encode("utf-8"))
 
 
 def _constants_table(em: Mapping[str, Any]) -> str:

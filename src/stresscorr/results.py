@@ -4,24 +4,36 @@ HDF5 (through h5py) is chosen because it is self-describing (named, typed, chunk
 arrays with attributes), readable from any language (h5py, MATLAB, Julia, ``h5dump``),
 and holds the (M, M, 3, 3) maps and their standard errors without conversion.
 
-Layout of ``results.h5`` written by the pipeline::
+Layout of ``results.h5`` written by the pipeline, one for 2D and 3D
+(:meth:`stresscorr.analysis.AnalysisResult.to_tree`)::
 
     /                attrs: stresscorr_version, config (JSON), seeds (JSON), ...
-    /grid            qx, qy (M, M), attrs: spacing a, box
-    /maps            mean, stderr (M, M, 3, 3): components (xx, yy, xy)
-    /profiles        theta, <component>/{mean, stderr, mean_normalised, stderr_normalised}
-    /theory          profiles and maps on the same grid
-    /qcuts           q_a, <component> (n_cuts, n_theta) ...
-    /pair_distribution  r, g
+    /grid            qx, qy (, qz) ((M,) * d), spacing a, box (, tilt)
+    /maps            mean, stderr ((M,) * d + (n, n)): plain components (xx, yy, xy) / (xx, yy, zz, yz, xz, xy)
+    /band_modes      flat grid indices of the band; /band_samples (S, n_band, n_corr)
+    /profiles        theta, band, <component>/{mean, stderr}   (2D: the band's C(theta))
+    /cuts            <plane>/{normal, theta, mean, stderr}       (3D: planar cuts)
+    /null            seed, band_samples (the shuffled-stress baseline)
+    /theory          the fitted model's maps and profiles on the same grid
+    /qcuts           <|q| a>/<component>/{mean, stderr} ...
+    /pair_distribution  r, g, length
 
 :func:`write_tree` and :func:`read_tree` map nested ``dict``s of arrays and scalars to
 groups and datasets and back; strings and JSON-able values go into attributes.
+
+Every file the package writes goes through :func:`atomic_write` (a temporary file in the same
+directory, flushed and synced, then renamed over the target): a full disk or a crash leaves
+the previous file, or none, never a truncated one, and the temporary file is removed. An HDF5
+file is built in memory first (h5py on a ``BytesIO``), so that a full disk meets a plain
+Python write, whose ``ENOSPC`` stops the writer at once, and never the HDF5 library's own
+writes (whose destructors keep writing after the first failure).
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import io
 import json
 import os
 import platform
@@ -31,7 +43,7 @@ from typing import Any, Mapping
 import h5py
 import numpy as np
 
-__all__ = ["digest", "finite_or_null", "json_default", "read_tree", "versions", "write_json", "write_tree"]
+__all__ = ["atomic_write", "digest", "finite_or_null", "json_default", "read_tree", "versions", "write_json", "write_tree"]
 
 
 def _write_group(group: h5py.Group, tree: Mapping[str, Any]) -> None:
@@ -50,21 +62,35 @@ def _write_group(group: h5py.Group, tree: Mapping[str, Any]) -> None:
                 group.create_dataset(key, data=arr, compression="gzip" if arr.size > 1024 else None)
 
 
-def write_tree(path: str | Path, tree: Mapping[str, Any], *, attrs: Mapping[str, Any] | None = None) -> Path:
-    """Write a nested mapping atomically (temporary file, then rename) to ``path``."""
+def atomic_write(path: str | Path, data: bytes | memoryview) -> Path:
+    """Write ``data`` to ``path`` atomically (module docstring); an ``OSError`` names ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with h5py.File(tmp, "w") as f:
-            _write_group(f, tree)
-            for key, value in (attrs or {}).items():
-                f.attrs[key] = json.dumps(value, default=json_default)
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        if exc.filename is None or Path(exc.filename) == tmp:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary behind
     return path
+
+
+def write_tree(path: str | Path, tree: Mapping[str, Any], *, attrs: Mapping[str, Any] | None = None) -> Path:
+    """Write a nested mapping atomically to ``path`` (built in memory, then :func:`atomic_write`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        _write_group(f, tree)
+        for key, value in (attrs or {}).items():
+            f.attrs[key] = json.dumps(value, default=json_default)
+    return atomic_write(path, buffer.getbuffer())
 
 
 def json_default(value: Any):
@@ -105,18 +131,9 @@ def digest(obj: Any) -> str:
 
 
 def write_json(path: Path, obj: Any) -> None:
-    """``obj`` as JSON in ``path``, atomically (a temporary file, then a rename); NaN as null."""
-    path = Path(path)
+    """``obj`` as JSON in ``path``, atomically (:func:`atomic_write`); NaN as null."""
     text = json.dumps(finite_or_null(obj), indent=2, default=json_default, allow_nan=False) + "\n"
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written temporary behind
+    atomic_write(path, text.encode("utf-8"))
 
 
 def finite_or_null(obj: Any) -> Any:

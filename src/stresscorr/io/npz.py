@@ -17,13 +17,15 @@ one file with :func:`save_frames`: ``version`` 2, the arrays of frame ``k`` unde
 refuses a multi-frame file (naming :func:`load_frames`). Single-frame files are written exactly as
 before (version 1).
 
-The file is written to ``<path>.tmp-<pid>`` and moved into place with :func:`os.replace`: a
+The file is built in memory and written with :func:`stresscorr.results.atomic_write` (a temporary file, then
+:func:`os.replace`): a
 reader sees either the old file or the complete new one, never half a file.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import zipfile
@@ -33,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..results import atomic_write
 from ..box import Box
 from ..sample import Contacts, Sample
 from ..validation import check_type
@@ -182,16 +185,9 @@ def save_frames(frames: list[Sample], path: str | Path) -> Path:
 
 def _write(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, header=np.array(json.dumps(header)), **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    buffer = io.BytesIO()
+    np.savez(buffer, header=np.array(json.dumps(header)), **arrays)
+    return atomic_write(path, buffer.getbuffer())
 
 
 def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:

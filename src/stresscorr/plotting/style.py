@@ -13,13 +13,15 @@ Conventions owned here: the font sizes, the figure width, the ticks of an angle 
 
 from __future__ import annotations
 
-import os
+import io
 
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+
+from ..results import atomic_write
 
 __all__ = ["FULL_WIDTH", "save_figure"]
 
@@ -57,13 +59,9 @@ def save_figure(fig: Figure, path_stem: str | Path, *, formats: Sequence[str] = 
     out = []
     for fmt in formats:
         path = stem.with_suffix("." + fmt)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # unique: never shared between processes
-        try:
-            fig.savefig(tmp, dpi=dpi, format=fmt)
-            tmp.replace(path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        out.append(path)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, dpi=dpi, format=fmt)
+        out.append(atomic_write(path, buffer.getbuffer()))  # a full disk: nothing half-written left
     return out
 
 
