@@ -187,9 +187,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.scheduler and args.executor != "dask":
         raise CLIError("--scheduler needs --executor dask")
     sim = config.simulation_config()
+    if args.lock_age is not None and not args.lock_age > 0:
+        raise CLIError(f"--lock-age must be a number of seconds > 0, got {args.lock_age:g}")
+    extra = {} if args.lock_age is None else {"lock_age": args.lock_age}
     result = run_ensemble(
         sim, config.seeds(), Path(args.out), select=args.samples, workers=config.run["workers"],
-        executor=args.executor, scheduler_address=args.scheduler, progress=_tty(),
+        executor=args.executor, scheduler_address=args.scheduler, progress=_tty(), **extra,
     )
     return 0 if result.ok else 1
 
@@ -293,6 +296,8 @@ def _add_run_parsers(sub) -> None:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--executor", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--lock-age", type=float, default=None, metavar="SECONDS",
+                   help="a sample lock written on another host this long ago is stale and taken over (default: a day)")
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("analyze", help="correlations, theory comparison and report for data files")

@@ -7,11 +7,13 @@ also records the holder's pid, host and start time, which is what a refused seco
 reports. A lock file whose holder is gone is taken over with a note.
 
 Slices of one ensemble (``stresscorr simulate --samples 5-9`` on several hosts sharing
-``DIR``) do not take the directory lock: each sample takes its own lock
+``DIR``) do not take the directory lock: each sample takes its own :class:`SampleLock`
 (``DIR/samples/sample_XXXX.lock``) while it is simulated, so two slices never run the
-same sample, and different samples run side by side. ``fcntl`` locks work across hosts
-on local file systems and on NFS v4; on file systems without them (some cluster scratch
-systems) give each host its own slice and do not overlap slices.
+same sample, and different samples run side by side. A sample lock is a file created with
+``O_CREAT | O_EXCL`` (atomic on local file systems and on NFS), holding its owner's pid, host
+and start time; it is stale, and taken over with a note, when its owner is a dead process on
+this host, or when it was written on another host more than ``max_age`` seconds ago (the
+owner cannot be asked there: a crashed host leaves its locks behind).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Callable
 
 from .errors import InputError
 
-__all__ = ["DirectoryLock", "LockedError", "LOCK_NAME"]
+__all__ = ["DirectoryLock", "LockedError", "LOCK_NAME", "SAMPLE_LOCK_AGE", "SampleLock"]
 
 LOCK_NAME = ".stresscorr.lock"
 
@@ -137,3 +139,93 @@ class DirectoryLock:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+#: Age (seconds) beyond which a sample lock written on another host is stale: a day, far above
+#: the time one sample takes (minutes; the paper-size lattice about a minute on 2 cores).
+SAMPLE_LOCK_AGE = 24 * 3600.0
+
+
+def _alive(pid: object) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+class SampleLock:
+    """An exclusive lock on one sample of an ensemble, for any number of processes on any hosts
+    sharing the directory (module docstring). ``acquire()`` returns True when this process holds
+    it, False when a live owner does (:attr:`holder` says who); a stale lock is taken over.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, command: str = "", max_age: float = SAMPLE_LOCK_AGE,
+                 log: Callable[[str], None] | None = None) -> None:
+        self.path = Path(path)
+        self.command = command
+        self.max_age = float(max_age)
+        self.log = log
+        self.holder: dict = {}
+        self.held = False
+
+    def _record(self) -> dict:
+        return {"pid": os.getpid(), "host": socket.gethostname(), "time": time.time(),
+                "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "command": self.command}
+
+    def _create(self) -> bool:
+        try:
+            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            return False
+        try:
+            os.write(fd, (json.dumps(self._record()) + "\n").encode())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        return True
+
+    def _stale(self, record: dict) -> str | None:
+        """Why the lock of ``record`` is stale, or None when its owner may be alive."""
+        if not record:
+            return "an unreadable lock file"
+        if record.get("host") == socket.gethostname():
+            return None if _alive(record.get("pid")) else "a process that is no longer running"
+        age = time.time() - float(record.get("time") or 0.0)
+        return f"a lock written {age / 3600:.1f} h ago on another host" if age > self.max_age else None
+
+    def acquire(self) -> bool:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(3):  # a race with another taker: try again
+            if self._create():
+                self.held = True
+                return True
+            try:
+                record = json.loads(self.path.read_text(encoding="utf-8") or "{}")
+            except FileNotFoundError:
+                continue  # released meanwhile
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                record = {}
+            why = self._stale(record if isinstance(record, dict) else {})
+            if why is None:
+                self.holder = record
+                return False
+            if self.log is not None:
+                self.log(f"stresscorr: taking over the lock of {self.path.name} left by "
+                         f"{_holder_text(record) if record else 'an unknown process'} ({why})")
+            self.path.unlink(missing_ok=True)
+        self.holder = {"note": "lock contended"}
+        return False
+
+    def release(self) -> None:
+        if self.held:
+            self.path.unlink(missing_ok=True)
+            self.held = False
+
+    @property
+    def holder_text(self) -> str:
+        return _holder_text(self.holder) if self.holder else "another process"

@@ -71,6 +71,17 @@ class Table:
             )
         return col.astype(np.int64)
 
+    def flag_column(self, name: str, allowed: dict[int, str], what: str) -> np.ndarray:
+        """An integer column whose values must be among ``allowed`` (value -> meaning); ``what``
+        names it in the message (``"edge flag"``)."""
+        col = self.int_column(name)
+        bad = ~np.isin(col, list(allowed))
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            meanings = ", ".join(f"{v} ({m})" for v, m in allowed.items())
+            raise DataFormatError(self.path, int(self.lines[k]), f"{what} must be one of {meanings}, got {int(col[k])}")
+        return col
+
     def error(self, row: int, message: str) -> DataFormatError:
         """An error located at ``row`` of this table."""
         return DataFormatError(self.path, int(self.lines[row]), message)

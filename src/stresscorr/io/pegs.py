@@ -65,6 +65,8 @@ from .errors import DataFormatError
 __all__ = ["POSITION_COLUMNS", "ADJACENCY_COLUMNS", "RIGIDLIBRARY_PX_TO_M", "PegsReader", "read_pegs"]
 
 POSITION_COLUMNS = ("frame", "id", "x", "y", "r", "edge")
+#: The edge flags of the format and what each means.
+EDGE_FLAGS = {-1: "inner ring or wall", 0: "interior", 1: "outer ring"}
 ADJACENCY_COLUMNS = ("frame", "id1", "id2", "ft", "fn")
 RIGIDLIBRARY_PX_TO_M = 2.7e-4
 _DOMAINS = ("auto", "annulus", "bounding-box")
@@ -142,7 +144,7 @@ class PegsReader(FrameReader):
             raise DataFormatError(pos.path, None, "no particle rows")
         self._pos_frame = pos.int_column("frame")
         self._pos_ids = pos.int_column("id")
-        self._edge = pos.int_column("edge")
+        self._edge = pos.flag_column("edge", EDGE_FLAGS, "edge flag")
         radius = pos.column("r")
         if np.any(radius <= 0):
             raise pos.error(int(np.argmax(radius <= 0)), f"radius must be > 0, got {float(radius[np.argmax(radius <= 0)])!r}")

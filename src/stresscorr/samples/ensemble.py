@@ -35,6 +35,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from ..io.npz import load_frames, load_sample, save_frames, save_sample, verify_sample
+from ..locking import SAMPLE_LOCK_AGE, SampleLock
 from ..sample import Sample
 from .config import SimulationConfig
 from .driver import run_sample, run_sample_frames
@@ -117,7 +118,9 @@ class EnsembleResult:
     paths : list of Path
         Finished sample files of the selection (run now or before), in index order.
     completed, skipped : list of int
-        Indices run now, and indices found finished and skipped.
+        Indices run now (by this process, pid :attr:`pid`), and indices found finished and skipped.
+    busy : list of int
+        Indices another process was computing (their locks held): not run here, not finished yet.
     failed : list of FailedSample
     wall_s : float
     """
@@ -128,6 +131,8 @@ class EnsembleResult:
     skipped: list[int] = field(default_factory=list)
     failed: list[FailedSample] = field(default_factory=list)
     wall_s: float = 0.0
+    busy: list[int] = field(default_factory=list)
+    pid: int = field(default_factory=os.getpid)
 
     @property
     def ok(self) -> bool:
@@ -140,19 +145,25 @@ class EnsembleResult:
 
     def summary(self) -> str:
         """One line: counts and failed seeds with their logs."""
-        text = (f"{len(self.completed)} run, {len(self.skipped)} skipped (already finished), "
-                f"{len(self.failed)} failed in {self.wall_s:.1f} s -> {self.out_dir}")
+        text = (f"{len(self.completed)} run" + (f" by pid {self.pid} ({_ranges(sorted(self.completed))})" if self.busy else "")
+                + f", {len(self.skipped)} skipped (already finished), "
+                + (f"{len(self.busy)} left to other processes ({_ranges(sorted(self.busy))}), " if self.busy else "")
+                + f"{len(self.failed)} failed in {self.wall_s:.1f} s -> {self.out_dir}")
         for f in self.failed:
             text += f"\n  failed sample {f.index} (seed {f.seed}): {f.message}"
         return text
 
 
 def run_one(config: SimulationConfig, seed: int, index: int, out_dir: str, timeout: float | None = None,
-            keep_dumps: bool = False) -> dict:
+            keep_dumps: bool = False, lock_age: float = SAMPLE_LOCK_AGE) -> dict:
     """Simulate and save sample ``index`` (the unit of work sent to an executor).
 
     Its arguments pickle (the frozen config included) and it returns plain data, so it runs on
-    Dask workers as well as in threads. Never raises for a failed sample (a
+    Dask workers as well as in threads. The sample is simulated under its
+    :class:`~stresscorr.locking.SampleLock`: a sample that another process (on any host sharing
+    ``out_dir``) is computing is not run (``{"busy": True, "holder": ...}``), one it finished
+    meanwhile is not run again (``{"ok": True, "already": True}``); a stale lock (``lock_age``)
+    is taken over. Never raises for a failed sample (a
     :class:`SimulationError`, or any other error, kind ``"error"``): returns
     ``{"index", "seed", "ok": False, "kind", "message", "log_path"}`` instead.
 
@@ -164,6 +175,25 @@ def run_one(config: SimulationConfig, seed: int, index: int, out_dir: str, timeo
     if not isinstance(config, SimulationConfig):
         raise TypeError(f"config must be a SimulationConfig (got {type(config).__name__})")
     path = sample_path(out_dir, index)
+    notes: list[str] = []
+    lock = SampleLock(path.with_suffix(".lock"), command=f"stresscorr sample {index}", max_age=lock_age,
+                      log=notes.append)
+    if not lock.acquire():  # another process (any host sharing the directory) is computing it
+        return {"index": index, "seed": seed, "ok": False, "busy": True, "holder": lock.holder_text, "notes": notes}
+    try:
+        if verify_sample(path):  # finished by another process between our check and our lock
+            return {"index": index, "seed": seed, "ok": True, "already": True, "notes": notes}
+        record = _run_locked(config, seed, index, path, timeout, keep_dumps)
+        record["notes"] = notes
+        record["pid"] = os.getpid()
+        return record
+    finally:
+        lock.release()
+
+
+def _run_locked(config: SimulationConfig, seed: int, index: int, path: Path, timeout: float | None,
+                keep_dumps: bool) -> dict:
+    """:func:`run_one` of a sample whose lock this process holds."""
     workdir = path.with_suffix("")
     failed = path.with_name(path.stem + ".failed.json")
     try:
@@ -247,6 +277,7 @@ def run_ensemble(
     timeout: float | None = None,
     keep_dumps: bool = False,
     log: Callable[[str], None] | None = None,
+    lock_age: float = SAMPLE_LOCK_AGE,
 ) -> EnsembleResult:
     """Simulate an ensemble of independent samples into ``out_dir``, resumably.
 
@@ -276,6 +307,9 @@ def run_ensemble(
         Keep the LAMMPS dumps beside each sample (the ``.npz`` holds everything in them).
     log : callable, optional
         Receives the messages (skips, failures, summary); default: print to stderr.
+    lock_age : float
+        Seconds after which a sample lock written on another host is stale
+        (:class:`~stresscorr.locking.SampleLock`).
 
     Returns
     -------
@@ -311,11 +345,19 @@ def run_ensemble(
     if result.skipped:
         say(f"skipping {len(result.skipped)} finished sample(s): {_ranges(result.skipped)}")
 
-    args = [(config, seed_list[k], k, str(out_dir), timeout, keep_dumps) for k in todo]
+    args = [(config, seed_list[k], k, str(out_dir), timeout, keep_dumps, lock_age) for k in todo]
     bar = _progress_bar(len(todo), progress)
     try:
         for record in _execute(args, executor, workers, scheduler_address, client):
-            if record["ok"]:
+            for note in record.get("notes", ()):
+                (bar.write if bar is not None else say)(note)
+            if record.get("busy"):
+                result.busy.append(record["index"])
+                (bar.write if bar is not None else say)(
+                    f"sample {record['index']} is being computed by {record['holder']}: skipped")
+            elif record.get("already"):
+                result.skipped.append(record["index"])
+            elif record["ok"]:
                 result.completed.append(record["index"])
             else:
                 failure = FailedSample(record["index"], record["seed"], record["kind"],
