@@ -7,6 +7,7 @@ import pickle
 
 import numpy as np
 import pytest
+from theory_cases import plain_of, random_rotations
 
 from stresscorr.theory import notation as nt
 
@@ -92,3 +93,18 @@ def test_unknown_dimension():
         nt.notation(True)
     with pytest.raises(ValueError, match=r"^voigt matrix must have shape \(6, 6\), got \(3, 3\)$"):
         nt.voigt_to_mandel(np.eye(3), dim=3)
+
+
+def test_axis_rotation_and_stress_transformation():
+    R = nt.axis_rotation([1.0, 1.0, 1.0], 2 * np.pi / 3)  # cyclic x -> y -> z
+    np.testing.assert_allclose(R, [[0, 0, 1], [1, 0, 0], [0, 1, 0]], atol=1e-15)
+    for R in random_rotations(3, 5, seed=8):
+        a = np.random.default_rng(0).normal(size=(3, 3))
+        sigma = a + a.T
+        np.testing.assert_allclose(nt.stress_transformation(R) @ plain_of(sigma), plain_of(R @ sigma @ R.T), rtol=1e-12, atol=1e-14)
+    for phi in (0.3, -2.0):
+        np.testing.assert_allclose(nt.stress_transformation(nt.rotation_matrix(phi)), nt.stress_rotation_matrix(phi), atol=1e-15)
+    with pytest.raises(ValueError, match=r"axis must be a finite non-zero 3-vector, got \[0.0, 0.0, 0.0\]"):
+        nt.axis_rotation([0, 0, 0], 1.0)
+    with pytest.raises(ValueError, match=r"rotation matrix must have shape \(2, 2\) or \(3, 3\), got \(4, 4\)"):
+        nt.stress_transformation(np.eye(4))

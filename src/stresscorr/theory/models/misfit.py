@@ -44,8 +44,8 @@ class MisfitIsotropicModel(AmplitudeShapeModel):
         return ElasticTensor.cubic(1.0, 1.0 / 3.0, 1.0 / 3.0)  # any isotropic tensor: the shape is P P
 
     def unit(self, shape: np.ndarray, basis: Basis) -> np.ndarray:
-        s = misfit_stress(self.tensor(shape), basis.q)
-        s = s / np.max(np.abs(s[..., :3]), axis=-1, keepdims=True).clip(1e-300)  # = P: P_xx at n = z is 1
+        s = misfit_stress(self.tensor(shape), basis.q)  # c P(n), one constant c for every direction
+        s = s / misfit_stress(self.tensor(shape), np.array([0.0, 0.0, 1.0]))[0]  # = P: P_xx at n = z is 1
         return s[..., :, None] * s[..., None, :]
 
     def shape_derived(self, shape: np.ndarray) -> dict[str, float]:
