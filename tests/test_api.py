@@ -22,6 +22,9 @@ from stresscorr.theory import ElasticTensor
 from synthetic import airy_samples
 
 # small and quick: the model selection (fits of every model) is the theory's own business
+#: The figures of 3D runs alone (FIGURES is one registry for every dimension).
+THREE_D_FIGURES = {"slices", "sphere", "planar_cuts"}
+
 OPTIONS = {"n_modes": 16, "q_band": (0.0, 1.5), "q_cuts": [1.0], "gr_rmax": 2.0, "selection": False}
 
 
@@ -72,7 +75,8 @@ def test_analyze_gives_the_pipelines_numbers_in_memory_and_writes_nothing(dumps,
 
 def test_figures_are_figures_that_render_to_png_without_pyplot(result, dumps):
     figures = result.figures()
-    assert set(figures) == set(FIGURES) - {"convergence"}
+    # every figure of a 2D run but the convergence traces (no simulation here); the 3D ones are of 3D runs
+    assert set(figures) == set(FIGURES) - {"convergence"} - THREE_D_FIGURES
     for fig in figures.values():
         assert isinstance(fig, Figure) and isinstance(fig, NotebookFigure)
         assert fig.canvas.manager is None  # not a pyplot figure: nothing to close, nothing shown twice

@@ -20,12 +20,12 @@ from stresscorr.plotting import (
     plot_sphere_maps,
     save_figure,
 )
-from stresscorr.theory import ElasticTensor3D, stress_correlations
+from stresscorr.theory import ElasticTensor, stress_correlations
 from stresscorr.theory.notation import notation
 
 M = 16
 NT = notation(3)
-TENSOR = ElasticTensor3D.isotropic(K=2.0, mu=1.0)
+TENSOR = ElasticTensor.isotropic(K=2.0, mu=1.0, dim=3)
 
 
 # ------------------------------------------------------------------ maps (2D q plane)
@@ -91,7 +91,7 @@ def test_pair_distribution_figure_has_a_column_per_system_with_discs_to_scale():
 @pytest.fixture(scope="module")
 def grid():
     qx, qy, qz = wavevectors(Box((10.0, 10.0, 10.0)), M)
-    theory = stress_correlations(TENSOR, qx, qy, qz, g=1.0)
+    theory = stress_correlations(TENSOR, np.stack([qx, qy, qz], axis=-1), g=1.0)
     theory[(qx == 0) & (qy == 0) & (qz == 0)] = 0.0
     rng = np.random.default_rng(7)
     noise = 0.05 * rng.standard_normal(theory.shape)
@@ -204,7 +204,7 @@ def _sphere_bins(n_polar=10, n_azimuth=20):
     theta = (np.arange(n_polar) + 0.5) * np.pi / n_polar
     phi = (np.arange(n_azimuth) + 0.5) * 2 * np.pi / n_azimuth
     T, P = np.meshgrid(theta, phi, indexing="ij")
-    C = stress_correlations(TENSOR, np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T))
+    C = stress_correlations(TENSOR, np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], axis=-1))
     return theta, phi, {name: C[..., a, b] for name, (a, b) in NT.correlations.items()}
 
 
@@ -259,7 +259,7 @@ def test_planar_cuts_points_errors_and_theory_lines(tmp_path):
     def cut(normal, angles):
         _, u, v = plane_axes(np.asarray(normal, float))
         q = np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v
-        C = stress_correlations(TENSOR, q[:, 0], q[:, 1], q[:, 2])
+        C = stress_correlations(TENSOR, q)
         return {name: C[:, a, b] for name, (a, b) in NT.correlations.items()}
 
     normals = {"(001)": (0, 0, 1), "(110)": (1, 1, 0)}
