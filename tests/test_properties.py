@@ -226,7 +226,7 @@ def wavevectors():
 @settings(max_examples=examples(60), deadline=None)
 @given(tensor=pd_tensors(), q=wavevectors(), g=st.floats(1e-3, 1e3))
 def test_prediction_is_transverse(tensor, q, g):
-    C = stress_correlations(tensor, q[0], q[1], g=g)
+    C = stress_correlations(tensor, q.T, g=g)
     for k in range(q.shape[1]):
         qx, qy = q[0, k], q[1, k]
         divergence = np.array([[qx, 0.0, qy], [0.0, qy, qx]])  # (B s)_j = q_i sigma_ij, s = (xx, yy, xy)
@@ -242,6 +242,6 @@ def test_prediction_is_rotation_covariant(tensor, q, phi):
     """``C'(q) = T C(R^T q) T^T`` for the material rotated by ``phi``."""
     R, T = nt.rotation_matrix(phi), nt.stress_rotation_matrix(phi)
     q_back = R.T @ q
-    expected = T @ stress_correlations(tensor, q_back[0], q_back[1]) @ T.T
-    got = stress_correlations(tensor.rotated(phi), q[0], q[1])
+    expected = T @ stress_correlations(tensor, q_back.T) @ T.T
+    got = stress_correlations(tensor.rotated(phi), q.T)
     np.testing.assert_allclose(got, expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())

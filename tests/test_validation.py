@@ -23,7 +23,7 @@ from stresscorr.analysis import analyze_samples
 from stresscorr.errors import InputError
 from stresscorr.screening import screen_tensile
 from stresscorr.stress import contacts_from_forces, stress_from_contacts
-from stresscorr.theory import ElasticTensor, stress_correlations
+from stresscorr.theory import ElasticTensor, stress_correlations, transverse_projector
 
 P = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.3]])
 S = np.zeros((3, 3))
@@ -127,12 +127,15 @@ TENSOR_CASES = [
     ("voigt shape", lambda: ET.from_matrix(np.eye(2), notation="voigt"), ValueError, r"^a 'voigt' matrix must have shape \(3, 3\), got \(2, 2\)$"),
     ("tensor symmetry", lambda: ET.from_matrix(np.arange(16.0).reshape(2, 2, 2, 2), notation="tensor"), ValueError, r"^elastic tensor is not symmetric \(minor symmetry"),
     ("rotated NaN", lambda: ET.isotropic(1, 1).rotated(np.nan), ValueError, r"^angle must be a finite real number, got nan$"),
-    ("prediction: not a tensor", lambda: stress_correlations(np.eye(3), 1.0, 1.0), TypeError, r"^tensor must be an ElasticTensor, got ndarray$"),
-    ("prediction: g < 0", lambda: stress_correlations(ET.isotropic(1, 1), 1.0, 1.0, g=-1), ValueError, r"^the ensemble prefactor g must be a finite number > 0, got -1.0$"),
-    ("prediction: g text", lambda: stress_correlations(ET.isotropic(1, 1), 1.0, 1.0, g="a"), TypeError, r"^the ensemble prefactor g must be a real number, got 'a'$"),
-    ("prediction: q NaN", lambda: stress_correlations(ET.isotropic(1, 1), [1.0, np.nan], 1.0), ValueError, r"^qx and qy must be finite; qx\[1\] = nan$"),
-    ("prediction: q complex", lambda: stress_correlations(ET.isotropic(1, 1), 1j, 1.0), TypeError, r"^qx must be an array of real numbers, got dtype complex128$"),
-    ("prediction: q shapes", lambda: stress_correlations(ET.isotropic(1, 1), np.ones(3), np.ones(2)), ValueError, r"^qx and qy must broadcast together, got shapes \(3,\) and \(2,\)$"),
+    ("prediction: not a tensor", lambda: stress_correlations(np.eye(3), [1.0, 1.0]), TypeError, r"^tensor must be an ElasticTensor, got ndarray$"),
+    ("prediction: g < 0", lambda: stress_correlations(ET.isotropic(1, 1), [1.0, 1.0], g=-1), ValueError, r"^the ensemble prefactor g must be a finite number > 0, got -1.0$"),
+    ("prediction: g text", lambda: stress_correlations(ET.isotropic(1, 1), [1.0, 1.0], g="a"), TypeError, r"^the ensemble prefactor g must be a real number, got 'a'$"),
+    ("prediction: q NaN", lambda: stress_correlations(ET.isotropic(1, 1), [[1.0, 1.0], [np.nan, 1.0]]), ValueError, r"^q must be finite; q\[1, 0\] = nan$"),
+    ("prediction: q complex", lambda: stress_correlations(ET.isotropic(1, 1), [1j, 1.0]), TypeError, r"^q must be an array of real numbers, got dtype complex128$"),
+    ("prediction: q shapes", lambda: stress_correlations(ET.isotropic(1, 1), np.ones((2, 3))), ValueError, r"^a 2D tensor takes wavevectors q of shape \(\.\.\., 2\), got \(2, 3\)$"),
+    ("prediction: q of no dimension", lambda: stress_correlations(ET.isotropic(1, 1), np.ones((2, 4))), ValueError, r"^a 2D tensor takes wavevectors q of shape \(\.\.\., 2\), got \(2, 4\)$"),
+    ("prediction: 3D tensor, 2D q", lambda: stress_correlations(ET.isotropic(1, 1, dim=3), np.ones((5, 2))), ValueError, r"^a 3D tensor takes wavevectors q of shape \(\.\.\., 3\), got \(5, 2\)$"),
+    ("projector: q of no dimension", lambda: transverse_projector(np.ones(4)), ValueError, r"^q must have shape \(\.\.\., 2\) or \(\.\.\., 3\) \(the last axis the Cartesian components\), got \(4,\)$"),
 ]
 
 
@@ -390,7 +393,8 @@ CONFIG_CASES = [
     pytest.param({"analysis": {"n_modes": 2}}, r"^runs.toml: \[analysis\] n_modes must be an integer in \[4, 4096\] \(got 2\)$", id="n_modes too small"),
     pytest.param({"analysis": {"q_band": [1, 0]}}, r"^runs.toml: \[analysis\] q_band must satisfy 0 <= low < high \(got \[1, 0\]\)$", id="q_band reversed"),
     pytest.param({"analysis": {"window": "x"}}, r"^runs.toml: \[analysis\] window must be one of 'auto', 'none', 'hann', 'tukey' \(got 'x'\)$", id="unknown window"),
-    pytest.param({"theory": {"model": "cubic"}}, r"^runs.toml: \[theory\] model must be one of 'isotropic', 'square', 'general', 'thermal', 'thermal_free' \(got 'cubic'\)$", id="unknown model"),
+    pytest.param({"theory": {"model": "hexagonal"}}, r"^runs.toml: \[theory\] model must be one of 'isotropic', 'square', 'general', 'cubic', 'misfit-isotropic', 'misfit-cubic', 'thermal', 'thermal_free' \(got 'hexagonal'\)$", id="unknown model"),
+    pytest.param({"theory": {"model": "cubic+square"}}, r"^runs.toml: \[theory\] model the parts of 'cubic\+square' apply to no common dimension \(got 'cubic\+square'\)$", id="model of no dimension"),
     pytest.param({"simulation": {"temperature": -1}}, r"^runs.toml: \[simulation\] temperature must be > 0 \(got -1\)$", id="simulation: negative temperature"),
     pytest.param({"simulation": {"temp": 1}}, r"^runs.toml: \[simulation\] unknown simulation key\(s\) 'temp'", id="simulation: unknown key"),
     pytest.param({"simulation": {"n_steps": "x"}}, r"^runs.toml: \[simulation\] n_steps must be an integer \(got 'x'\)$", id="simulation: wrong type"),

@@ -7,6 +7,7 @@ from scipy.linalg import null_space
 
 from stresscorr import Contacts, Sample
 from stresscorr.theory import ElasticTensor
+from stresscorr.theory.notation import notation
 from stresscorr.theory.predictions import airy_vector
 
 
@@ -41,7 +42,7 @@ def field_sample(amplitude_vector: np.ndarray, n: int, box: tuple[float, float],
 def transverse_amplitude(tensor: ElasticTensor, n: int, box: tuple[float, float], g: float = 1.0) -> np.ndarray:
     """Airy amplitude so that the grid field has C = theory.stress_correlations(tensor, g=g)."""
     qx, qy, nyq = fft_wavevectors(n, box)
-    A = airy_vector(qx, qy)
+    A = airy_vector(np.stack([qx, qy], axis=-1))
     denom = np.einsum("...i,ij,...j->...", A, tensor.compliance("voigt"), A)
     h = np.zeros(denom.shape)
     ok = (denom > 0) & ~nyq
@@ -145,7 +146,7 @@ def theory_amplitude_3d(tensor, n: int, box: tuple[float, float, float], g: floa
     from stresscorr.theory import stress_correlations
 
     q, nyq = fft_wavevectors_3d(n, box)
-    C = stress_correlations(tensor, *q, g=g)
+    C = stress_correlations(tensor, np.stack(q, axis=-1), g=g)
     volume = float(np.prod(box))
     A = symmetric_sqrt(C * (n**3 / volume))
     A[nyq] = 0.0
@@ -177,3 +178,29 @@ def beltrami_amplitude(n: int, box: tuple[float, float, float]) -> np.ndarray:
     G[q2 > 0] /= q2[q2 > 0][:, None, None]
     G[nyq] = 0.0
     return G
+
+
+def stored_order(C: np.ndarray) -> np.ndarray:
+    """A ``(..., n, n)`` map in the storage order ``(..., n_corr)`` of its dimension (6 in 2D, 21 in 3D)."""
+    nt = notation(2 if C.shape[-1] == 3 else 3)
+    return np.stack([C[..., a, b] for a, b in nt.correlation_pairs], axis=-1)
+
+
+def nyquist_mask(m: int, dim: int = 3) -> np.ndarray:
+    """Estimator-grid modes with a component -M/2 (even M): zero in the synthetic fields."""
+    mask = np.zeros((m,) * dim, dtype=bool)
+    if m % 2 == 0:
+        for axis in range(dim):
+            index = [slice(None)] * dim
+            index[axis] = 0
+            mask[tuple(index)] = True
+    return mask
+
+
+def white_sample(rng: np.random.Generator, n: int = 400, box: tuple[float, ...] = (6.0, 7.0, 8.0), cov_root=None) -> Sample:
+    """``n`` particles at uniform random positions with white stresses ``root @ xi`` (unit ``xi``),
+    in a box of ``len(box)`` dimensions."""
+    k = notation(len(box)).n_components
+    pos = rng.uniform(0.0, 1.0, (n, len(box))) * box
+    root = np.eye(k) if cov_root is None else cov_root
+    return Sample(pos, rng.standard_normal((n, k)) @ root.T, box)

@@ -1,4 +1,4 @@
-"""Bond-resolved stress (exactly transverse) and windows for bounded samples."""
+"""Bond-resolved stress (exactly transverse) and windows for bounded samples, in 2D and 3D."""
 
 import numpy as np
 import pytest
@@ -14,6 +14,8 @@ from stresscorr.correlation import (
     window_weights,
 )
 from stresscorr.correlation.bonds import quadrature_nodes
+
+ONE = {"nthreads": 1}
 
 
 @pytest.fixture(scope="module")
@@ -122,3 +124,30 @@ def test_window_cuts_the_leakage_of_a_non_periodic_field():
     w = window_weights(r, box, (0.0, 0.0), ("tukey", 0.5))
     assert w.max() == 1.0 and w.min() == 0.0
     np.testing.assert_allclose(window_weights(r, box, (0.0, 0.0), ("tukey", 1.0)), window_weights(r, box, (0.0, 0.0), "hann"))
+
+
+def test_bonds_and_windows_take_the_3d_path():
+    """The bond-resolved stress and the tapers are written for any dimension: the 3D path agrees with its references."""
+    from stresscorr import Contacts
+    from stresscorr.correlation import bond_transform_direct
+
+    rng = np.random.default_rng(6)
+    box = (4.0, 4.0, 4.0)
+    pos = rng.uniform(0.5, 3.5, (40, 3))
+    i, j = rng.choice(40, 30), rng.choice(40, 30)
+    j[i == j] = (j[i == j] + 1) % 40
+    rij = pos[j] - pos[i]
+    lam = rng.uniform(0.3, 0.7, 30)[:, None]
+    contacts = Contacts(i, j, rng.normal(size=(30, 3)), lam * rij, -(1 - lam) * rij)
+    s = Sample(pos, rng.normal(size=(40, 6)), box, contacts=contacts)
+    est = StressCorrelation(5, eps=1e-12, source="bonds", band=None, finufft_opts=ONE)
+    est.compute(s)
+    exact = bond_transform_direct(s, *est.wavevectors)
+    np.testing.assert_allclose(est.fourier_stress(s), exact, rtol=1e-9, atol=1e-9 * np.abs(exact).max())
+    # a Hann window over a bounded 3D sample keeps the level of white noise: C = <v> Sigma at every q != 0
+    est = StressCorrelation(6, window="hann", band=None, finufft_opts=ONE)
+    for _ in range(8):
+        bounded = Sample(rng.uniform(0, 6.0, (500, 3)), rng.normal(size=(500, 6)), (6.0, 6.0, 6.0), periodic=False)
+        est.compute(bounded, reset=False)
+    diagonal = np.delete(est.mean.reshape(-1, 6, 6), 6**3 // 2, axis=0)[:, range(6), range(6)]
+    assert np.mean(diagonal) / (216.0 / 500) == pytest.approx(1.0, abs=0.05)

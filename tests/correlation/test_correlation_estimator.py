@@ -1,21 +1,26 @@
-"""StressCorrelation: known answers by construction, normalisation, statistics, options."""
+"""StressCorrelation in 2D and 3D: known answers by construction, normalisation, statistics, options."""
+
+import re
 
 import numpy as np
 import pytest
-from corr_helpers import field_sample, grid_positions, transverse_amplitude
+from corr_helpers import beltrami_amplitude, field_sample, field_sample_3d, grid_positions, stored_order, transverse_amplitude, white_sample
 
-from stresscorr import Sample
+from stresscorr import Box, Sample
 from stresscorr.correlation import AngularBinning, NotComputedError, StressCorrelation, direct_sum, wavevectors
 from stresscorr.correlation.profiles import NAMES
 from stresscorr.theory import COMPONENTS, ElasticTensor, stress_correlations
+from stresscorr.theory.notation import notation
+
+ONE = {"nthreads": 1}
+NT = notation(3)
 
 N_GRID = 32
 BOX = (32.0, 32.0)  # a = 1
 
 
 def _theory_map6(tensor, box, m, g=1.0):
-    qx, qy = wavevectors(box, m)
-    c = stress_correlations(tensor, qx, qy, g=g)
+    c = stress_correlations(tensor, np.stack(wavevectors(box, m), axis=-1), g=g)
     return np.stack([c[..., i, j] for i, j in COMPONENTS.values()], axis=-1)
 
 
@@ -247,3 +252,145 @@ def test_last_sample_map_is_the_sample_map():
     for s in samples:
         est.compute(s, reset=False)
     np.testing.assert_array_equal(est.last_sample_map, est.sample_map(samples[-1]))
+
+
+# ---------------------------------------------------------------------------- 3D: the transform and the stored half grid
+@pytest.mark.parametrize("m", [5, 6])
+def test_map_equals_the_direct_sum(m):
+    """Odd and even grids: the hermitian storage gives every mode, C = Re F F^* / V, q = 0 set to 0."""
+    rng = np.random.default_rng(m)
+    box = Box((3.0, 4.0, 5.0), origin=(1.0, -2.0, 0.5))
+    pos = box.wrap(rng.uniform(-5, 5, (60, 3)))
+    s = Sample(pos, rng.normal(size=(60, 6)), box, volumes=rng.uniform(0.5, 1.5, 60))
+    est = StressCorrelation(m, eps=1e-12, band=None, finufft_opts=ONE).compute(s)
+    q = est.wavevectors
+    assert est.dim == 3 and all(c.shape == (m, m, m) for c in q) and est.qz.shape == (m, m, m)
+    F = direct_sum(s.positions, s.volumes[:, None] * s.stress, *q)
+    ref = np.einsum("a...,b...->...ab", F, F.conj()).real / box.volume
+    ref[(m // 2,) * 3] = 0.0
+    np.testing.assert_allclose(est.mean, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+    np.testing.assert_array_equal(est.last_sample_map, est.mean)
+    np.testing.assert_array_equal(est.sample_map(s), est.mean)
+    assert est.mean.shape == est.stderr.shape == (m, m, m, 6, 6) and np.all(np.isnan(est.stderr))
+    np.testing.assert_allclose(est.fourier_stress(s), F, rtol=1e-10, atol=1e-10 * np.abs(F).max())
+    mean, stderr = est.component("xzxy")
+    np.testing.assert_array_equal(mean, est.mean[..., 4, 5])
+    modes = np.array([0, 7, m**3 - 1, (m**3) // 2])
+    full = stored_order(est.mean).reshape(-1, 21)
+    np.testing.assert_array_equal(est.correlations_at(modes), full[modes])
+    np.testing.assert_array_equal(est.correlations_at(modes, of="last"), full[modes])
+    assert np.all(np.isnan(est.correlations_at(modes, of="stderr")))
+    with pytest.raises(ValueError, match=re.escape(f"modes must be a 1-D array of flat grid indices in [0, {m**3})")):
+        est.correlations_at(np.array([m**3]))
+    assert est.correlation_names == NT.correlation_names and len(est.correlation_names) == 21
+
+# ---------------------------------------------------------------------------- 3D: known answers
+def test_white_noise_is_the_flat_v_over_n_sigma():
+    rng = np.random.default_rng(11)
+    root = np.tril(rng.normal(size=(6, 6))) + 2 * np.eye(6)
+    sigma = root @ root.T
+    box, n = (6.0, 7.0, 8.0), 400
+    est = StressCorrelation(7, band=(0.0, 2.0), n_polar=4, n_azimuth=4, planes=(), finufft_opts=ONE)
+    averages = []
+    samples = [white_sample(rng, n, box, root) for _ in range(12)]
+    for s in samples:
+        est.compute(s, reset=False)
+        per_mode = est.last_sample_map.reshape(-1, 6, 6)
+        averages.append(np.delete(per_mode, (7**3) // 2, axis=0).mean(axis=0))  # all modes but q = 0
+    averages = np.array(averages)
+    flat = np.prod(box) / n * sigma
+    mean, sem = averages.mean(axis=0), averages.std(axis=0, ddof=1) / np.sqrt(len(averages))
+    z = (mean - flat) / sem
+    assert np.all(np.abs(z) < 4), z
+    np.testing.assert_allclose(np.diag(mean), np.diag(flat), rtol=0.05)
+    # white noise of any covariance: R = 1/d = 1/3 on a band of cubic symmetry (here nearly)
+    assert est.force_balance.value == pytest.approx(1 / 3, abs=0.03)
+
+def test_divergence_free_beltrami_fields_recovered():
+    """sigma = curl curl Phi with white Phi: exactly force balanced, C = (V/N) G G^T (no theory used)."""
+    n, box = 6, (6.0, 6.0, 6.0)
+    G = beltrami_amplitude(n, box)
+    rng = np.random.default_rng(5)
+    est = StressCorrelation(n, band=(0.0, 2.0), planes=(), n_polar=3, n_azimuth=4, finufft_opts=ONE)
+    for _ in range(16):
+        est.compute(field_sample_3d(G, n, box, rng), reset=False)
+    assert abs(est.force_balance.value) < 1e-12
+    expected_fft = np.prod(box) / n**3 * np.einsum("...ab,...cb->...ac", G, G)
+    expected = np.fft.fftshift(expected_fft, axes=(0, 1, 2))  # FFT order -> the estimator's grid
+    mean, se = est.mean, est.stderr
+    ok = se > 0
+    chi2 = np.sum((mean - expected)[ok] ** 2) / np.sum(se[ok] ** 2)
+    assert 0.8 < chi2 < 1.25, chi2
+    assert np.sum((mean - 1.2 * expected)[ok] ** 2) / np.sum(se[ok] ** 2) > chi2 + 0.2  # the test has power
+
+# ---------------------------------------------------------------------------- ensembles, dimensions and errors
+def test_streamed_statistics_merge_and_dimensions():
+    rng = np.random.default_rng(8)
+    samples = [white_sample(rng) for _ in range(4)]
+    kw = dict(band=(0.0, 1.5), rings=(1.0,), finufft_opts=ONE)
+    whole = StressCorrelation(7, **kw)
+    for s in samples:
+        whole.compute(s, reset=False)
+    a, b = StressCorrelation(7, **kw), StressCorrelation(7, **kw)
+    for s in samples[:1]:
+        a.compute(s, reset=False)
+    for s in samples[1:]:
+        b.compute(s, reset=False)
+    a.merge(b)
+    np.testing.assert_allclose(a.mean, whole.mean, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(a.stderr, whole.stderr, rtol=1e-9)
+    assert a.force_balance.value == pytest.approx(whole.force_balance.value, rel=1e-12)
+    np.testing.assert_allclose(a.planar_cuts()[(1, 1, 1)]["xyxy"], whole.planar_cuts()[(1, 1, 1)]["xyxy"], rtol=1e-12)
+    fresh = StressCorrelation(7, **kw).merge(whole)
+    assert fresh.dim == 3 and fresh.n_samples == 4
+    two_d = Sample(rng.uniform(0, 5, (30, 2)), rng.normal(size=(30, 3)), (5.0, 5.0))
+    with pytest.raises(ValueError, match=re.escape("this estimator holds 3D samples, got a 2D sample; use one estimator per dimension (or reset=True)")):
+        whole.compute(two_d, reset=False)
+    assert whole.n_samples == 4  # refused: unchanged
+    other = StressCorrelation(7, **kw).compute(two_d)
+    with pytest.raises(ValueError, match="cannot merge estimators of 2D samples into one of 3D samples"):
+        whole.merge(other)
+    with pytest.raises(ValueError, match="a 2D ensemble has no qz"):
+        other.qz
+    with pytest.raises(ValueError, match=re.escape("planar cuts are 3D: this ensemble is 2D")):
+        other.planar_cuts()
+    whole.compute(two_d)  # reset: a 2D ensemble now
+    assert whole.dim == 2 and whole.mean.shape == (7, 7, 3, 3)
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(planes=((0, 0, 0),)), "each plane normal must be a finite non-zero 3-vector, got (0.0, 0.0, 0.0)"),
+        (dict(planes=((1, 1),)), "each plane normal must be a finite non-zero 3-vector, got (1.0, 1.0)"),
+        (dict(planes=((1, 1, 0), (2, 2, 0))), "planes must be distinct directions"),
+        (dict(planes=(("a", 1, 0),)), "planes must be a sequence of 3-vectors (plane normals)"),
+        (dict(n_polar=0), "n_polar must be an integer >= 1, got 0"),
+    ],
+)
+def test_options_refused_before_any_work(kwargs, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        StressCorrelation(8, **kwargs)
+
+def test_component_names_and_too_large_3d_grids():
+    rng = np.random.default_rng(1)
+    est = StressCorrelation(6, band=None, finufft_opts=ONE).compute(white_sample(rng))
+    with pytest.raises(ValueError, match="unknown component 'xxzx'; choose one of xxxx, yyyy, zzzz, yzyz"):
+        est.component("xxzx")  # xz, not zx
+    big = StressCorrelation(1025, band=None)
+    with pytest.raises(ValueError, match=re.escape("n_modes must be <= 1024 for a 3D box, got 1025 (finufft's fine grid alone")):
+        big.compute(white_sample(rng))
+    assert big.n_samples == 0
+
+def test_the_2d_estimator_reads_the_same_way():
+    rng = np.random.default_rng(9)
+    samples = [Sample(rng.uniform(0, 6, (80, 2)), rng.normal(size=(80, 3)), (6.0, 6.0)) for _ in range(3)]
+    est = StressCorrelation(9, band=None, finufft_opts=ONE)
+    for s in samples:
+        est.compute(s, reset=False)
+    names = notation(2).correlation_names
+    assert est.dim == 2 and est.correlation_names == names
+    modes = np.flatnonzero(rng.uniform(size=81) < 0.3)
+    mean6 = np.stack([est.mean[..., a, b] for a, b in notation(2).correlation_pairs], axis=-1).reshape(-1, 6)
+    np.testing.assert_array_equal(est.correlations_at(modes), mean6[modes])
+    np.testing.assert_array_equal(est.component("xxxy")[0], est.mean[..., 0, 2])
+    np.testing.assert_array_equal(est.component("xxxy")[1], est.stderr[..., 0, 2])

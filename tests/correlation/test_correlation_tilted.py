@@ -145,7 +145,7 @@ def test_a_transverse_field_on_the_tilted_lattice_is_force_balanced_and_has_the_
     n = 32
     tensor = ElasticTensor.isotropic(2.0, 1.0)
     q, nyq = fft_modes(n, CELL)
-    a = airy_vector(*q)
+    a = airy_vector(np.stack(q, axis=-1))
     denom = np.einsum("...i,ij,...j->...", a, tensor.compliance("voigt"), a)
     h = np.zeros(denom.shape)
     ok = (denom > 0) & ~nyq
@@ -155,7 +155,7 @@ def test_a_transverse_field_on_the_tilted_lattice_is_force_balanced_and_has_the_
     for _ in range(4):
         est.compute(tilted_field(a * h[..., None], n, CELL, rng), reset=False)
     assert est.force_balance.value < 1e-12
-    theory = to_map6(stress_correlations(tensor, est.qx, est.qy))
+    theory = to_map6(stress_correlations(tensor, est.q))
     measured = to_map6(est.mean)
     band = (np.hypot(est.qx, est.qy) * est._spacing <= 2.0) & (np.hypot(est.qx, est.qy) > 0)
     # the mean over the band of measured / theory is 1 (a Gaussian field of 4 samples: ~2%)
@@ -310,7 +310,7 @@ def test_results_of_a_tilted_cell_keep_the_2d_layout_with_cartesian_wavevectors(
     np.testing.assert_array_equal(tree["grid"]["qy"], qy)
     np.testing.assert_array_equal(tree["grid"]["tilt"], [2.0])
     back = AnalysisResult.from_tree(tree)
-    assert back.tilt == (2.0,) and back.box == (20.0, 18.0)
+    assert back.tilt == (2.0,) and back.box.lengths == (20.0, 18.0)
     ortho = analyze_samples([f.replace(box=Box((20.0, 18.0)), positions=Box((20.0, 18.0)).wrap(f.positions)) for f in frames],
                             ANALYSIS, progress=False)
     assert "tilt" not in ortho.to_tree()["grid"]
