@@ -9,9 +9,9 @@ from stresscorr.theory import ElasticTensor, stress_correlations
 
 def grid(m=24):
     n = np.arange(-m // 2, m // 2)
-    qx, qy = np.meshgrid(2 * np.pi * n / 40.0, 2 * np.pi * n / 40.0, indexing="ij")
-    mask = (np.hypot(qx, qy) <= 1.0) & (np.hypot(qx, qy) > 0)
-    return qx, qy, mask
+    q = np.stack(np.meshgrid(2 * np.pi * n / 40.0, 2 * np.pi * n / 40.0, indexing="ij"), axis=-1)
+    mask = (np.hypot(q[..., 0], q[..., 1]) <= 1.0) & (np.hypot(q[..., 0], q[..., 1]) > 0)
+    return q, mask
 
 
 def noisy(C, rel, seed):
@@ -22,16 +22,16 @@ def noisy(C, rel, seed):
 
 def test_model_maps_equal_theory():
     t = ElasticTensor.oblique(5.0, 2.0, 0.8, 0.9, 0.5, -0.3)
-    qx, qy, _ = grid()
-    np.testing.assert_allclose(model_maps(theory_coefficients(t, g=2.0), qx, qy), stress_correlations(t, qx, qy, g=2.0), atol=1e-12)
+    q, _ = grid()
+    np.testing.assert_allclose(model_maps(theory_coefficients(t, g=2.0), q), stress_correlations(t, q, g=2.0), atol=1e-12)
 
 
 def test_isotropic_fit_recovers_young_modulus():
     K, mu, g = 3.0, 1.0, 0.5
-    qx, qy, mask = grid()
-    C = stress_correlations(ElasticTensor.isotropic(K, mu), qx, qy, g=g)
+    q, mask = grid()
+    C = stress_correlations(ElasticTensor.isotropic(K, mu), q, g=g)
     y, err = noisy(C, 0.02, 1)
-    fit = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    fit = fit_quartic(q, y, err, mask, model="isotropic")
     gY = g * 4 * K * mu / (K + mu)
     assert fit.derived["gY"] == pytest.approx(gY, rel=0.01)
     assert fit.stderr["c"] > 0
@@ -42,36 +42,39 @@ def test_square_fit_recovers_shape_ratio():
     K, mu_p, mu_s = 3.0, 1.5, 0.4
     C_A = (K + mu_p) / (4 * K * mu_p)
     C_B = 1 / mu_s - 1 / mu_p
-    qx, qy, mask = grid()
-    C = stress_correlations(ElasticTensor.square(K, mu_p, mu_s), qx, qy)
+    q, mask = grid()
+    C = stress_correlations(ElasticTensor.square(K, mu_p, mu_s), q)
     y, err = noisy(C, 0.02, 2)
-    fit = fit_quartic(qx, qy, y, err, mask, model="square")
+    fit = fit_quartic(q, y, err, mask, model="square")
     ratio, ratio_err = fit.derived["C_B_over_C_A"], fit.derived_stderr["C_B_over_C_A"]
     assert 0 < ratio_err < 0.1 * ratio
     assert abs(ratio - C_B / C_A) < 4 * ratio_err
     assert fit.derived["g_over_C_A"] == pytest.approx(1 / C_A, rel=0.02)
     # An isotropic model cannot describe it: much worse chi2.
-    iso = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    iso = fit_quartic(q, y, err, mask, model="isotropic")
     assert iso.chi2 > 5 * fit.chi2
 
 
 def test_general_fit_recovers_rotated_tensor():
     t = ElasticTensor.square(3.0, 1.5, 0.4).rotated(0.4)
-    qx, qy, mask = grid()
-    y, err = noisy(stress_correlations(t, qx, qy), 0.01, 3)
-    fit = fit_quartic(qx, qy, y, err, mask, model="general")
+    q, mask = grid()
+    y, err = noisy(stress_correlations(t, q), 0.01, 3)
+    fit = fit_quartic(q, y, err, mask, model="general")
     want = theory_coefficients(t)
     np.testing.assert_allclose(fit.coefficients, want, atol=0.05 * np.abs(want).max())
     assert "reduced chi2" in fit.report()
 
 
 def test_bad_model_and_too_few_points():
-    qx, qy, mask = grid()
-    C = np.zeros(qx.shape + (3, 3))
-    with pytest.raises(ValueError, match="unknown model 'cubic'; choose one of 'isotropic', 'square', 'general'"):
-        fit_quartic(qx, qy, C, C, mask, model="cubic")
+    q, mask = grid()
+    C = np.zeros(q.shape[:-1] + (3, 3))
+    # 'cubic' is a 3D model now: a name unknown in every dimension names the 2D choices.
+    with pytest.raises(ValueError, match="unknown model 'hexagonal'; choose one of 'isotropic', 'square', 'general'"):
+        fit_quartic(q, C, C, mask, model="hexagonal")
+    with pytest.raises(ValueError, match=r"^model 'cubic' applies to 3D data, not 2D$"):
+        fit_quartic(q, C, C, mask, model="cubic")
     with pytest.raises(ValueError, match="need at least 3 q points"):
-        fit_quartic(qx, qy, C, C, np.zeros_like(mask))
+        fit_quartic(q, C, C, np.zeros_like(mask))
 
 
 def test_r_squared_values():
@@ -85,34 +88,34 @@ def test_r_squared_values():
 
 def test_noise_term_recovers_white_background():
     """Transverse correlations plus white (unbalanced) noise: the noise model finds both."""
-    qx, qy, mask = grid()
-    C = stress_correlations(ElasticTensor.isotropic(2.0, 1.0), qx, qy)
+    q, mask = grid()
+    C = stress_correlations(ElasticTensor.isotropic(2.0, 1.0), q)
     white = np.array([0.3, 0.3, 0.1, 0.1, 0.0, 0.0])  # xxxx, yyyy, xyxy, xxyy, xxxy, yyxy
-    total = model_maps(theory_coefficients(ElasticTensor.isotropic(2.0, 1.0)), qx, qy, noise=white)
-    nonzero = (qx != 0) | (qy != 0)
+    total = model_maps(theory_coefficients(ElasticTensor.isotropic(2.0, 1.0)), q, noise=white)
+    nonzero = np.any(q != 0, axis=-1)
     np.testing.assert_allclose((total - C)[nonzero][:, 0, 0], 0.3)
     np.testing.assert_allclose((total - C)[nonzero][:, 1, 0], 0.1)  # symmetric fill of xxyy
     assert np.all(total[~nonzero] == 0.0)  # q = 0 stays excluded
     y, err = noisy(total, 0.01, 4)
-    fit = fit_quartic(qx, qy, y, err, mask, model="isotropic", noise=True)
+    fit = fit_quartic(q, y, err, mask, model="isotropic", noise=True)
     np.testing.assert_allclose(fit.noise, white, atol=0.02)
     assert fit.derived["gY"] == pytest.approx(8 / 3, rel=0.03)
-    plain = fit_quartic(qx, qy, y, err, mask, model="isotropic")
+    plain = fit_quartic(q, y, err, mask, model="isotropic")
     assert plain.chi2 > 3 * fit.chi2
 
 
 def test_scaled_model_measures_g_for_a_known_tensor():
     """With the elastic tensor known independently, one number is left: the prefactor g."""
     t = ElasticTensor.square(3.0, 1.5, 0.4)
-    qx, qy, mask = grid()
-    y, err = noisy(stress_correlations(t, qx, qy, g=0.37), 0.02, 5)
-    fit = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(t))
+    q, mask = grid()
+    y, err = noisy(stress_correlations(t, q, g=0.37), 0.02, 5)
+    fit = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(t))
     assert abs(fit.derived["g"] - 0.37) < 4 * fit.derived_stderr["g"] < 0.05
     # The wrong tensor (isotropic with the same bulk modulus) fits much worse.
-    wrong = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(ElasticTensor.isotropic(3.0, 1.5)))
+    wrong = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(ElasticTensor.isotropic(3.0, 1.5)))
     assert wrong.chi2 > 3 * fit.chi2
     with pytest.raises(ValueError, match="model 'scaled' needs base"):
-        fit_quartic(qx, qy, y, err, mask, model="scaled")
+        fit_quartic(q, y, err, mask, model="scaled")
 
 
 def test_fit_quartic_is_fit_model_by_name():
@@ -122,13 +125,13 @@ def test_fit_quartic_is_fit_model_by_name():
     from stresscorr.theory.models import ScaledModel
 
     t = ElasticTensor.square(3.0, 1.5, 0.4)
-    qx, qy, mask = grid()
-    y, err = noisy(stress_correlations(t, qx, qy), 0.02, 6)
-    by_name = fit_quartic(qx, qy, y, err, mask, model="square", noise=True)
-    by_model = fit_model(get_model("square+noise"), qx, qy, y, err, mask)
+    q, mask = grid()
+    y, err = noisy(stress_correlations(t, q), 0.02, 6)
+    by_name = fit_quartic(q, y, err, mask, model="square", noise=True)
+    by_model = fit_model(get_model("square+noise"), q, y, err, mask)
     assert by_name.model.name == "square+noise"
     assert by_name.params == by_model.params and by_name.derived == by_model.derived
-    scaled = fit_quartic(qx, qy, y, err, mask, model="scaled", base=theory_coefficients(t))
-    assert scaled.params == fit_model(ScaledModel.from_tensor(t), qx, qy, y, err, mask).params
-    np.testing.assert_array_equal(model_maps(by_name.coefficients, qx, qy, noise=by_name.noise),
-                                  by_name.correlations(qx, qy))
+    scaled = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(t))
+    assert scaled.params == fit_model(ScaledModel.from_tensor(t), q, y, err, mask).params
+    np.testing.assert_array_equal(model_maps(by_name.coefficients, q, noise=by_name.noise),
+                                  by_name.correlations(q))
