@@ -4,7 +4,15 @@ import re
 
 import numpy as np
 import pytest
-from corr_helpers import beltrami_amplitude, field_sample, field_sample_3d, grid_positions, stored_order, transverse_amplitude, white_sample
+from corr_helpers import (
+    beltrami_amplitude,
+    field_sample,
+    field_sample_3d,
+    grid_positions,
+    stored_order,
+    transverse_amplitude,
+    white_sample,
+)
 
 from stresscorr import Box, Sample
 from stresscorr.correlation import AngularBinning, NotComputedError, StressCorrelation, direct_sum, wavevectors

@@ -18,7 +18,6 @@ from theory_cases import (
     divergence,
     divergence_matrix,
     random_rotations,
-    random_wavevectors,
 )
 
 from stresscorr.theory import (
