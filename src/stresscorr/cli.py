@@ -165,9 +165,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     config = _override_workers(_load_run_config(args), args.workers)
     out = Path(args.out)
+    _preflight(config, out, args)
     summary = run_pipeline(config, out, progress=None)
     _print_summary(summary, out)
     return 0
+
+
+def _preflight(config, out: Path, args: argparse.Namespace, data_paths=()) -> None:
+    """What the run needs against what the machine has, before anything is written (stresscorr.preflight)."""
+    from .preflight import preflight
+
+    preflight(config, out, force=args.force, data_paths=data_paths)
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
@@ -187,6 +195,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.scheduler and args.executor != "dask":
         raise CLIError("--scheduler needs --executor dask")
     sim = config.simulation_config()
+    _preflight(config, Path(args.out), args)
     if args.lock_age is not None and not args.lock_age > 0:
         raise CLIError(f"--lock-age must be a number of seconds > 0, got {args.lock_age:g}")
     extra = {} if args.lock_age is None else {"lock_age": args.lock_age}
@@ -255,6 +264,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         base.setdefault("theory", {})["model"] = args.model
     config = parse_config(base, source=args.config or "command line")
     out = Path(args.out)
+    _preflight(config, out, args, data_paths=inputs)
     summary = run_pipeline(config, out, progress=None)
     _print_summary(summary, out)
     return 0
@@ -278,6 +288,7 @@ def _add_run_parsers(sub) -> None:
     p.add_argument("--preset", help="a built-in configuration instead (see 'stresscorr presets')")
     p.add_argument("--out", required=True, help="output directory (rerun to resume)")
     p.add_argument("--workers", type=int, default=None, help="samples simulated side by side")
+    p.add_argument("--force", action="store_true", help="run even if the pre-flight estimate exceeds this machine's memory or free disk")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("demo", help="the main job on a small built-in default (a few minutes on 2 cores)")
@@ -298,6 +309,7 @@ def _add_run_parsers(sub) -> None:
     p.add_argument("--scheduler", default=None, help="dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--lock-age", type=float, default=None, metavar="SECONDS",
                    help="a sample lock written on another host this long ago is stale and taken over (default: a day)")
+    p.add_argument("--force", action="store_true", help="run even if the pre-flight estimate exceeds this machine's memory or free disk")
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("analyze", help="correlations, theory comparison and report for data files")
@@ -316,6 +328,7 @@ def _add_run_parsers(sub) -> None:
                    help="lammps-dump: add the kinetic stress -m v v (needs vx vy mass; off: the contact stress is "
                    "the force-balanced field of the theory)")
     p.add_argument("--name", default=None, help="name shown in the report")
+    p.add_argument("--force", action="store_true", help="run even if the pre-flight estimate exceeds this machine's memory or free disk")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("report", help="redo the theory comparison, figures and report of a run directory")
