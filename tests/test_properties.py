@@ -23,7 +23,7 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -32,8 +32,11 @@ from stresscorr.correlation import StressCorrelation
 from stresscorr.theory import ElasticTensor, stress_correlations
 from stresscorr.theory import notation as nt
 
+pytestmark = pytest.mark.fuzz
+
 FINITE = {"allow_nan": False, "allow_infinity": False}
-#: ``STRESSCORR_HYPOTHESIS_SCALE=20`` multiplies every example count, for a longer local run.
+#: ``STRESSCORR_HYPOTHESIS_SCALE=20`` multiplies every example count, for the deep search by hand
+#: (tests/conftest.py: ``STRESSCORR_HYPOTHESIS_SCALE=20 python -m pytest -m fuzz``).
 SCALE = float(os.environ.get("STRESSCORR_HYPOTHESIS_SCALE", "1"))
 
 
@@ -182,6 +185,9 @@ VALID = {
 
 @settings(max_examples=examples(150), deadline=None)
 @given(name=st.sampled_from(sorted(VALID)), value=bad_values())
+# Found by the search (CI, 2026-12-15): a 3D box for 2D positions was refused by a message
+# that named the positions only, not the box whose three lengths set the dimension.
+@example(name="box", value=np.array([1.0, 1.0, 1.0]))
 def test_sample_rejects_bad_arrays_by_name(name, value):
     kwargs = dict(VALID)
     kwargs[name] = value

@@ -331,7 +331,7 @@ class PoissonIsotropicModel(AmplitudeShapeModel):
 
     name = "isotropic"
     label = "isotropic (nu free)"
-    dims = (2, 3)
+    dims = (3,)  # this form's; the registered name's are IsotropicModel.dims
     shape_names = ("nu",)
     shape_bounds = ((-0.999, 0.499),)
     shape_start = (0.25,)
@@ -364,7 +364,7 @@ class ScaledTensorModel(AmplitudeShapeModel):
 
     name = "scaled"
     label = "stress-only, measured tensor, one scale"
-    dims = (2, 3)
+    dims = (3,)  # this form's; the registered name's are ScaledModel.dims
     options = ("tensor",)
     amplitude_name = "g"
 
