@@ -258,8 +258,9 @@ def test_jackknife_r2_error_is_the_leave_one_out_scatter(dim, request):
         values.append(r2["xxxx"])
     values = np.array(values)
     # Both sets of refits stop where least_squares' own tests (ftol = xtol = 1e-8, its defaults)
-    # are met, from starting points that differ (in 2D by the round-off of the left-out means,
-    # from which the start is computed), so each leave-one-out R^2 is known to ~1e-8 and the
+    # are met, from starting points that may differ (in 2D by the round-off of the left-out means,
+    # from which the start is computed; in 3D both start from the full fit's shape), so each
+    # leave-one-out R^2 is known to ~1e-8 and the
     # scatter's error (~1e-2 here) to ~1e-6 relative; 1e-5 leaves a margin for other machines
     # and libraries.
     assert cmp.r2_stderr["xxxx"] == pytest.approx(np.sqrt((n - 1) / n * np.sum((values - values.mean()) ** 2)), rel=1e-5)

@@ -135,3 +135,27 @@ def test_fit_quartic_is_fit_model_by_name():
     assert scaled.params == fit_model(ScaledModel.from_tensor(t), q, y, err, mask).params
     np.testing.assert_array_equal(model_maps(by_name.coefficients, q, noise=by_name.noise),
                                   by_name.correlations(q))
+
+
+def test_amplitude_shape_fit_on_bins_recovers_an_exact_cubic_shape():
+    """3D: fit() of an amplitude x shape model to bin means (the bins as the target's operator):
+    exact correlations give the tensor's shape and g C11 back, from the grid of starts and from a
+    given start (the jackknife's, the full fit's shape) alike."""
+    from stresscorr.fitting import FitTarget, fit
+    from stresscorr.reduction import SphereReduction
+    from stresscorr.theory.models import CubicModel
+    from stresscorr.theory.notation import notation
+    from stresscorr.theory.predictions import Basis
+
+    rules = SphereReduction()
+    grid3 = np.stack(np.meshgrid(*(2 * np.pi * np.arange(-6, 6) / 12.0,) * 3, indexing="ij"), axis=-1)
+    band_q = grid3.reshape(-1, 3)[rules.band_modes(grid3, 1.0, (0.0, 2.6))]
+    C = stress_correlations(ElasticTensor.cubic(5.0, 1.5, 0.6), band_q, g=1.0)
+    values = np.stack([C[:, a, b] for a, b in notation(3).correlation_pairs], axis=-1)
+    bins = rules.bins(band_q)
+    target = FitTarget(Basis.at(band_q), values, bins.apply(values), np.ones(21), operator=bins.apply)
+    full = fit(CubicModel(), target)
+    np.testing.assert_allclose(full.values, [5.0, 0.3, 0.12], rtol=1e-6)
+    assert full.wrss < 1e-12 * np.sum(target.y**2) and full.n_data == target.y.size
+    again = fit(CubicModel(), target, start=full.values[1:])
+    np.testing.assert_allclose(again.values, full.values, rtol=1e-9)
