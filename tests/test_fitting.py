@@ -3,8 +3,20 @@
 import numpy as np
 import pytest
 
-from stresscorr.fitting import compare_profiles, fit_quartic, model_maps, r_squared, theory_coefficients
-from stresscorr.theory import ElasticTensor, stress_correlations
+from stresscorr.fitting import compare_profiles, fit_model, r_squared
+from stresscorr.theory import ElasticTensor, get_model, stress_correlations
+from stresscorr.theory.predictions import quartic_coefficients, quartic_correlations
+
+
+def fit_quartic(q, y, err, mask, *, model, noise=False, base=None):
+    """A model by name (``+noise``; ``base``: the fixed shape of ``scaled``) fitted to the maps."""
+    options = {} if base is None else {"base": base}
+    return fit_model(get_model(model + ("+noise" if noise else ""), **options), q, y, err, mask)
+
+
+def model_maps(coefficients, q, noise):
+    """``A A / D`` of quartic coefficients plus a white term: the ``general+noise`` model's prediction."""
+    return get_model("general+noise").correlations(np.concatenate([coefficients, noise]), q)
 
 
 def grid(m=24):
@@ -20,10 +32,11 @@ def noisy(C, rel, seed):
     return C + rng.normal(size=C.shape) * err, err
 
 
-def test_model_maps_equal_theory():
+def test_the_quartic_form_of_a_tensor_predicts_its_correlations():
     t = ElasticTensor.oblique(5.0, 2.0, 0.8, 0.9, 0.5, -0.3)
     q, _ = grid()
-    np.testing.assert_allclose(model_maps(theory_coefficients(t, g=2.0), q), stress_correlations(t, q, g=2.0), atol=1e-12)
+    np.testing.assert_allclose(quartic_correlations(quartic_coefficients(t, g=2.0), q), stress_correlations(t, q, g=2.0),
+                               atol=1e-12)
 
 
 def test_isotropic_fit_recovers_young_modulus():
@@ -60,7 +73,7 @@ def test_general_fit_recovers_rotated_tensor():
     q, mask = grid()
     y, err = noisy(stress_correlations(t, q), 0.01, 3)
     fit = fit_quartic(q, y, err, mask, model="general")
-    want = theory_coefficients(t)
+    want = quartic_coefficients(t)
     np.testing.assert_allclose(fit.coefficients, want, atol=0.05 * np.abs(want).max())
     assert "reduced chi2" in fit.report()
 
@@ -74,7 +87,7 @@ def test_bad_model_and_too_few_points():
     with pytest.raises(ValueError, match=r"^model 'cubic' applies to 3D data, not 2D$"):
         fit_quartic(q, C, C, mask, model="cubic")
     with pytest.raises(ValueError, match="need at least 3 q points"):
-        fit_quartic(q, C, C, np.zeros_like(mask))
+        fit_quartic(q, C, C, np.zeros_like(mask), model="isotropic")
 
 
 def test_r_squared_values():
@@ -91,7 +104,7 @@ def test_noise_term_recovers_white_background():
     q, mask = grid()
     C = stress_correlations(ElasticTensor.isotropic(2.0, 1.0), q)
     white = np.array([0.3, 0.3, 0.1, 0.1, 0.0, 0.0])  # xxxx, yyyy, xyxy, xxyy, xxxy, yyxy
-    total = model_maps(theory_coefficients(ElasticTensor.isotropic(2.0, 1.0)), q, noise=white)
+    total = model_maps(quartic_coefficients(ElasticTensor.isotropic(2.0, 1.0)), q, noise=white)
     nonzero = np.any(q != 0, axis=-1)
     np.testing.assert_allclose((total - C)[nonzero][:, 0, 0], 0.3)
     np.testing.assert_allclose((total - C)[nonzero][:, 1, 0], 0.1)  # symmetric fill of xxyy
@@ -109,29 +122,27 @@ def test_scaled_model_measures_g_for_a_known_tensor():
     t = ElasticTensor.square(3.0, 1.5, 0.4)
     q, mask = grid()
     y, err = noisy(stress_correlations(t, q, g=0.37), 0.02, 5)
-    fit = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(t))
+    fit = fit_quartic(q, y, err, mask, model="scaled", base=quartic_coefficients(t))
     assert abs(fit.derived["g"] - 0.37) < 4 * fit.derived_stderr["g"] < 0.05
     # The wrong tensor (isotropic with the same bulk modulus) fits much worse.
-    wrong = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(ElasticTensor.isotropic(3.0, 1.5)))
+    wrong = fit_quartic(q, y, err, mask, model="scaled", base=quartic_coefficients(ElasticTensor.isotropic(3.0, 1.5)))
     assert wrong.chi2 > 3 * fit.chi2
     with pytest.raises(ValueError, match="model 'scaled' needs base"):
         fit_quartic(q, y, err, mask, model="scaled")
 
 
-def test_fit_quartic_is_fit_model_by_name():
-    """The name-based wrapper makes the very same fit as the model object."""
-    from stresscorr.fitting import fit_model
-    from stresscorr.theory import get_model
-    from stresscorr.theory.models import ScaledModel
+def test_models_by_name_and_from_a_tensor_fit_alike():
+    """A sum by name, the shape of a tensor given as its quartic form or as the tensor: the same fits."""
+    from stresscorr.theory.models import ScaledModel, SquareModel, NoiseModel
 
     t = ElasticTensor.square(3.0, 1.5, 0.4)
     q, mask = grid()
     y, err = noisy(stress_correlations(t, q), 0.02, 6)
     by_name = fit_quartic(q, y, err, mask, model="square", noise=True)
-    by_model = fit_model(get_model("square+noise"), q, y, err, mask)
+    by_model = fit_model(SquareModel() + NoiseModel(), q, y, err, mask)
     assert by_name.model.name == "square+noise"
     assert by_name.params == by_model.params and by_name.derived == by_model.derived
-    scaled = fit_quartic(q, y, err, mask, model="scaled", base=theory_coefficients(t))
+    scaled = fit_quartic(q, y, err, mask, model="scaled", base=quartic_coefficients(t))
     assert scaled.params == fit_model(ScaledModel.from_tensor(t), q, y, err, mask).params
     np.testing.assert_array_equal(model_maps(by_name.coefficients, q, noise=by_name.noise),
                                   by_name.correlations(q))

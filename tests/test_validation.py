@@ -394,7 +394,7 @@ CONFIG_CASES = [
     pytest.param({"analysis": {"q_band": [1, 0]}}, r"^runs.toml: \[analysis\] q_band must satisfy 0 <= low < high \(got \[1, 0\]\)$", id="q_band reversed"),
     pytest.param({"analysis": {"window": "x"}}, r"^runs.toml: \[analysis\] window must be one of 'auto', 'none', 'hann', 'tukey' \(got 'x'\)$", id="unknown window"),
     pytest.param({"theory": {"model": "hexagonal"}}, r"^runs.toml: \[theory\] model must be one of 'isotropic', 'square', 'general', 'cubic', 'misfit-isotropic', 'misfit-cubic', 'thermal', 'thermal_free' \(got 'hexagonal'\)$", id="unknown model"),
-    pytest.param({"theory": {"model": "cubic+square"}}, r"^runs.toml: \[theory\] model the parts of 'cubic\+square' apply to no common dimension \(got 'cubic\+square'\)$", id="model of no dimension"),
+    pytest.param({"theory": {"model": "cubic+square"}}, r"^runs.toml: \[theory\] model must join models of one dimension \('cubic' 3D, 'square' 2D\) \(got 'cubic\+square'\)$", id="model of no dimension"),
     pytest.param({"simulation": {"temperature": -1}}, r"^runs.toml: \[simulation\] temperature must be > 0 \(got -1\)$", id="simulation: negative temperature"),
     pytest.param({"simulation": {"temp": 1}}, r"^runs.toml: \[simulation\] unknown simulation key\(s\) 'temp'", id="simulation: unknown key"),
     pytest.param({"simulation": {"n_steps": "x"}}, r"^runs.toml: \[simulation\] n_steps must be an integer \(got 'x'\)$", id="simulation: wrong type"),

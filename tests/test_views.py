@@ -102,7 +102,7 @@ def test_theory_keys_of_the_thermal_models():
     ({"kT": 0}, "simulation", r"\[theory\] kT must be > 0"),
     # ('cubic' is a 3D model now: isotropic+cubic is a valid 3D sum; an unknown part is refused)
     ({"model": "isotropic+hexagonal"}, "simulation", r"joined with '\+'"),
-    ({"model": "square+cubic"}, "simulation", r"the parts of 'square\+cubic' apply to no common dimension"),
+    ({"model": "square+cubic"}, "simulation", r"must join models of one dimension \('square' 2D, 'cubic' 3D\)"),
 ])
 def test_theory_keys_refused_before_any_work(theory, source, message):
     raw = {"theory": theory}

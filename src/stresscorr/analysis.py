@@ -20,9 +20,10 @@ import numpy as np
 from .box import Box
 from .errors import InputError
 from .reduction import reduction
-from .sample import Contacts, Sample
-from .screening import Screening, emit, sample_label, zero_stress_reason
-from .theory.notation import notation
+from .conform import BOX_TOLERANCE, conform_box
+from .sample import Sample
+from .screening import Screening, emit, zero_stress_reason
+from .theory.notation import notation, stored_components
 
 __all__ = ["AnalysisResult", "BOX_TOLERANCE", "NULL_SEED", "analyze_samples", "shuffled_stresses", "to_map6",
            "to_stored"]
@@ -33,15 +34,9 @@ def show_progress(progress: bool | None) -> bool:
     return sys.stderr.isatty() if progress is None else bool(progress)
 
 
-def to_stored(C: np.ndarray) -> np.ndarray:
-    """The independent components of ``(..., n, n)`` maps, ``(..., n_corr)`` in the storage order of
-    ``notation(d)`` (``n = 3``: 2D, six; ``n = 6``: 3D, 21)."""
-    dim = 2 if C.shape[-1] == 3 else 3
-    return np.stack([C[..., a, b] for a, b in notation(dim).correlation_pairs], axis=-1)
-
-
-#: The 2D name of :func:`to_stored` (six components in COMPONENTS order).
-to_map6 = to_stored
+#: The independent components of ``(..., n, n)`` maps (:func:`stresscorr.theory.notation.stored_components`);
+#: ``to_map6``: its 2D name (six components in COMPONENTS order).
+to_stored = to_map6 = stored_components
 
 
 @dataclass
@@ -78,7 +73,7 @@ class AnalysisResult:
     gr_length: float = float("nan")
     snapshot: dict[str, np.ndarray] = field(default_factory=dict)
     #: The largest entry of ``|H_ref H^-1 - 1|`` of the affine maps that put the samples on the
-    #: first sample's box (:func:`_conform_box`): the relative stretch of orthogonal boxes, the
+    #: first sample's box (:func:`stresscorr.conform.conform_box`): the relative stretch of orthogonal boxes, the
     #: strain (shear included) between the tilted cells of a sheared run.
     box_stretch: float = 0.0
     #: Flat grid indices of the band modes, and per sample the stored correlations there,
@@ -265,77 +260,6 @@ def _window(option: str, samples_periodic: bool):
     return None if option == "none" else option
 
 
-#: Largest relative box difference between samples that is absorbed by rescaling.
-BOX_TOLERANCE = 0.01
-
-
-def _conform_box(sample: Sample, reference: Sample, position: int = 0, first_position: int = 0) -> tuple[Sample, float]:
-    """``sample`` with its positions rescaled affinely onto the reference sample's box.
-
-    One estimator needs one q grid. Samples prepared to a target pressure (amorphous
-    packings) differ in box size by ~1e-3; stretching the positions by that much changes
-    the correlations far less than their statistical error. Differences above
-    :data:`BOX_TOLERANCE` are refused. Returns the sample and the relative stretch.
-    Tilted (sheared) cells are mapped by :func:`_conform_cell`.
-    """
-    if len(sample.box) != len(reference.box):
-        raise ValueError(f"{sample_label(sample, position)} has {len(sample.box)} dimensions, the first sample "
-                         f"({sample_label(reference, first_position)}) {len(reference.box)}: one analysis takes "
-                         "samples of one dimension")
-    if sample.cell.tilted or reference.cell.tilted:
-        return _conform_cell(sample, reference, position, first_position)
-    box = np.asarray(sample.box)
-    ref = np.asarray(reference.box)
-    stretch = float(np.max(np.abs(ref / box - 1.0)))
-    if stretch == 0.0:
-        return sample, 0.0
-    if stretch > BOX_TOLERANCE:
-        # named as a physicist finds them again (the frame's file, its timestep)
-        raise ValueError(
-            f"{sample_label(sample, position)}: sample box {tuple(box.tolist())} differs from the first sample's "
-            f"{tuple(ref.tolist())} ({sample_label(reference, first_position)}) by "
-            f"{stretch:.2%} (> {BOX_TOLERANCE:.0%}): analyse samples of different boxes separately"
-        )
-    origin = np.asarray(sample.origin)
-    positions = np.asarray(reference.origin) + (np.asarray(sample.positions) - origin) * (ref / box)
-    areas = np.asarray(sample.areas) * float(np.prod(ref / box))
-    contacts = sample.contacts
-    if contacts is not None:
-        contacts = Contacts(contacts.i, contacts.j, contacts.force, contacts.branch_i * (ref / box), contacts.branch_j * (ref / box))
-    conformed = Sample(positions, sample.stress, reference.box, areas=areas, radii=sample.radii, contacts=contacts,
-                       periodic=sample.periodic, origin=reference.origin, metadata=sample.metadata)
-    return conformed, stretch
-
-
-def _conform_cell(sample: Sample, reference: Sample, position: int, first_position: int) -> tuple[Sample, float]:
-    """:func:`_conform_box` of tilted cells: the affine map ``F = H_ref H^-1`` of the edge matrices.
-
-    Frames of a sheared run (``fix deform ... xy``) differ by the shear accumulated between them;
-    ``F`` maps a frame's fractional coordinates onto the first frame's cell (positions
-    ``origin_ref + F (r - origin)``, branch vectors ``F b``, areas times ``det F``; stresses kept).
-    The strain is the largest entry of ``|F - 1|``; above :data:`BOX_TOLERANCE` the frame is refused.
-    """
-    cell, ref = sample.cell, reference.cell
-    if cell.lengths == ref.lengths and cell.tilt == ref.tilt:
-        return sample, 0.0
-    f = ref.matrix @ cell.inverse
-    strain = float(np.max(np.abs(f - np.eye(cell.dim))))
-    if strain == 0.0:
-        return sample, 0.0
-    if strain > BOX_TOLERANCE:
-        raise ValueError(
-            f"{sample_label(sample, position)}: sample cell {cell.extent_text()} differs from the first sample's "
-            f"{ref.extent_text()} ({sample_label(reference, first_position)}) by a strain of {strain:.2%} "
-            f"(> {BOX_TOLERANCE:.0%}, the largest entry of |H_ref H^-1 - 1|): analyse samples of different cells separately"
-        )
-    contacts = sample.contacts
-    if contacts is not None:
-        contacts = Contacts(contacts.i, contacts.j, contacts.force, contacts.branch_i @ f.T, contacts.branch_j @ f.T)
-    conformed = sample.replace(positions=ref.cartesian(cell.fractional(sample.positions)), box=ref,
-                               areas=np.asarray(sample.areas) * (ref.volume / cell.volume), contacts=contacts)
-    return conformed, strain
-
-
 def _qcut_width(analysis: dict[str, Any], sample: Sample) -> float:
     width = analysis["q_cut_width"]
     if width == "auto":
@@ -413,7 +337,7 @@ def analyze_samples(
             null_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
                                          band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
             null_rng = np.random.default_rng(NULL_SEED)
-        sample, stretch = _conform_box(sample, first, position, first_position)
+        sample, stretch = conform_box(sample, first, position, first_position)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
         null_est.compute(shuffled_stresses(sample, null_rng), reset=False)

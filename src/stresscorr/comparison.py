@@ -39,7 +39,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .analysis import AnalysisResult
-from .fitting import FitResult, FitTarget, compare_profiles, fit, predicted_at_points, stored
+from .fitting import FitResult, FitTarget, compare_profiles, fit, predicted_at_points
 from .reduction import Bins, reduction
 from .selection import ModelSelection, mode_points, select_models
 from .theory.models import (MODELS, FreeThermalModel, Model, NotApplicable, ScaledModel, applicable,
@@ -543,7 +543,7 @@ def _single_models(band: _Band, context: Mapping[str, Any]) -> dict[str, ModelFi
 def _component_weights(band: _Band) -> np.ndarray:
     """The fit's component weights (one per stored component)."""
     w = np.asarray(band.target.weights, dtype=float)
-    return w if w.ndim == 1 else w[0]
+    return w.reshape(-1, w.shape[-1])[0]  # per point (the modes' broadcast) or per component
 
 
 def _share(model: Model, the_fit: FitResult, band: _Band) -> float | None:

@@ -14,7 +14,7 @@ objects of :mod:`stresscorr.theory.models` (registry ``MODELS``): ``isotropic``
 C_B)/g q_x^2 q_y^2``, axes along the bonds), ``general`` (all five coefficients),
 ``scaled`` (``D = c D_0`` for a given shape, ``c = 1/g`` when ``D_0 = A.S.A``) and the
 white-noise term ``noise``, added to any of them (``isotropic+noise``).
-:func:`fit_model` fits any model; :func:`fit_quartic` is the same by name.
+:func:`fit_model` fits any model to measured maps, :func:`fit` to any :class:`FitTarget`.
 
 Any dimension
 -------------
@@ -37,21 +37,9 @@ because ``|s(q)|^2`` is exponentially distributed and a low estimate of the mean
 a low estimate of its error (20% too small an amplitude with 6 samples, measured in the
 tests). ``"pointwise"`` is available for large ensembles.
 
-Why not ``lmfit``
------------------
-The models follow lmfit's design (a model object with named parameters, starting values
-and bounds, ``a + b`` for sums, a result object with values, errors, chi-square and a
-report), but the fit does not call lmfit, because it would not remove code here and would
-change the numbers. The least-squares call itself is one line; what surrounds it is
-specific to this measurement and would stay: parameters fitted in units of their starting
-size (``p = x * size``, which lmfit would see as parameters in scaled units), the
-covariance rescaled to physical units and by the fit's reduced chi-square, chi-square
-against the point-by-point errors with structural zeros left out, and jackknife errors over
-samples (:mod:`stresscorr.comparison`). And lmfit's ``Minimizer.least_squares`` passes
-its own ``max_nfev`` (``2 x 2000 (n + 1)`` instead of scipy's ``100 n``), evaluates the
-residual once more at the end and computes its own covariance: not the same call, so not
-the same numbers to the last bit, which the results of earlier runs are held to. It would
-also add a dependency (with asteval, uncertainties, dill) for ~20 lines of bookkeeping.
+The models follow lmfit's design (model objects with named parameters, starting values and
+bounds, sums, a result object), but the fit does not call lmfit: ``docs/selection.md``, "Why
+not lmfit", says why.
 """
 
 from __future__ import annotations
@@ -62,23 +50,17 @@ from typing import Callable, Mapping
 import numpy as np
 from scipy.optimize import least_squares
 
-from .theory.models import FitData, Model, get_model
+from .theory.models import FitData, Model
 from .theory.notation import notation
-from .theory.predictions import Basis, quartic_coefficients, quartic_correlations
+from .theory.predictions import Basis
 
-__all__ = ["FitResult", "FitTarget", "compare_profiles", "fit", "fit_model", "fit_quartic", "model_maps", "r_squared",
-           "target_from_maps", "theory_coefficients"]
+__all__ = ["FitResult", "FitTarget", "compare_profiles", "fit", "fit_model", "predicted_at_points", "r_squared",
+           "target_from_maps"]
 
 
 def _rows(dim: int) -> tuple[np.ndarray, np.ndarray]:
     pairs = np.array(notation(dim).correlation_pairs)
     return pairs[:, 0], pairs[:, 1]
-
-
-def stored(C: np.ndarray) -> np.ndarray:
-    """``(..., n, n)`` predictions as their stored components ``(..., n_corr)``."""
-    rows, cols = _rows(2 if C.shape[-1] == 3 else 3)
-    return C[..., rows, cols]
 
 
 def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
@@ -93,23 +75,6 @@ def r_squared(measured: np.ndarray, predicted: np.ndarray) -> float:
     if ss_tot == 0.0:
         return float("nan")
     return float(1.0 - np.sum((y - f) ** 2) / ss_tot)
-
-
-def model_maps(coefficients: np.ndarray, q: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-    """``A_a A_b / D(q)`` for 2D quartic coefficients ``(d40, d31, d22, d13, d04)``; 0 at q = 0.
-
-    ``noise`` (six values in the order xxxx, yyyy, xyxy, xxyy, xxxy, yyxy) adds a constant
-    term at every ``q != 0``. The ``general`` (``+noise``) model evaluated at these values.
-    """
-    if noise is None:
-        return quartic_correlations(coefficients, q)
-    model = get_model("general+noise")
-    return model.correlations(np.concatenate([np.asarray(coefficients, dtype=float), np.asarray(noise, dtype=float)]), q)
-
-
-def theory_coefficients(tensor, g: float = 1.0) -> np.ndarray:
-    """Quartic coefficients ``(d40, d31, d22, d13, d04)`` of ``D = A.S.A / g`` for a 2D tensor."""
-    return quartic_coefficients(tensor, g=g)
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,26 +180,6 @@ class FitResult:
             err = self.derived_stderr.get(k, float("nan"))
             lines.append(f"  {k} = {v:.6g} +/- {err:.2g}")
         return "\n".join(lines)
-
-
-def fit_quartic(
-    q: np.ndarray,
-    mean: np.ndarray,
-    stderr: np.ndarray,
-    mask: np.ndarray,
-    *,
-    model: str = "isotropic",
-    weighting: str = "component",
-    noise: bool = False,
-    base: np.ndarray | None = None,
-) -> FitResult:
-    """:func:`fit_model` for a 2D model given by name: ``model`` (``+noise`` when ``noise``).
-
-    ``base`` is the fixed shape ``D_0`` (5 quartic coefficients) of the ``"scaled"`` model.
-    """
-    options = {} if base is None else {"base": base}
-    return fit_model(get_model(model + ("+noise" if noise else ""), **options), q, mean, stderr, mask,
-                     weighting=weighting)
 
 
 def target_from_maps(

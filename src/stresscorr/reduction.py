@@ -45,7 +45,9 @@ from typing import Any
 
 import numpy as np
 
+from .fitting import FitTarget, target_from_maps
 from .theory.notation import notation
+from .theory.predictions import Basis
 
 __all__ = ["MODES_PER_BIN", "REDUCTIONS", "Bins", "CircleReduction", "SphereReduction", "one_of_each_pair",
            "reduction", "wavenumber"]
@@ -129,8 +131,6 @@ class CircleReduction:
 
     def target(self, res, bins: Bins):
         """Every band mode fitted, weights from the maps' standard errors (:func:`~stresscorr.fitting.fit_model`'s)."""
-        from .fitting import target_from_maps
-
         mask = np.zeros(res.q.shape[:-1], dtype=bool)
         mask.flat[res.band_modes] = True
         stderr = res.stderr
@@ -212,9 +212,6 @@ class SphereReduction:
 
     def target(self, res, bins: Bins):
         """The bins fitted: their mean over samples, weights from their scatter."""
-        from .fitting import FitTarget
-        from .theory.predictions import Basis
-
         per_sample = bins.apply(res.band_samples)  # (S, n_bins, n_corr)
         S = per_sample.shape[0]
         y = per_sample.mean(axis=0)
@@ -240,9 +237,12 @@ class SphereReduction:
 
     def snapshot(self, positions: np.ndarray, radii: np.ndarray | None, spacing: float):
         """A slab one spacing thick through the middle of the sample, seen along z: the discs are the
-        spheres' cross-sections with the mid-plane (``sqrt(r^2 - dz^2)``; points without radii)."""
+        spheres' cross-sections with the mid-plane (``sqrt(r^2 - dz^2)``; points without radii).
+        The mid-plane passes through the particle nearest the middle: half-way between two layers
+        of a crystal (an even number of layers) it would cut no sphere and leave the slab empty."""
         z = positions[:, 2]
-        mid = 0.5 * (float(np.min(z)) + float(np.max(z)))
+        middle = 0.5 * (float(np.min(z)) + float(np.max(z)))
+        mid = float(z[np.argmin(np.abs(z - middle))])
         dz = z - mid
         keep = np.abs(dz) < 0.5 * spacing
         if radii is None:

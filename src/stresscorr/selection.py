@@ -1,54 +1,22 @@
-r"""Model selection: which ensemble (frozen or thermal) the measured correlations belong to.
+r"""Model selection: which ensemble (frozen or thermal) the measured correlations belong to, in 2D and 3D.
 
-Every applicable model is fitted to the same band of the same maps (first by the weighted
-least squares of :func:`stresscorr.fitting.fit_model`, with the same weights, then by
-maximum likelihood from there) and the models are compared by the Akaike information
-criterion ``AIC = chi2 + 2 k`` of that likelihood (``k`` free parameters; BIC is reported too).
+Every applicable model of the dimension is fitted to the same band (first by the weighted
+least squares of :mod:`stresscorr.fitting`, then by maximum likelihood from there) and the
+models are ranked by ``AIC = chi2 + 2 k_eff`` (BIC is reported too), ``chi2 = -2 log L``
+against the saturated model of a Gaussian field: per mode (one of each ``q, -q``) and stored
+component, the Gamma (Whittle) likelihood of the n-sample mean for a diagonal component,
 
-The likelihood: a Gaussian field's own variance
------------------------------------------------
-For a Gaussian stress field each Fourier mode ``s(q)`` is a circular complex Gaussian with
-covariance ``C(q)``; ``q`` and ``-q`` are the same mode (``s(-q) = s(q)^*``) and are
-counted once. One sample's ``x_ab = Re[s_a s_b^*] / A`` then has mean ``C_ab`` and variance
-``(C_aa C_bb + C_ab^2) / 2``; for ``a = b`` it is exponential. The n-sample mean of a
-diagonal component is therefore Gamma distributed (shape ``n``, mean ``C_aa``), whose
-deviance is
+.. math::  \chi^2_{aa} = 2 n \sum_q \bigl[\hat C/C - \log(\hat C/C) - 1\bigr],
 
-.. math::  \chi^2_{aa} = 2 n \sum_q \bigl[\hat C/C - \log(\hat C/C) - 1\bigr]
-
-(the Whittle likelihood); an off-diagonal mean is taken as Gaussian with the model's own
-variance ``(C_aa C_bb + C_ab^2)/(2n)``:
-``chi2_ab = sum_q [n (C^ - C)^2 / V + log(V / V^)]``, ``V^`` the same with the measured
-``C^`` (the saturated model). ``chi2`` in :class:`SelectionEntry` is the sum over the six
-components: ``-2 log L`` relative to the saturated model (a deviance), about one per
-point for a model that is right.
-
-Why this and not the alternatives (measured on synthetic Gaussian fields in
-``tests/test_selection.py``):
-
-* A chi-square with the *measured* sample-to-sample errors is heavy-tailed with few
-  samples (an estimated variance of 4 exponential numbers is often tiny) and correlated
-  with the estimated mean; the model's own variance has neither problem, and the weights
-  it gives are the same function of ``C`` for every model.
-* The full complex-Wishart likelihood of the 3x3 matrix at each mode,
-  ``2 n sum_q [log det C + tr(C^-1 C^)]``, is exact but infinite for every covariance of
-  rank < 3: a purely frozen model (rank 1 in 2D) or a purely thermal one (rank 2) would be
-  impossible for any measured field, so only models with white noise could be compared.
-  The per-component likelihood keeps every model finite except at the modes on the axes
-  ``q_x = 0`` and ``q_y = 0``, where a force-balanced model predicts exact zeros
-  (``q_x s_xx = 0`` on the ``q_x`` axis): those modes are left out for every model.
-* What it gives up: the six components at one ``q`` are correlated (for a frozen field
-  they are all multiples of one ``|psi(q)|^2``), and the sum treats them as independent
-  (a composite likelihood). ``chi2`` differences are therefore larger than those of the
-  exact likelihood, by up to the number of components; the test measures the margin
-  between families on synthetic fields of the presets' sizes (thousands of AIC units)
-  against the 10 units the selection asks for.
-
-With many modes even a good model is rejected by small systematic deviations (finite
-``q a``, the lattice, an amplitude off by a few percent): ``chi2 / n_points`` of the best
-model is reported for that reason, and the selection is to be read first as a choice of
-*family*: the best purely frozen, purely thermal and mixed models (:attr:`ModelSelection.families`).
-Frames of one experiment are not independent samples; the likelihood assumes they are.
+and a Gaussian with the model's own variance ``(C_aa C_bb + C_ab^2)/(2n)`` for the others.
+Modes with a zero wavevector component are left out for every model (force-balanced models
+predict exact zeros there). The components of one mode are correlated and the sum treats
+them as independent (a composite likelihood), so the penalty is ``k_eff = tr(J H^-1)``
+(:func:`effective_parameters`), and white noise is fitted as a covariance ``N = L L^T``.
+Why this likelihood and not the measured errors or the full Wishart one, and what it costs,
+measured on synthetic fields: ``docs/selection.md``, "The likelihood, and why". The selection
+is to be read first as a choice of *family* (:attr:`ModelSelection.families`); frames of one
+experiment are not independent samples, which the likelihood assumes.
 """
 
 from __future__ import annotations
@@ -90,7 +58,7 @@ def likelihood_text(dim: int = 2) -> str:
     nt = notation(dim)
     diagonal = [f"C_{n}" for n, (a, b) in zip(nt.correlation_names, nt.correlation_pairs) if a == b]
     zeros = [f"q_{c} = 0" for c in "xyz"[:dim]]
-    where = "axes" if dim == 2 else "planes"
+    where = {2: "axes", 3: "planes"}[dim]  # where a wavevector component is zero
     return ("per-component Gaussian-field likelihood with the model's own variance: Gamma (Whittle) for "
             f"{', '.join(diagonal)}, Gaussian with variance (C_aa C_bb + C_ab^2)/2n for the others; each "
             f"q/-q pair once, the {where} {', '.join(zeros[:-1])} and {zeros[-1]} left out; chi2 = -2 log L against "

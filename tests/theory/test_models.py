@@ -629,7 +629,7 @@ def test_config_names_accept_sums(name, dim, ok):
     ("noise", 3, "must be one of"),
     ("scaled", 3, "must be one of"),
     ("isotropic+cubic", 2, "or several of them and 'noise' joined with '+'"),
-    ("cubic+square", None, "the parts of 'cubic+square' apply to no common dimension"),
+    ("cubic+square", None, "must join models of one dimension ('cubic' 3D, 'square' 2D)"),
     ("thermal+thermal", None, "each once"),
     ("thermal+thermal", 3, "each once"),
 ])

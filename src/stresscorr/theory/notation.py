@@ -68,7 +68,9 @@ __all__ = [
     "mandel_to_tensor",
     "mandel_to_voigt",
     "notation",
+    "notation_of_size",
     "rotation_matrix",
+    "stored_components",
     "stress_rotation_matrix",
     "stress_transformation",
     "symmetric_part",
@@ -168,6 +170,21 @@ def notation(dim: int) -> Notation:
     if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or int(dim) not in DIMENSIONS:
         raise ValueError(f"dim must be one of {', '.join(map(str, DIMENSIONS))}, got {dim!r}")
     return _build(int(dim))
+
+
+def notation_of_size(n_components: int) -> Notation:
+    """The notation whose stress vectors have ``n_components`` plain components (3: 2D, 6: 3D)."""
+    for dim in DIMENSIONS:
+        if notation(dim).n_components == n_components:
+            return notation(dim)
+    raise ValueError(f"no dimension has {n_components} stress components (2D has 3, 3D has 6)")
+
+
+def stored_components(C: np.ndarray) -> np.ndarray:
+    """The independent components of ``(..., n, n)`` correlation matrices, ``(..., n_corr)`` in the
+    storage order of their dimension (2D: the six of :data:`COMPONENTS`; 3D: 21)."""
+    rows, cols = np.array(notation_of_size(C.shape[-1]).correlation_pairs).T
+    return C[..., rows, cols]
 
 
 _2D = notation(2)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .base import Model, NotApplicable, SumModel
+from .base import Model, SumModel
 
 __all__ = ["MODELS", "build_model", "check_config_name", "config_choices", "from_config", "get_model", "register"]
 
@@ -108,7 +108,8 @@ def check_config_name(name: str, dim: int | None = None) -> str:
     if dim is None:  # a sum must exist in one dimension at least
         common = set.intersection(*(set(MODELS[p].dims) for p in parts))
         if not common:
-            raise ValueError(f"the parts of {name!r} apply to no common dimension (got {name!r})")
+            dims = ", ".join(f"{p!r} {'/'.join(f'{d}D' for d in MODELS[p].dims)}" for p in parts)
+            raise ValueError(f"must join models of one dimension ({dims}) (got {name!r})")
     return "+".join(parts)
 
 
