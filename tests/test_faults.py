@@ -132,19 +132,19 @@ def test_truncated_results_or_stages_are_recomputed(tmp_path, samples, victim):
 
 
 def test_a_full_disk_is_one_clear_error_and_a_rerun_finishes(tmp_path, samples, monkeypatch):
-    import stresscorr.results as results
+    import stresscorr.pipeline as pipeline
 
-    real = results.write_tree
+    real = pipeline.write_tree  # the pipeline's own name for stresscorr.results.write_tree
 
     def full(path, *args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(results, "write_tree", full)
+    monkeypatch.setattr(pipeline, "write_tree", full)
     with pytest.raises(RunError, match=r"no space left on the device while writing .*results.h5; finished samples and stages are kept"):
         run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
     assert not (tmp_path / "results.h5").exists()
     assert not list(tmp_path.glob(".*.tmp"))
-    monkeypatch.setattr(results, "write_tree", real)
+    monkeypatch.setattr(pipeline, "write_tree", real)
     summary = run_pipeline(_config(), tmp_path, samples=samples, progress=False, log=_quiet)
     assert summary["n_samples"] == 3
 
