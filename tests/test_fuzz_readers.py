@@ -1,7 +1,9 @@
-"""Fuzz pass over the text readers: mutated files either read or raise DataFormatError.
+"""Fuzz pass over the text readers, 2D and 3D: mutated files either read or raise DataFormatError.
 
 Each case writes a small valid data set in one text format (built here, in the style of
-tests/io/), then hypothesis mutates one of its files: lines deleted, duplicated or swapped,
+tests/io/): PeGS, generic and LAMMPS dumps of 2D discs, a 3D triclinic LAMMPS dump with a 3D
+contact dump, and an extended XYZ file (ASE; skipped when it is missing). Then hypothesis
+mutates one of its files: lines deleted, duplicated or swapped,
 the file cut after a line or in the middle of one, a field replaced by garbage (text,
 NaN, inf, huge or negative numbers), a line inserted, fields swapped between two lines
 (ids swapped). The reader must then either give valid Samples or raise
@@ -108,6 +110,31 @@ def _lammps_periodic() -> dict[str, list[str]]:
     return {"dump.atoms": atoms}
 
 
+def _lammps_triclinic() -> dict[str, list[str]]:
+    """A triclinic periodic 3D cell, per-atom volumes, six stress columns, a 3D dump local of forces."""
+    head = ["ITEM: BOX BOUNDS xy xz yz pp pp pp", "0 4.8 0.5", "-0.2 3 0.3", "0 2 -0.2"]
+    atoms, local = [], []
+    for t in (0, 100):
+        atoms += ["ITEM: TIMESTEP", str(t), "ITEM: NUMBER OF ATOMS", "3", *head,
+                  "ITEM: ATOMS id type x y z radius c_vor[1] c_s[1] c_s[2] c_s[3] c_s[4] c_s[5] c_s[6]"]
+        atoms += ["2 1 1.0 1.5 0.5 0.5 8 -1 -2 -3 0.4 0.5 0.6", "1 1 0.5 0.5 1.5 0.5 8 -4 -5 -6 0.1 0.2 0.3",
+                  "3 1 3.0 2.0 1.0 0.5 8 1 2 3 4 5 6"]
+        local += ["ITEM: TIMESTEP", str(t), "ITEM: NUMBER OF ENTRIES", "2", *head,
+                  "ITEM: ENTRIES c_pa[1] c_pa[2] c_pf[1] c_pf[2] c_pf[3]", "1 2 1.0 0.1 0.2", "2 3 -0.5 0 0.3"]
+    return {"dump.atoms": atoms, "dump.local": local}
+
+
+def _extxyz() -> dict[str, list[str]]:
+    """Two frames of a triclinic cell with a per-atom stress (6 components)."""
+    lines = []
+    for step in (1, 2):
+        lines += ["3", f'Lattice="4.0 0.0 0.0 0.5 3.0 0.0 0.3 -0.2 2.0" Properties=species:S:1:pos:R:3:stress:R:6 '
+                       f'step={step} pbc="T T T"',
+                  "Ar 0.5 0.5 0.5 -1 -2 -3 0.1 0.2 0.3", "Ar 1.5 1.0 1.0 1 2 3 4 5 6", "Ar 3.0 2.5 1.5 0 0 0 0 0 0"]
+    return {"frames.xyz": lines}
+
+
+#: name -> (format, the data set's files, reader options)
 CASES = {
     "pegs": ("pegs", _pegs, {}),
     "generic-contacts": ("generic", _generic_contacts, {}),
@@ -115,7 +142,18 @@ CASES = {
     "generic-periodic": ("generic", _generic_periodic, {}),
     "lammps-local": ("lammps-dump", _lammps_local, {}),
     "lammps-periodic": ("lammps-dump", _lammps_periodic, {"area": "c_vor[1]"}),
+    "lammps-triclinic": ("lammps-dump", _lammps_triclinic, {"volume": "c_vor[1]"}),
+    "extxyz": ("extxyz", _extxyz, {}),
 }
+#: The 3D cases: two frames each, of dimension 3.
+CASES_3D = ("lammps-triclinic", "extxyz")
+#: The formats of an optional package: the module to skip on.
+OPTIONAL = {"extxyz": "ase"}
+
+
+def _skip_missing(fmt: str) -> None:
+    if fmt in OPTIONAL:
+        pytest.importorskip(OPTIONAL[fmt])
 
 
 # ---------------------------------------------------------------- mutations
@@ -207,6 +245,7 @@ def check_reader(fmt: str, paths: list[Path], options: dict) -> None:
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_valid_files_read(case, workdir):
     fmt, build, options = CASES[case]
+    _skip_missing(fmt)
     files = build()
     paths = []
     for name, lines in files.items():
@@ -215,6 +254,8 @@ def test_valid_files_read(case, workdir):
         paths.append(path)
     samples = list(open_frames(paths, format=fmt, **options))
     assert samples and all(isinstance(s, Sample) for s in samples)
+    if case in CASES_3D:
+        assert len(samples) == 2 and all(s.dim == 3 for s in samples)
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -222,6 +263,7 @@ def test_valid_files_read(case, workdir):
 @given(which=st.integers(0, 1), ops=st.lists(MUTATION, min_size=1, max_size=4))
 def test_mutated_files_read_or_raise_data_format_error(case, workdir, which, ops):
     fmt, build, options = CASES[case]
+    _skip_missing(fmt)
     files = build()
     target = list(files)[which % len(files)]
     paths = []

@@ -1,4 +1,6 @@
-"""3D LAMMPS dumps: six stress components (Voigt reordering), triclinic boxes, 3D contacts."""
+"""LAMMPS dumps of 3D runs, stress x volume: six stress components (Voigt reordering), the
+per-atom volume (or V/N), triclinic and orthogonal boxes, the dimension of a frame, 3D contacts.
+(Dumps of 2D runs, stress x area: test_lammps_dump.py, test_lammps_triclinic.py, test_lammps_frames.py.)"""
 
 from pathlib import Path
 
