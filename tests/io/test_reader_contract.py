@@ -291,7 +291,8 @@ ADAPTERS = ADAPTERS_2D + ADAPTERS_3D
 
 
 def _adapter_id(a) -> str:
-    return a.format + ("-per-frame" if isinstance(a, LammpsPerFrame) else "-triclinic" if isinstance(a, LammpsDump3D) else "")
+    suffix = "-per-frame" if isinstance(a, LammpsPerFrame) else "-triclinic" if isinstance(a, LammpsDump3D) else ""
+    return a.format + suffix
 
 
 @pytest.fixture(params=ADAPTERS, ids=_adapter_id)
