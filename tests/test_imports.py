@@ -302,3 +302,19 @@ def test_the_graph_reader_resolves_imports(tmp_path):
     (pkg / "a.py").write_text("from .b import f\n")
     (pkg / "b.py").write_text("def f():\n    from .sub import c\n")
     assert cycles(import_graph(tmp_path, "pkg")) == [["pkg", "pkg.a", "pkg.b", "pkg.sub.c", "pkg"]]
+
+
+def test_a_cycle_put_into_a_copy_of_the_package_is_found(tmp_path):
+    """The check is not vacuous on the real graph: the loop pipeline <-> pipeline3d that the one-stack
+    change removed (pipeline3d took the shared stages from pipeline, pipeline handed 3D samples to it
+    inside a function), put back into a copy of the package, is found and is the only one."""
+    import shutil
+
+    shutil.copytree(SOURCE / TOP, tmp_path / TOP, ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / TOP / "pipeline3d.py").write_text("from .pipeline import finish_run\n")
+    with open(tmp_path / TOP / "pipeline.py", "a") as fh:
+        fh.write("\n\ndef _dispatch():\n    from .pipeline3d import finish_run\n")
+    graph = import_graph(tmp_path, TOP)
+    assert strongly_connected(graph) == [["stresscorr.pipeline", "stresscorr.pipeline3d"]]
+    assert cycles(graph) == [["stresscorr.pipeline", "stresscorr.pipeline3d", "stresscorr.pipeline"]]
+    assert strongly_connected(import_graph()) == []  # the package itself, unchanged
