@@ -51,42 +51,15 @@ __all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "ModelFit",
            "compare_with_theory"]
 
 #: The keys :meth:`Comparison.to_dict` gives ``summary.json``.
-SUMMARY_KEYS = (
-    "dim",
-    "theory_model",
-    "theory_r2",
-    "theory_r2_mean",
-    "theory_r2_paper_normalisation",
-    "theory_chi2_reduced",
-    "theory_dof",
-    "elastic_parameters",
-    "elastic_parameters_origin",
-    "measured_tensor_comparison",
-    "theory_r2_stderr",
-    "theory_r2_mean_stderr",
-    "theory_r2_null",
-    "theory_r2_null_mean",
-    "theory_null",
-    "theory_thermal_share",
-    "thermal_inputs",
-    "thermal_amplitude_ratio",
-    "thermal_amplitude_ratio_stderr",
-    "fit",
-    "derived",
-    "models",
-    "angular_bins",
-    "n_band_modes",
-    "model_selection",
-    "best_model",
-    "best_family",
-    "model_families",
-    "model_selection_method",
-    "model_selection_not_applicable",
-    "best_model_chi2_per_point",
-    "amplitude_shells",
-    "amplitude_crossover_qa",
-    "real_space",
-)
+SUMMARY_KEYS = tuple("""
+    dim theory_model theory_r2 theory_r2_mean theory_r2_paper_normalisation theory_chi2_reduced
+    theory_dof elastic_parameters elastic_parameters_origin measured_tensor_comparison theory_r2_stderr
+    theory_r2_mean_stderr theory_r2_null theory_r2_null_mean theory_null theory_thermal_share
+    thermal_inputs thermal_amplitude_ratio thermal_amplitude_ratio_stderr fit derived models
+    angular_bins n_band_modes model_selection best_model best_family model_families
+    model_selection_method model_selection_not_applicable best_model_chi2_per_point amplitude_shells
+    amplitude_crossover_qa real_space
+""".split())
 
 #: How the null baseline is made (``summary.json`` ``theory_null``).
 NULL_METHOD = ("per-particle stresses shuffled among the particles (one permutation per sample), the same "
