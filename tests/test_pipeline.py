@@ -135,6 +135,21 @@ def test_report_redoes_theory_figures_and_report(finished, tmp_path, capsys):
     assert f'<img alt="{FIGURE_FILES[dim][-1]}"' in (out / "report.html").read_text()
 
 
+def test_summary_and_results_have_the_same_layout_in_both_dimensions(run_2d, run_3d):
+    """One summary for every dimension (stresscorr.summary): the same keys; results.h5 the same
+    groups but the view of the band that the dimension's reduction stores (profiles, planar cuts)."""
+    from stresscorr.comparison import SUMMARY_KEYS as THEORY_KEYS
+    from stresscorr.reduction import reduction
+
+    two, three = run_2d["summary"], run_3d["summary"]
+    assert set(two) == set(three) and set(THEORY_KEYS) <= set(two)
+    trees = {d: read_tree(run["out"] / "results.h5") for d, run in ((2, run_2d), (3, run_3d))}
+    stored = {d: reduction(d).stores for d in (2, 3)}
+    assert stored == {2: "profiles", 3: "cuts"} and all(stored[d] in trees[d] for d in (2, 3))
+    assert set(trees[2]) - {stored[2]} == set(trees[3]) - {stored[3]}
+    assert set(trees[2]["maps"]) == set(trees[3]["maps"]) == {"mean", "stderr"}
+
+
 # ------------------------------------------------------------------ 2D: Airy fields, noise, boxes
 def test_isotropic_synthetic_recovers_theory(tmp_path):
     K, mu, g = 2.0, 1.0, 0.3
