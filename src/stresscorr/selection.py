@@ -22,6 +22,7 @@ experiment are not independent samples, which the likelihood assumes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -48,10 +49,20 @@ __all__ = [
 
 
 
+@lru_cache(maxsize=None)
 def _pairs(dim: int) -> tuple[np.ndarray, np.ndarray]:
     """The stored components' ``(row, column)`` and which are diagonal, of ``dim`` dimensions."""
     pairs = np.array(notation(dim).correlation_pairs)
     return pairs, pairs[:, 0] == pairs[:, 1]
+
+
+@lru_cache(maxsize=None)
+def _off_diagonal(dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each off-diagonal stored component ``ab``, the stored indices of ``aa`` and ``bb``."""
+    pairs, diag = _pairs(dim)
+    diag_index = {a: k for k, (a, b) in enumerate(pairs.tolist()) if a == b}
+    return (np.array([diag_index[a] for a in pairs[~diag, 0]]), np.array([diag_index[b] for b in pairs[~diag, 1]]))
+
 
 def likelihood_text(dim: int = 2) -> str:
     """How :attr:`ModelSelection.method` names the likelihood of ``dim``-dimensional data."""
@@ -121,17 +132,15 @@ def deviance(C: np.ndarray, points: ModePoints) -> float:
 def _terms(c6: np.ndarray, points: ModePoints) -> np.ndarray:
     n = points.n
     y = points.values
-    pairs, diag = _pairs(points.basis.dim)
+    _, diag = _pairs(points.basis.dim)
+    ia, ib = _off_diagonal(points.basis.dim)
     tiny = np.finfo(float).tiny
     x = np.maximum(y[:, diag], tiny) / c6[:, diag]
     diag_terms = 2.0 * n * (x - np.log(x) - 1.0)
-    a_idx = pairs[~diag, 0]
-    b_idx = pairs[~diag, 1]
-    diag_index = {a: k for k, (a, b) in enumerate(pairs.tolist()) if a == b}
-    ca = c6[:, [diag_index[a] for a in a_idx]]
-    cb = c6[:, [diag_index[b] for b in b_idx]]
-    ya = np.maximum(y[:, [diag_index[a] for a in a_idx]], tiny)
-    yb = np.maximum(y[:, [diag_index[b] for b in b_idx]], tiny)
+    ca = c6[:, ia]
+    cb = c6[:, ib]
+    ya = np.maximum(y[:, ia], tiny)
+    yb = np.maximum(y[:, ib], tiny)
     V = 0.5 * (ca * cb + c6[:, ~diag] ** 2)
     Vsat = 0.5 * (ya * yb + y[:, ~diag] ** 2)
     off = n * (y[:, ~diag] - c6[:, ~diag]) ** 2 / V + np.log(V / Vsat)
