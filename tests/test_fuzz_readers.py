@@ -11,25 +11,51 @@ NaN, inf, huge or negative numbers), a line inserted, fields swapped between two
 the path of one of its files; never IndexError, KeyError, a bare ValueError from
 ``Sample`` or numpy, or a warning (warnings are errors in this suite).
 
-``STRESSCORR_FUZZ_EXAMPLES`` raises the number of examples for a longer local run.
+``STRESSCORR_FUZZ_EXAMPLES`` (or ``STRESSCORR_HYPOTHESIS_SCALE``, tests/conftest.py) raises the
+number of examples for the deep search by hand. Each example has a time limit
+(:data:`EXAMPLE_SECONDS`): a reader that hangs fails in seconds, naming the mutation, instead of
+stalling the run (an atom count of 1e23 once made ASE skip lines for minutes). Every defect the
+search found is pinned as an ``@example``.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import signal
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stresscorr import Sample
 from stresscorr.io.errors import DataFormatError
 from stresscorr.io.readers import open_frames
 
-N_EXAMPLES = int(os.environ.get("STRESSCORR_FUZZ_EXAMPLES", "60"))
+pytestmark = pytest.mark.fuzz
+
+N_EXAMPLES = int(os.environ.get("STRESSCORR_FUZZ_EXAMPLES", "60")) * max(1, int(float(os.environ.get(
+    "STRESSCORR_HYPOTHESIS_SCALE", "1"))))
+#: Longest time one mutated data set may take to read (the valid ones take milliseconds).
+EXAMPLE_SECONDS = 10
+
+
+@contextmanager
+def time_limit(seconds: int, what: str):
+    """Fail (not hang) when the block runs longer than ``seconds`` (SIGALRM; the main thread)."""
+    def expired(signum, frame):
+        raise AssertionError(f"{what} took more than {seconds} s: a hang")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 # ---------------------------------------------------------------- valid data sets
@@ -227,8 +253,9 @@ def check_reader(fmt: str, paths: list[Path], options: dict) -> None:
     """The reader contract under garbage: valid samples or a located DataFormatError."""
     names = [str(p) for p in paths]
     try:
-        reader = open_frames(paths, format=fmt, **options)
-        samples = list(reader)
+        with time_limit(EXAMPLE_SECONDS, f"reading {names}"):
+            reader = open_frames(paths, format=fmt, **options)
+            samples = list(reader)
     except DataFormatError as err:
         assert err.path in names, f"error names {err.path!r}, not one of the files {names}"
         assert str(err).startswith(err.path), str(err)
@@ -261,6 +288,9 @@ def test_valid_files_read(case, workdir):
 @pytest.mark.parametrize("case", sorted(CASES))
 @settings(max_examples=N_EXAMPLES, deadline=None)
 @given(which=st.integers(0, 1), ops=st.lists(MUTATION, min_size=1, max_size=4))
+# Found by the search (CI, 2026-12-15): an extended XYZ atom count of 1e23 hung ASE's reader for
+# minutes (it skipped the counted lines one by one past the end of the file).
+@example(which=0, ops=[("replace-field", 0, 0, "99999999999999999999999")])
 def test_mutated_files_read_or_raise_data_format_error(case, workdir, which, ops):
     fmt, build, options = CASES[case]
     _skip_missing(fmt)
