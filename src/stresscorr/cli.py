@@ -262,12 +262,32 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                     **data_flags}
     if args.model:
         base.setdefault("theory", {})["model"] = args.model
+    if args.balance:
+        base["data"]["balance"] = args.balance
     config = parse_config(base, source=args.config or "command line")
+    _check_export(args, config)
     out = Path(args.out)
     _preflight(config, out, args, data_paths=inputs)
     summary = run_pipeline(config, out, progress=None)
     _print_summary(summary, out)
+    if args.export_balanced:
+        from .io.pegs import write_adjacency
+        from .pipeline import read_data_frames
+
+        # the frames again, whole (before the [data] selections) and balanced as the run balanced them
+        path = write_adjacency(args.export_balanced, read_data_frames(config, log=lambda message: None))
+        print(f"wrote the balanced contact forces to {path}")
     return 0
+
+
+def _check_export(args: argparse.Namespace, config) -> None:
+    """``--export-balanced`` before any work: PeGS data, and a balance to export."""
+    if not args.export_balanced:
+        return
+    if args.format != "pegs":
+        raise CLIError(f"--export-balanced writes a PeGS Adjacency_list: it needs --format pegs (got {args.format})")
+    if config.data["balance"] == "none":
+        raise CLIError("--export-balanced needs a balance: --balance lsq or huber (or [data] balance in --config)")
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -328,6 +348,10 @@ def _add_run_parsers(sub) -> None:
                    help="lammps-dump: add the kinetic stress -m v v (needs vx vy mass; off: the contact stress is "
                    "the force-balanced field of the theory)")
     p.add_argument("--name", default=None, help="name shown in the report")
+    p.add_argument("--balance", choices=["none", "lsq", "huber"], default=None,
+                   help="make the contact forces exactly balanced on the interior particles ([data] balance)")
+    p.add_argument("--export-balanced", dest="export_balanced", default=None, metavar="FILE",
+                   help="pegs: write the balanced contact forces as an Adjacency_list FILE (needs a balance)")
     p.add_argument("--force", action="store_true", help="run even if the pre-flight estimate exceeds this machine's memory or free disk")
     p.set_defaults(func=_cmd_analyze)
 

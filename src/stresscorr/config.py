@@ -22,6 +22,7 @@ from typing import Any, Callable
 from .errors import InputError
 from .validation import SETTING, check_choice, check_flag, check_integer, is_integer, is_real, require, to_float
 from .io.readers import FORMATS, option_refusal
+from .balance import BALANCE_METHODS
 from .screening import TENSILE_POLICIES
 
 if sys.version_info >= (3, 11):
@@ -170,6 +171,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "crystal_threshold": (None, _float(0.0, optional=True)),
         # Contacts with fn < 0: counted per frame always; kept, dropped or refused (stresscorr.screening).
         "tensile": ("keep", _choice(*TENSILE_POLICIES)),
+        # Contact forces made exactly balanced on the interior particles (stresscorr.balance), after the tensile
+        # screening; with balance_torque the torques too.
+        "balance": ("none", _choice("none", *BALANCE_METHODS)),
+        "balance_torque": (False, lambda v: _bool(v)),
         # LAMMPS dumps (io.lammps_dump): stress x area columns or computes (added), area column, kinetic term.
         "stress_columns": (None, lambda v: None if v is None else _names(v)),
         "area": (None, lambda v: None if v is None else _name(v)),

@@ -76,9 +76,19 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
 def load_data_frames(
     config: RunConfig, *, log: Callable[[str], None] | None = None, screening: Screening | None = None
 ) -> list[Sample]:
-    """The frames of ``[data]``, read with the format's reader, their tensile contacts
-    screened (``[data] tensile``, :func:`stresscorr.screening.screen_tensile`: warnings to
-    ``log``, counts to ``screening``), then selected."""
+    """The frames of ``[data]`` as :func:`read_data_frames` gives them, then selected
+    (``[data]`` exclude_walls, crystal_threshold)."""
+    return _select_frames(read_data_frames(config, log=log, screening=screening), config.data)
+
+
+def read_data_frames(
+    config: RunConfig, *, log: Callable[[str], None] | None = None, screening: Screening | None = None
+) -> list[Sample]:
+    """The frames of ``[data]``, every particle of them, read with the format's reader,
+    their tensile contacts screened (``[data] tensile``,
+    :func:`stresscorr.screening.screen_tensile`: warnings to ``log``, counts to
+    ``screening``), then their contact forces balanced (``[data] balance``,
+    :func:`stresscorr.balance.balance_frames`: the record to ``screening.balance``)."""
     from .config import READER_OPTIONS
     from .io.readers import load_frames
 
@@ -86,7 +96,14 @@ def load_data_frames(
     options = {key: d[key] for key in READER_OPTIONS if d.get(key) is not None}
     frames = load_frames(d["paths"], format=d["format"], **options)
     frames = screen_tensile(frames, d["tensile"], log=log, record=screening, where=f"{config.source}: [data] tensile")
-    return _select_frames(frames, d)
+    if d.get("balance", "none") != "none":
+        from .balance import balance_frames
+
+        frames, record = balance_frames(frames, d["balance"], torque=d.get("balance_torque", False), log=log,
+                                        where=f"{config.source}: [data] balance")
+        if screening is not None:
+            screening.balance = record
+    return frames
 
 
 #: The ``[data]`` keys of the selections, which apply to walled simulations too.

@@ -199,12 +199,15 @@ class Screening:
     """What an ensemble left out and what it counted (the ``summary.json`` keys of the module docstring).
 
     ``tensile`` is the policy applied to the data (``None``: tensile contacts not screened,
-    e.g. simulated samples).
+    e.g. simulated samples); ``balance`` what ``[data] balance`` changed
+    (:func:`stresscorr.balance.balance_frames`; ``None``: not balanced).
     """
 
     tensile: str | None = None
     excluded: list[dict[str, str]] = field(default_factory=list)
     tensile_contacts: dict[str, int] = field(default_factory=dict)
+    #: What ``[data] balance`` changed (``summary.json`` ``data_balance``; None: not balanced).
+    balance: dict[str, Any] | None = None
     _parts: list[tuple[tuple, str]] = field(default_factory=list, repr=False, compare=False)
 
     def exclude(self, sample: Sample, position: int, reason: str) -> None:
@@ -236,12 +239,14 @@ class Screening:
             "tensile": self.tensile,
             "tensile_contacts": dict(self.tensile_contacts),
             "n_tensile_contacts": int(sum(self.tensile_contacts.values())),
+            "data_balance": self.balance,
         }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> "Screening":
         d = d or {}
-        return cls(tensile=d.get("tensile"), excluded=[dict(e) for e in d.get("excluded_samples", [])],
+        return cls(tensile=d.get("tensile"), balance=d.get("data_balance"),
+                   excluded=[dict(e) for e in d.get("excluded_samples", [])],
                    tensile_contacts={str(k): int(v) for k, v in (d.get("tensile_contacts") or {}).items()})
 
 

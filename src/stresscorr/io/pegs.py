@@ -47,7 +47,8 @@ Conventions chosen here (see also :mod:`stresscorr.stress`)
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -55,14 +56,14 @@ from ..box import Box
 from ..domains import Domain, Rectangle, fit_annulus, voronoi_areas
 from ..sample import Sample
 from ..validation import check_choice
-from ..stress import contacts_from_forces, scaled_disc_areas, stress_from_contacts
+from ..stress import contacts_from_forces, normal_tangential, scaled_disc_areas, stress_from_contacts
 from ._contacts import dedupe_contacts
 from ._options import check_int_list, check_positive, check_rtol
 from ._text import group_rows, read_table
 from .base import FrameReader
 from .errors import DataFormatError
 
-__all__ = ["POSITION_COLUMNS", "ADJACENCY_COLUMNS", "RIGIDLIBRARY_PX_TO_M", "PegsReader", "read_pegs"]
+__all__ = ["POSITION_COLUMNS", "ADJACENCY_COLUMNS", "RIGIDLIBRARY_PX_TO_M", "PegsReader", "read_pegs", "write_adjacency"]
 
 POSITION_COLUMNS = ("frame", "id", "x", "y", "r", "edge")
 #: The edge flags of the format and what each means.
@@ -349,3 +350,59 @@ def read_pegs(
 ) -> list[Sample]:
     """Read every (selected) frame of a PeGS-style experiment; options as :class:`PegsReader`."""
     return list(PegsReader(positions_path, adjacency_path, **options))
+
+
+def write_adjacency(path: str | os.PathLike, frames: Sample | Sequence[Sample], *, wall_id: int | None = None) -> Path:
+    """Write the contacts of PeGS frames back as an ``Adjacency_list``: ``frame, id1, id2, ft, fn``.
+
+    The frames' own labels (``metadata["frame"]``) and particle ids (``metadata["ids"]``),
+    each contact once (the reader takes a contact listed once or twice), ``ft, fn`` in the
+    format's frame (module docstring: ``n`` from ``id1`` to ``id2`` along the line of
+    centres, ``t = z x n``, the force on ``id1`` is ``-fn n + ft t``) with 17 significant
+    digits, so that :class:`PegsReader` of the same ``particle_positions`` file and this
+    file gives the frames' forces back to rounding. What it is for: contact forces changed
+    by the analysis (:mod:`stresscorr.balance`) exported in the input's format. Wall
+    contacts (``j = -1``) are written with ``id2 = wall_id`` (then read them with
+    ``wall_ids=[wall_id]``). The file is written whole or not at all.
+
+    Raises
+    ------
+    ValueError
+        For a frame that is not a whole PeGS frame (another format, a selection of its
+        particles, no contacts attribute) or wall contacts without ``wall_id``.
+    """
+    from ..results import atomic_write
+
+    if isinstance(frames, Sample):
+        frames = [frames]
+    frames = list(frames)
+    if not frames or not all(isinstance(f, Sample) for f in frames):
+        raise TypeError("frames must be a Sample or a non-empty sequence of Sample")
+    g = "{:.17g}".format
+    lines = ["# Adjacency_list written by stresscorr: frame, id1, id2, ft, fn (each contact once; "
+             "n from id1 to id2, t = z x n, force on id1 = -fn n + ft t)"]
+    for k, frame in enumerate(frames):
+        md = frame.metadata
+        label = md.get("frame", k)
+        if md.get("format") != "pegs" or "ids" not in md or "frame" not in md:
+            raise ValueError(f"frame {label} (position {k}) is not a frame read by the PeGS reader "
+                             f"(format {md.get('format')!r}): its ids and frame label are unknown")
+        if md.get("selections"):
+            raise ValueError(f"frame {label} is a selection of the particles read "
+                             f"({md['selections'][-1].get('reason')}): the contacts of the particles left out are "
+                             "lost; export the frames before the [data] selections")
+        c = frame.contacts
+        if c is None or len(c) == 0:
+            continue
+        ids = np.asarray(md["ids"])
+        wall = c.j < 0
+        if wall.any() and wall_id is None:
+            raise ValueError(f"frame {label} has {int(wall.sum())} wall contact(s): give wall_id, the id that stands "
+                             "for a wall in the file (read it back with wall_ids=[wall_id])")
+        # the reader's normal: the line of centres (the branch vector at a wall)
+        normal = np.where(wall[:, None], c.branch_i, frame.positions[np.maximum(c.j, 0)] - frame.positions[c.i])
+        fn, ft = normal_tangential(c.force, normal)
+        id2 = np.where(wall, -1 if wall_id is None else int(wall_id), ids[np.maximum(c.j, 0)])
+        for m in range(len(c)):
+            lines.append(f"{int(label)},{int(ids[c.i[m]])},{int(id2[m])},{g(ft[m])},{g(fn[m])}")
+    return atomic_write(path, ("\n".join(lines) + "\n").encode())
