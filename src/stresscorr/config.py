@@ -23,6 +23,7 @@ from .errors import InputError
 from .validation import SETTING, check_choice, check_flag, check_integer, is_integer, is_real, require, to_float
 from .io.readers import FORMATS, option_refusal
 from .balance import BALANCE_METHODS
+from .quality import BAD_FRAME_POLICIES
 from .screening import TENSILE_POLICIES
 
 if sys.version_info >= (3, 11):
@@ -171,6 +172,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "crystal_threshold": (None, _float(0.0, optional=True)),
         # Contacts with fn < 0: counted per frame always; kept, dropped or refused (stresscorr.screening).
         "tensile": ("keep", _choice(*TENSILE_POLICIES)),
+        # Frames whose contacts cannot be contacts of their particles: refused or left out (stresscorr.quality).
+        "bad_frames": ("error", _choice(*BAD_FRAME_POLICIES)),
         # Contact forces made exactly balanced on the interior particles (stresscorr.balance), after the tensile
         # screening; with balance_torque the torques too.
         "balance": ("none", _choice("none", *BALANCE_METHODS)),

@@ -31,6 +31,7 @@ from .errors import InputError, RunError
 from .figures import FIGURES, expected_figures, make_figures
 from .results import digest, read_tree, versions, write_json, write_tree
 from .sample import Sample
+from .quality import screen_broken_frames
 from .screening import Screening, screen_tensile
 from .stages import Stages, file_digest, locked, provenance, sample_digest
 from .summary import build_summary, snapshot_decorrelation
@@ -85,16 +86,20 @@ def read_data_frames(
     config: RunConfig, *, log: Callable[[str], None] | None = None, screening: Screening | None = None
 ) -> list[Sample]:
     """The frames of ``[data]``, every particle of them, read with the format's reader,
-    their tensile contacts screened (``[data] tensile``,
-    :func:`stresscorr.screening.screen_tensile`: warnings to ``log``, counts to
-    ``screening``), then their contact forces balanced (``[data] balance``,
-    :func:`stresscorr.balance.balance_frames`: the record to ``screening.balance``)."""
+    triaged (:func:`stresscorr.quality.screen_broken_frames`: broken frames refused or left
+    out, ``[data] bad_frames``; the record to ``screening.data_quality``), their tensile
+    contacts screened (``[data] tensile``, :func:`stresscorr.screening.screen_tensile`:
+    warnings to ``log``, counts to ``screening``), then their contact forces balanced
+    (``[data] balance``, :func:`stresscorr.balance.balance_frames`: the record to
+    ``screening.balance``)."""
     from .config import READER_OPTIONS
     from .io.readers import load_frames
 
     d = config.data
     options = {key: d[key] for key in READER_OPTIONS if d.get(key) is not None}
     frames = load_frames(d["paths"], format=d["format"], **options)
+    # the triage before anything else changes the frames: broken frames refused or skipped ([data] bad_frames)
+    frames = screen_broken_frames(frames, d["bad_frames"], log=log, record=screening)
     frames = screen_tensile(frames, d["tensile"], log=log, record=screening, where=f"{config.source}: [data] tensile")
     if d.get("balance", "none") != "none":
         from .balance import balance_frames

@@ -177,6 +177,7 @@ def write_report(
                 f"<p>{html.escape(label)}: {_fmt(value)} (the fitted value is in the table above).</p>"
             )
     parts.extend(_models_section(s))
+    parts.extend(_quality_section(s))
 
     parts.append("<h2>Force balance</h2>")
     fb = s.get("force_balance_ratio")
@@ -363,4 +364,47 @@ def _selection_section(s: Mapping[str, Any]) -> list[str]:
         exps = ", ".join(f"{html.escape(k)} {_fmt(v)}" for k, v in real["decay_exponent"].items())
         out.append(f"<p>Real space: decay exponents of the angular rms of C(r) over {_fmt(real['r_range_a'][0])} a &le; r &le; "
                    f"{_fmt(real['r_range_a'][1])} a: {exps} (&minus;2 for correlations homogeneous of degree 0 in q).</p>")
+    return out
+
+#: Above this many frames the data-quality table lists the flagged frames only.
+_QUALITY_ROWS = 30
+
+
+def _quality_section(s: Mapping[str, Any]) -> list[str]:
+    """The triage of the frames read (summary.json ``data_quality``, :mod:`stresscorr.quality`)."""
+    dq = s.get("data_quality") or {}
+    frames = dq.get("frames") or []
+    if not frames:
+        return []
+    t = dq.get("totals") or {}
+    given_mu = frames[0].get("mu")
+    mu = (f"&mu; = {_fmt(given_mu)}" if given_mu is not None
+          else f"&mu; the frame's own 99th percentile of |f<sub>t</sub>|/f<sub>n</sub> (mean {_fmt(t.get('mu_estimate_mean'))})")
+    out = ["<h2>Data quality</h2>",
+           f"<p>{t.get('n_frames')} frames, {t.get('n_flagged')} flagged, {t.get('n_broken')} broken"
+           + (f" ({len(dq.get('skipped_frames') or [])} left out: <code>[data] bad_frames = 'skip'</code>)"
+              if dq.get("skipped_frames") else "")
+           + f". z: mean contacts per interior particle; rattlers: interior particles with fewer than d contacts; "
+           f"slipping: |f<sub>t</sub>| &gt; &mu; f<sub>n</sub> with {mu}; outliers: |f| above the median + 10 robust "
+           "standard deviations; residual: rms net force on the interior particles over the mean |f|. "
+           f"Centre distances of the contacts: a median {_fmt(t.get('distance_median_mean'))} (r<sub>i</sub> + r<sub>j</sub>)."
+           + (" Frames with the same positions: " + html.escape("; ".join(", ".join(map(str, g)) for g in dq["identical_frames"]))
+              + "." if dq.get("identical_frames") else "") + "</p>"]
+    shown = frames if len(frames) <= _QUALITY_ROWS else [f for f in frames if f.get("flagged")]
+
+    def cell(value: Any) -> str:
+        return f"<td class='num'>{'&ndash;' if value is None else _fmt(value)}</td>"
+
+    rows = []
+    for f in shown:
+        grade = "bad" if f.get("broken") else ("mid" if f.get("flagged") else "")
+        rows.append(
+            f"<tr><td>{_fmt(f.get('frame'))}</td>"
+            + "".join(cell(f.get(k)) for k in ("z", "rattlers", "tensile", "slipping", "outliers", "residual"))
+            + f"<td class='{grade}'>{html.escape('; '.join(f.get('reasons') or [])) or '&ndash;'}</td></tr>")
+    out.append("<table><tr><th>frame</th><th>z</th><th>rattlers</th><th>tensile</th><th>slipping</th><th>outliers</th>"
+               "<th>residual</th><th>flagged</th></tr>" + "".join(rows) + "</table>")
+    if len(shown) < len(frames):
+        out.append(f"<p class='small'>{len(frames) - len(shown)} frames without a flag not listed (summary.json "
+                   "<code>data_quality</code> has every frame).</p>")
     return out

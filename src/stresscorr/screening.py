@@ -25,8 +25,9 @@ else ``sample k`` (0-based position in the ensemble).
 
 What was left out or counted is recorded in a :class:`Screening` (``summary.json``:
 ``excluded_samples``, ``n_excluded``, ``tensile``, ``tensile_contacts``,
-``n_tensile_contacts``). Warnings go to a ``log`` callable when one is given (the pipeline's:
-stderr on the command line), else to :mod:`warnings` as :class:`DataWarning`.
+``n_tensile_contacts``, and ``data_quality``, the triage of :mod:`stresscorr.quality`).
+Warnings go to a ``log`` callable when one is given (the pipeline's: stderr on the command
+line), else to :mod:`warnings` as :class:`DataWarning`.
 """
 
 from __future__ import annotations
@@ -208,6 +209,8 @@ class Screening:
     tensile_contacts: dict[str, int] = field(default_factory=dict)
     #: What ``[data] balance`` changed (``summary.json`` ``data_balance``; None: not balanced).
     balance: dict[str, Any] | None = None
+    #: The data-quality triage of the frames read (:meth:`stresscorr.quality.DataQuality.to_dict`; None: not triaged).
+    data_quality: dict[str, Any] | None = None
     _parts: list[tuple[tuple, str]] = field(default_factory=list, repr=False, compare=False)
 
     def exclude(self, sample: Sample, position: int, reason: str) -> None:
@@ -240,6 +243,7 @@ class Screening:
             "tensile_contacts": dict(self.tensile_contacts),
             "n_tensile_contacts": int(sum(self.tensile_contacts.values())),
             "data_balance": self.balance,
+            "data_quality": self.data_quality,
         }
 
     @classmethod
@@ -247,7 +251,8 @@ class Screening:
         d = d or {}
         return cls(tensile=d.get("tensile"), balance=d.get("data_balance"),
                    excluded=[dict(e) for e in d.get("excluded_samples", [])],
-                   tensile_contacts={str(k): int(v) for k, v in (d.get("tensile_contacts") or {}).items()})
+                   tensile_contacts={str(k): int(v) for k, v in (d.get("tensile_contacts") or {}).items()},
+                   data_quality=d.get("data_quality"))
 
 
 def screen_tensile(

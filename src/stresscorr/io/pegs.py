@@ -104,7 +104,8 @@ class PegsReader(FrameReader):
     (:meth:`Domain.describe`, in the output units; rebuild it with
     :func:`stresscorr.domains.domain_from_description`), ``annulus_fit`` (pixels, or
     None), ``domain_choice`` (what ``domain="auto"`` chose and why), ``n_contacts``,
-    ``n_wall_contacts``, ``n_listed_twice``, ``areas``, ``contact_point``.
+    ``n_wall_contacts``, ``n_listed_twice`` (contacts merged from two rows), ``n_repeated_same_order``
+    (of these, the ones whose two rows list the same order ``id1, id2``), ``areas``, ``contact_point``.
     """
 
     format_name = "pegs"
@@ -299,7 +300,10 @@ class PegsReader(FrameReader):
             hint="; stresscorr expects both copies to list the same ft and fn "
             "(the frame n = id1 -> id2, t = z x n is symmetric under id1 <-> id2)",
         )
-        return {"i": index[keep, 0], "j": index[keep, 1], "ft": ft[keep], "fn": fn[keep], "n_twice": n_twice}
+        # copies listed in the same order (i, j) twice, not as (i, j) and (j, i): for the triage (stresscorr.quality)
+        _, ordered = np.unique(index[~wall], axis=0, return_counts=True)
+        return {"i": index[keep, 0], "j": index[keep, 1], "ft": ft[keep], "fn": fn[keep], "n_twice": n_twice,
+                "n_same_order": int(np.sum(ordered > 1))}
 
     def _build(self, index: int) -> Sample:
         frame = self._frames[index]
@@ -337,6 +341,7 @@ class PegsReader(FrameReader):
             "n_contacts": int(len(contacts)),
             "n_wall_contacts": int(wall.sum()),
             "n_listed_twice": int(c["n_twice"]),
+            "n_repeated_same_order": c["n_same_order"],
             "areas": self.areas,
             "contact_point": self.contact_point,
         }
