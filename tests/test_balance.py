@@ -195,6 +195,34 @@ def test_huber_keeps_an_outlier_from_spreading_onto_its_neighbours():
     assert huber[2].converged and huber[2].method == "huber" and huber[2].scale > 0
 
 
+def test_huber_result_is_the_constrained_huber_minimiser():
+    """Optimality of min sum_c rho(|f_c - f0_c|) s.t. A f = 0: the gradient rho'(r) (f - f0) / r is
+    normal to the balanced forces (in the range of A^T), and balanced perturbations raise the loss."""
+    contacts, interior = delaunay_network(40, seed=13)
+    force = contacts.force.copy()
+    force[7] *= 12.0
+    contacts = with_forces(contacts, force)
+    res = balance_contacts(contacts, 40, interior, method="huber", tol=1e-10, max_iter=200)
+    assert res.converged
+    threshold = 1.345 * res.scale
+    delta = res.contacts.force - contacts.force
+    r = np.sqrt(np.sum(delta**2, axis=1))
+    assert (r > threshold).sum() >= 1  # some contacts in the linear part of the loss
+    gradient = (np.minimum(1.0, threshold / np.maximum(r, 1e-300))[:, None] * delta).ravel()
+    A = dense_constraints(contacts, 40, interior)
+    null = np.linalg.svd(A)[2][np.linalg.matrix_rank(A):]
+    assert np.abs(null @ gradient).max() < 1e-8 * np.abs(gradient).max()
+
+    def loss(f):
+        rr = np.sqrt(np.sum((f - contacts.force) ** 2, axis=1))
+        return np.sum(np.where(rr <= threshold, 0.5 * rr**2, threshold * rr - 0.5 * threshold**2))
+
+    rng = np.random.default_rng(14)
+    for _ in range(5):
+        other = res.contacts.force + 1e-3 * (rng.normal(size=len(null)) @ null).reshape(-1, 2)
+        assert loss(other) > loss(res.contacts.force)
+
+
 def test_huber_scale_given_and_its_limit():
     contacts, interior = delaunay_network(80, seed=8)
     lsq = balance_contacts(contacts, 80, interior)
@@ -250,6 +278,11 @@ def test_what_the_projection_changed_tensile_and_slip():
     res = balance_contacts(pair(np.pi, [[1.0, 0.0], [3.0, 0.0]]), 3, interior)
     np.testing.assert_allclose(res.contacts.force, [[-1.0, 0.0], [1.0, 0.0]], atol=1e-15)
     assert res.n_turned_tensile == 0
+    # the only contact of an interior disc cannot be balanced: zeroed, and a zero force has no sign
+    lone = Contacts([0], [1], [[-0.3, 0.1]], [[0.5, 0.0]], [[-0.5, 0.0]])
+    res = balance_contacts(lone, 2, np.array([True, False]), mu=0.1)
+    np.testing.assert_allclose(res.contacts.force, 0.0, atol=1e-17)
+    assert (res.n_zeroed, res.n_turned_tensile, res.n_slipping_before, res.n_slipping_after) == (1, 0, 1, 0)
 
 
 def test_refusals():

@@ -22,9 +22,10 @@ Conventions owned here
       ``A f = 0``: ``f = f0 - A^T (A A^T)^+ A f0``, the orthogonal projection of ``f0``
       onto the balanced forces. ``A A^T`` (a Laplacian of the contact graph, restricted to
       the interior, with the torque blocks) is factorised sparse (SuperLU) with a ridge of
-      ``1e-10`` of its mean diagonal, and the residual ``A f`` refined away (a few
-      solves), so that interior particles with no contact, or clusters of interior
-      particles touching nothing else (where ``A A^T`` is singular), need no special case.
+      ``1e-10`` of its mean diagonal, which preconditions conjugate gradients on
+      ``A A^T y = A f0`` (a few steps make ``A f`` vanish to rounding), so that interior
+      particles with no contact, clusters of interior particles touching nothing else (where
+      ``A A^T`` is singular) or nearly dependent torque constraints need no special case.
     * **Huber** (``method="huber"``): iteratively reweighted least squares of the same
       constrained problem, minimising ``sum_c w_c |f_c - f0_c|^2`` with ``w_c = 1`` for a
       change ``|f_c - f0_c| <= k s`` and ``k s / |f_c - f0_c|`` above (the Huber loss of
@@ -32,14 +33,17 @@ Conventions owned here
       ``scale`` or ``1.4826 x`` the median change of the least-squares solution over the
       *constrained* contacts (those touching an interior particle; the others do not
       change). A few grossly wrong contacts then absorb their own error instead of
-      spreading it over their neighbours.
+      spreading it over their neighbours. The reweighting majorises the loss (it never
+      raises it) and is Anderson-accelerated, every iterate balanced exactly.
     * **What the projection changed** (:class:`BalanceResult`, relative to the rms contact
       force ``|f0|_rms``): the rms and the largest per-contact change; the contacts whose
       normal force ``fn = -f . l / |l|`` (``l = branch_i - branch_j``, ``branch_i`` for a
       wall; ``fn > 0`` repulsive, :mod:`stresscorr.stress`) turned from ``>= 0`` to
-      tensile; with a friction coefficient ``mu``, the non-tensile contacts with
+      tensile; the contacts made zero (the only contact of an interior particle: nothing
+      can balance it); with a friction coefficient ``mu``, the non-tensile contacts with
       ``|f_t| > mu fn`` before and after; the rms net force on the interior particles,
-      divided by the mean ``|f0|``, before and after.
+      divided by the mean ``|f0|``, before and after. A force of at most ``1e-12 |f0|_rms``
+      (a zeroed contact, to rounding) counts as zero: neither tensile nor slipping.
     * **Dimension.** Forces ``(M, d)`` of any dimension; torque balance in 2D only.
 
 :func:`balance_contacts` is a function of the contacts, the number of particles and the
@@ -74,10 +78,12 @@ Method = Literal["lsq", "huber"]
 
 #: 1.4826 x median |x| is the standard deviation of a Gaussian ``x`` (the MAD's consistency factor).
 _MAD_TO_SIGMA = 1.4826
-#: Ridge of the normal matrix, relative to its mean diagonal (refined away: module docstring).
+#: Ridge of the normal matrix, relative to its mean diagonal (a preconditioner only: module docstring).
 _RIDGE = 1e-10
-#: Refinement solves of one projection at most.
-_MAX_REFINE = 8
+#: Conjugate-gradient steps of one projection at most.
+_MAX_STEPS = 50
+#: Huber reweightings remembered by the Anderson mixing.
+_ANDERSON = 5
 
 
 # ---------------------------------------------------------------------------- the constraints
@@ -144,7 +150,15 @@ def constraint_matrix(contacts: Contacts, n_particles: int, interior: Any, *, to
 
 class _Projection:
     """``x -> x - V A^T (A V A^T)^+ A x``, ``V`` a positive diagonal: the ``V^-1``-weighted
-    projection onto ``A x = 0``, factorised once (module docstring: ridge and refinement)."""
+    projection onto ``A x = 0`` (module docstring).
+
+    ``M = A V A^T`` is factorised once with a small ridge, and the consistent system
+    ``M y = A x`` is solved by conjugate gradients with that factorisation as the
+    preconditioner: the preconditioned spectrum is ``lambda / (lambda + ridge)``, 1 but for
+    the few (near-)singular directions, so a handful of steps make ``A x`` vanish to rounding
+    where plain refinement would stall (a torque constraint nearly dependent on the force
+    constraints).
+    """
 
     def __init__(self, A: sp.csr_matrix, variance: np.ndarray) -> None:
         self.A = A
@@ -157,19 +171,78 @@ class _Projection:
                        permc_spec="MMD_AT_PLUS_A")
 
     def __call__(self, x: np.ndarray, goal: float) -> np.ndarray:
-        """Project ``x``; refine until ``max |A x| <= goal`` or it stops improving."""
-        residual = self.A @ x
+        """Project ``x``: conjugate-gradient steps until ``max |A x| <= goal`` or rounding stops them
+        (the best iterate is returned: once at rounding level, CG on a singular system breaks down)."""
+        residual = self.A @ x  # the residual of M y = A x is A x_new: the constraint itself
         size = float(np.abs(residual).max()) if residual.size else 0.0
-        for _ in range(_MAX_REFINE):
-            if size <= goal:
+        best, best_x, stalled = size, x, 0
+        if size <= goal:
+            return x
+        z = self.lu.solve(residual)
+        direction, rz = z, float(residual @ z)
+        for _ in range(_MAX_STEPS):
+            step = self.variance * (self.At @ direction)
+            curvature = float(direction @ (self.A @ step))
+            if not (curvature > 0 and rz > 0):
                 break
-            x = x - self.variance * (self.At @ self.lu.solve(residual))
+            x = x - (rz / curvature) * step
             residual = self.A @ x
-            new = float(np.abs(residual).max())
-            if new > 0.5 * size:  # at rounding level: further solves do not help
+            size = float(np.abs(residual).max())
+            if size < best:
+                stalled = stalled + 1 if size > 0.5 * best else 0
+                best, best_x = size, x
+            else:
+                stalled += 1
+            if best <= goal or stalled >= 3:  # done, or at rounding level
                 break
-            size = new
-        return x
+            z = self.lu.solve(residual)
+            rz_new = float(residual @ z)
+            direction, rz = z + (rz_new / rz) * direction, rz_new
+        return best_x
+
+
+def _huber(A: sp.csr_matrix, x0: np.ndarray, x: np.ndarray, d: int, threshold: float, *, goal: float, tol: float,
+           max_iter: int) -> tuple[np.ndarray, int, bool]:
+    """Huber-weighted projection of ``x0`` from the start ``x``: ``(x, solves, converged)``.
+
+    The reweighting ``x -> G(x)`` (weights ``min(1, threshold / |x_c - x0_c|)``, then the
+    weighted projection of ``x0``) is a majorise-minimise step: it never raises the Huber
+    loss, but converges linearly, slowly where many contacts sit near the threshold. It is
+    accelerated by Anderson mixing of the last :data:`_ANDERSON` steps; the mixture is an
+    affine combination of projections, so it is balanced exactly too, and it is kept only
+    if its loss is lower than the plain step's (else the history restarts). Converged when
+    one reweighting moves no component by more than ``tol``.
+    """
+    m = x0.size // d
+
+    def change(v: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.sum((v - x0).reshape(m, d) ** 2, axis=1))
+
+    def loss(v: np.ndarray) -> float:
+        r = change(v)
+        return float(np.sum(np.where(r <= threshold, 0.5 * r**2, threshold * r - 0.5 * threshold**2)))
+
+    images: list[np.ndarray] = []
+    steps: list[np.ndarray] = []
+    for solves in range(1, max_iter + 1):
+        ratio = change(x) / threshold
+        weight = np.where(ratio > 1, 1.0 / np.where(ratio > 1, ratio, 1.0), 1.0)
+        image = _Projection(A, np.repeat(1.0 / weight, d))(x0, goal)
+        step = image - x
+        if float(np.abs(step).max()) <= tol:
+            return image, solves, True
+        images, steps = (images + [image])[-_ANDERSON - 1:], (steps + [step])[-_ANDERSON - 1:]
+        x = image
+        if len(steps) > 1:
+            d_steps = np.diff(np.array(steps), axis=0).T
+            d_images = np.diff(np.array(images), axis=0).T
+            gamma = np.linalg.lstsq(d_steps, step, rcond=None)[0]
+            mixed = image - d_images @ gamma
+            if loss(mixed) < loss(image):
+                x = mixed
+            else:
+                images, steps = images[-1:], steps[-1:]
+    return x, max_iter, False
 
 
 # ---------------------------------------------------------------------------- the result
@@ -213,6 +286,9 @@ class BalanceResult:
         ``rms_c |f_c - f0_c|`` and ``max_c |f_c - f0_c|``, over ``rms_c |f0_c|``.
     n_turned_tensile : int
         Contacts with ``fn >= 0`` before and ``fn < 0`` after.
+    n_zeroed : int
+        Contacts whose force the projection made zero: the only contact of an interior
+        particle (nothing can balance it).
     mu : float or None
         The friction coefficient of the slip counts.
     n_slipping_before, n_slipping_after : int or None
@@ -235,6 +311,7 @@ class BalanceResult:
     rms_relative_change: float
     max_relative_change: float
     n_turned_tensile: int
+    n_zeroed: int
     mu: float | None
     n_slipping_before: int | None
     n_slipping_after: int | None
@@ -258,6 +335,7 @@ class BalanceResult:
             "rms_relative_change": self.rms_relative_change,
             "max_relative_change": self.max_relative_change,
             "n_turned_tensile": self.n_turned_tensile,
+            "n_zeroed": self.n_zeroed,
             "mu": self.mu,
             "n_slipping_before": self.n_slipping_before,
             "n_slipping_after": self.n_slipping_after,
@@ -280,7 +358,7 @@ def balance_contacts(
     scale: float | None = None,
     huber_k: float = 1.345,
     max_iter: int = 50,
-    tol: float = 1e-5,
+    tol: float = 1e-6,
     mu: float | None = None,
 ) -> BalanceResult:
     """The nearest contact forces under which every interior particle is in equilibrium.
@@ -307,11 +385,9 @@ def balance_contacts(
     max_iter : int
         Reweightings at most (huber).
     tol : float
-        Huber stops when no contact force moves by more than ``tol x rms |f0|`` in one
-        reweighting. (The reweighting converges linearly, by ~0.8 per step on the annulus
-        frames; the loss converges much faster than the forces, and ``1e-5`` of the rms
-        force is far below any force solver's error.) The constraints hold to rounding
-        whatever ``tol``.
+        Huber stops when one reweighting moves no force component by more than
+        ``tol x rms |f0|`` (Anderson-accelerated: 15-26 reweightings on the annulus frames
+        at the default). The constraints hold to rounding whatever ``tol``.
     mu : float, optional
         Friction coefficient of the slip counts of the result.
 
@@ -356,21 +432,10 @@ def balance_contacts(
         change = np.sqrt(np.sum((x - x0).reshape(m, d) ** 2, axis=1))
         huber_scale = float(scale) if scale is not None else (
             _MAD_TO_SIGMA * float(np.median(change[constrained])) if constrained.any() else 0.0)
-        converged = False
         if huber_scale > 0:
-            for _ in range(max_iter):
-                ratio = change / (huber_k * huber_scale)
-                weight = np.where(ratio > 1, 1.0 / np.where(ratio > 1, ratio, 1.0), 1.0)
-                new = _Projection(A, np.repeat(1.0 / weight, d))(x0, goal)
-                iterations += 1
-                moved = float(np.abs(new - x).max())
-                x = new
-                change = np.sqrt(np.sum((x - x0).reshape(m, d) ** 2, axis=1))
-                if moved <= tol * force_scale:
-                    converged = True
-                    break
-        else:
-            converged = True  # nothing changed: already balanced
+            x, solves, converged = _huber(A, x0, x, d, huber_k * huber_scale, goal=goal, tol=tol * force_scale,
+                                          max_iter=max_iter)
+            iterations += solves
     force = x.reshape(m, d)
     balanced = Contacts(contacts.i, contacts.j, force, contacts.branch_i, contacts.branch_j)
 
@@ -386,8 +451,12 @@ def balance_contacts(
         net = _net(n_particles, contacts, values)[mask]
         return float(np.sqrt(np.mean(np.sum(net**2, axis=1)))) / mean0
 
-    def slipping(fn: np.ndarray, ft: np.ndarray) -> int | None:
-        return None if mu is None else int(np.sum((fn >= 0) & (ft > mu * fn)))
+    # A force at rounding level (|f| <= 1e-12 |f0|_rms: a contact the balance zeroes) has no sign.
+    zero = 1e-12 * force_scale
+    nonzero0, nonzero1 = magnitude0 > zero, np.sqrt(np.sum(force**2, axis=1)) > zero
+
+    def slipping(fn: np.ndarray, ft: np.ndarray, nonzero: np.ndarray) -> int | None:
+        return None if mu is None else int(np.sum(nonzero & (fn >= 0) & (ft > mu * fn)))
 
     return BalanceResult(
         contacts=balanced,
@@ -395,10 +464,11 @@ def balance_contacts(
         torque=torque,
         rms_relative_change=float(np.sqrt(np.mean(change**2))) / force_scale if m else 0.0,
         max_relative_change=float(change.max()) / force_scale if m else 0.0,
-        n_turned_tensile=int(np.sum((fn0 >= 0) & (fn1 < 0))),
+        n_turned_tensile=int(np.sum(((fn0 >= 0) | ~nonzero0) & (fn1 < 0) & nonzero1)),
+        n_zeroed=int(np.sum(nonzero0 & ~nonzero1)),
         mu=mu,
-        n_slipping_before=slipping(fn0, ft0),
-        n_slipping_after=slipping(fn1, ft1),
+        n_slipping_before=slipping(fn0, ft0, nonzero0),
+        n_slipping_after=slipping(fn1, ft1, nonzero1),
         residual_before=residual(f0),
         residual_after=residual(force),
         scale=huber_scale,
@@ -485,7 +555,7 @@ def balance_frames(
     per balanced frame its label (:func:`stresscorr.screening.sample_label`), the file's
     own ``frame`` label when it has one, and :meth:`BalanceResult.to_dict` with the rule of
     the interior; the totals are the frames and contacts balanced, the contacts turned
-    tensile, the mean rms relative change, the largest relative change, the mean residual
+    tensile and zeroed, the mean rms relative change, the largest relative change, the mean residual
     before and the largest after, and the frames whose Huber reweighting did not converge
     (said in a warning to ``log``). ``log`` also receives one line saying what was done.
     """
@@ -503,6 +573,7 @@ def balance_frames(
         "n_frames": len(frames),
         "n_contacts": int(sum(f["n_contacts"] for f in frames)),
         "n_turned_tensile": int(sum(f["n_turned_tensile"] for f in frames)),
+        "n_zeroed": int(sum(f["n_zeroed"] for f in frames)),
         "rms_relative_change_mean": float(np.mean([f["rms_relative_change"] for f in frames])) if frames else None,
         "max_relative_change": max((f["max_relative_change"] for f in frames), default=None),
         "residual_before_mean": float(np.mean([f["residual_before"] for f in frames])) if frames else None,
