@@ -87,8 +87,22 @@ def test_analyze_real_photoelastic_annulus(tmp_path, capsys):
     assert 1700 < summary["n_particles"] < 1900
     assert 1300 < summary["n_particles_analysed"] < 1600
     # The measured forces balance only partly (README: net force ~0.65 of the mean
-    # contact force), and the diagnostic says so: far from 0, below the random value 0.5.
-    assert 0.2 < summary["force_balance_ratio"] < 0.5
+    # contact force), and the diagnostic says so: far from 0, below the random value 0.5
+    # (over the geometry's band, where the balanced share is highest: 0.165 measured).
+    assert 0.1 < summary["force_balance_ratio"] < 0.5
+    # The band came from the geometry alone (issue 25 item 5): above the window's main lobe,
+    # where random balanced fields at these particles keep E/T >= the threshold.
+    rule = summary["q_band_rule"]
+    lo, hi = summary["q_band"]
+    assert rule["rule"].startswith("bounded sample") and rule["band"] == [lo, hi]
+    assert lo >= rule["main_lobe_qa"] - 1e-9 and hi <= 3.0 + 1e-9
+    inside = [c for c in rule["ceiling"] if c["qa_low"] >= lo - 1e-9 and c["qa_high"] <= hi + 1e-9]
+    assert inside and all(c["ceiling"] >= rule["threshold"] for c in inside)
+    # The split per shell: the data's balanced share is below the geometry's ceiling
+    # (unbalanced force errors), and rises with |q| a (measured 0.43 -> 0.81).
+    shells = summary["eb"]["shells"]
+    assert all(s["E_over_T"] < s["ceiling"] + 3 * s["E_over_T_stderr"] for s in shells)
+    assert shells[0]["E_over_T"] < shells[-1]["E_over_T"]
     assert (out / "figures" / "angular_profiles.png").exists()
 
 

@@ -13,7 +13,7 @@ def write(tmp_path, text, name="runs.toml"):
 
 def test_defaults_and_simulation_table(tmp_path):
     cfg = load_config(write(tmp_path, '[run]\nn_samples = 2\n[simulation]\nsystem = "square"\nn_x = 10\nn_y = 10\n'))
-    assert cfg.analysis["n_modes"] == 64 and cfg.analysis["q_band"] == [0.0, 1.0]
+    assert cfg.analysis["n_modes"] == 64 and cfg.analysis["q_band"] == "auto"
     sim = cfg.simulation_config()
     assert sim.system == "square" and sim.n_x == 10
     seeds = cfg.seeds()

@@ -22,6 +22,7 @@ from .errors import InputError
 from .reduction import reduction
 from .conform import BOX_TOLERANCE, conform_box
 from .sample import Sample
+from .split import BalancedNetwork, force_split, shell_modes, shell_sums
 from .screening import Screening, emit, zero_stress_reason
 from .theory.notation import notation, stored_components
 
@@ -89,6 +90,12 @@ class AnalysisResult:
     #: Particles of the first sample before the ``[data]`` selections (walls, psi_6 mask);
     #: ``n_particles`` is what was analysed. Equal without a selection.
     n_particles_total: int = 0
+    #: The force-balanced split per |q| shell (:mod:`stresscorr.split`): ``edges``, ``counts`` (modes per
+    #: shell), per sample the shell sums of ``E`` and ``T`` (``samples``, ``(S, n_shells, 2)``) and of the
+    #: random balanced fields (``ceiling``), ``seed``. Empty for results of earlier versions.
+    split: dict[str, Any] = field(default_factory=dict)
+    #: How the band was chosen (``summary.json`` ``q_band_rule``): given, periodic, or from the geometry.
+    band_rule: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.n_particles_total:
@@ -132,6 +139,14 @@ class AnalysisResult:
         """Wavevectors of the band modes, ``(n_band, d)``."""
         return self.q.reshape(-1, self.dim)[self.band_modes]
 
+    @property
+    def force_split(self):
+        """The :class:`~stresscorr.split.ForceSplit` of the ensemble (None for earlier results)."""
+        if not self.split:
+            return None
+        sp = self.split
+        return force_split(sp["edges"], sp["counts"], sp["samples"], sp["ceiling"], self.band)
+
     def band_values(self, full_map: np.ndarray) -> np.ndarray:
         """The stored correlations of a full map ``(M,) * d + (n, n)`` at the band modes, ``(n_band, n_corr)``."""
         return to_stored(full_map).reshape(-1, len(self.names))[self.band_modes]
@@ -164,6 +179,10 @@ class AnalysisResult:
                                 **{n: {"mean": self.profile[n], "stderr": self.profile_stderr[n]} for n in names}}
         if self.cuts:
             tree["cuts"] = self.cuts
+        if self.split:
+            tree["split"] = dict(self.split)
+        if self.band_rule:
+            tree["band_rule"] = json.dumps(self.band_rule)
         if self.gr_r.size:
             tree["pair_distribution"] = {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length}
         if self.null:
@@ -225,11 +244,15 @@ class AnalysisResult:
             band_samples=np.asarray(tree.get("band_samples", np.zeros((0, 0, len(names))))),
             screening=Screening.from_dict(json.loads(tree["screening"]) if "screening" in tree else None).to_dict(),
             null=_null_from_tree(tree.get("null"), names),
+            split={k: np.asarray(v) for k, v in (tree.get("split") or {}).items()},
+            band_rule=json.loads(tree["band_rule"]) if "band_rule" in tree else {},
         )
 
 
 #: Seed of the permutations of :func:`shuffled_stresses` (recorded with the null maps).
 NULL_SEED = 20240917
+#: Seed of the random balanced fields of the ceiling (:class:`stresscorr.split.BalancedNetwork`).
+CEILING_SEED = 20261222
 
 
 def shuffled_stresses(sample: Sample, rng: np.random.Generator) -> Sample:
@@ -258,6 +281,25 @@ def _window(option: str, samples_periodic: bool):
     if option == "auto":
         return None if samples_periodic else "hann"
     return None if option == "none" else option
+
+
+#: The band of ``[analysis] q_band = "auto"`` for periodic samples (the continuum's low-|q| band).
+PERIODIC_BAND = (0.0, 1.0)
+
+
+def _band(analysis: dict[str, Any], sample: Sample) -> tuple[tuple[float, float], dict[str, Any]]:
+    """The band and how it was chosen: given, :data:`PERIODIC_BAND` for a periodic sample, or for a
+    bounded one from its geometry (:func:`stresscorr.split.geometry_band`)."""
+    given = analysis["q_band"]
+    if given != "auto":
+        return tuple(float(v) for v in given), {"rule": "given ([analysis] q_band)", "band": list(given)}
+    if sample.periodic:
+        return PERIODIC_BAND, {"rule": "periodic sample: the low-|q| band of continuum elasticity", "band": list(PERIODIC_BAND)}
+    from .split import geometry_band
+
+    options = dict(eps=analysis["eps"], mean=analysis["mean"], window=_window(analysis["window"], sample.periodic),
+                   finufft_opts={"nthreads": 1})
+    return geometry_band(sample, analysis, options)
 
 
 def _qcut_width(analysis: dict[str, Any], sample: Sample) -> float:
@@ -300,6 +342,8 @@ def analyze_samples(
     est = None
     band_list: list[np.ndarray] = []
     null_list: list[np.ndarray] = []
+    split_list: list[np.ndarray] = []
+    ceiling_list: list[np.ndarray] = []
     max_stretch = 0.0
     gr = _PairDistributionSum(analysis["gr_rmax"])
     first = None
@@ -318,13 +362,14 @@ def analyze_samples(
         if est is None:
             first, first_position = sample, position
             rules = reduction(sample.dim)
+            band, band_rule = _band(analysis, sample)
             est = StressCorrelation(
                 analysis["n_modes"],
                 eps=analysis["eps"],
                 mean=analysis["mean"],
                 window=_window(analysis["window"], sample.periodic),
                 source=analysis["source"],
-                band=tuple(analysis["q_band"]),
+                band=band,
                 n_theta=analysis["n_theta"],
                 rings=tuple(analysis["q_cuts"]),
                 ring_half_width=_qcut_width(analysis, sample),
@@ -337,6 +382,11 @@ def analyze_samples(
             null_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
                                          band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
             null_rng = np.random.default_rng(NULL_SEED)
+            # The geometry's ceiling of the force-balanced share (stresscorr.split): the same
+            # estimator on random, exactly balanced fields at the particles.
+            ceiling_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
+                                            band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
+            ceiling_rng = np.random.default_rng(CEILING_SEED)
         sample, stretch = conform_box(sample, first, position, first_position)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
@@ -346,8 +396,14 @@ def analyze_samples(
             modes = rules.band_modes(grid_q, first.spacing, est.band)
             if modes.size == 0:
                 raise ValueError(f"no grid mode in the band q a in {est.band} (n_modes = {est.n_modes})")
+            shell_idx, shell_of, shell_edges = shell_modes(grid_q, first.spacing)
+            shell_q = grid_q.reshape(-1, first.dim)[shell_idx]
         band_list.append(est.correlations_at(modes, of="last"))
         null_list.append(null_est.correlations_at(modes, of="last"))
+        n_shells = shell_edges.size - 1
+        split_list.append(shell_sums(est.correlations_at(shell_idx, of="last"), shell_q, shell_of, n_shells))
+        ceiling_est.compute(BalancedNetwork(sample).draw(ceiling_rng), reset=False)
+        ceiling_list.append(shell_sums(ceiling_est.correlations_at(shell_idx, of="last"), shell_q, shell_of, n_shells))
         gr.add(sample)
         count += 1
     if n_excluded:
@@ -400,6 +456,9 @@ def analyze_samples(
         band_samples=np.stack(band_list),
         screening=screening.to_dict(),
         null={"seed": NULL_SEED, "band_samples": np.stack(null_list)},
+        band_rule=band_rule,
+        split={"edges": shell_edges, "counts": np.bincount(shell_of, minlength=shell_edges.size - 1),
+               "samples": np.stack(split_list), "ceiling": np.stack(ceiling_list), "seed": CEILING_SEED},
     )
 
 

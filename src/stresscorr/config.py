@@ -196,7 +196,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
     "analysis": {
         "n_modes": (64, _n_modes),
         "eps": (1e-9, _float(0.0, strict=True, maximum=0.1)),
-        "q_band": ([0.0, 1.0], _band),
+        # "auto": (0, 1] for periodic samples, from the geometry for bounded ones (stresscorr.split).
+        "q_band": ("auto", _auto_or(_band)),
         "n_theta": (36, _int(4, 3600)),
         "q_cuts": ([0.25, 0.5, 1.0, 2.0], _float_list(0)),
         "q_cut_width": ("auto", _auto_or(_float(0.0, strict=True))),

@@ -189,6 +189,7 @@ def write_report(
     )
     if s.get("force_balance_reference") is not None:
         parts.append(f"<p class='small'>Reference value for random, unbalanced stresses: {_fmt(s['force_balance_reference'])}.</p>")
+    parts.extend(_split_section(s))
 
     runs = s.get("sample_steps") or []
     if runs:
@@ -230,6 +231,31 @@ def _constants_table(em: Mapping[str, Any]) -> str:
     rows += f"<tr><td>&mu;<sub>p</sub> = (C11 &minus; C12)/2</td><td class='num'>{_fmt(em.get('mu_p'))}</td></tr>"
     rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em.get('mu_s'))}</td></tr>"
     return f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>"
+
+
+def _split_section(s: Mapping[str, Any]) -> list[str]:
+    """The force-balanced share per |q| shell against the geometry's ceiling (summary.json ``eb``)."""
+    eb = s.get("eb") or {}
+    shells = eb.get("shells") or []
+    if not shells:
+        return []
+    predicted = eb.get("predicted") or {}
+    head = "".join(f"<th>{html.escape(name)} (predicted)</th>" for name in predicted)
+    rows = []
+    for k, sh in enumerate(shells):
+        pred = "".join(f"<td class='num'>{_fmt(v[k])}</td>" for v in predicted.values())
+        grade = _grade(sh["E_over_T"] / sh["ceiling"] if sh["ceiling"] else None, 0.9, 0.6)
+        rows.append(f"<tr><td>{_fmt(sh['qa_low'])}&ndash;{_fmt(sh['qa_high'])}</td><td class='num'>{sh['n_modes']}</td>"
+                    f"<td class='num {grade}'>{_fmt(sh['E_over_T'])} &plusmn; {_fmt(sh['E_over_T_stderr'])}</td>"
+                    f"<td class='num'>{_fmt(sh['ceiling'])}</td>{pred}</tr>")
+    return ["<h3>Force-balanced share per |q| shell (E/B split)</h3>",
+            "<p>E/T: the share of each mode's power in the force-balanced stresses (E = tr(&Pi;C), &Pi; the projector onto "
+            "q<sub>i</sub>&sigma;<sub>ij</sub> = 0; 1 for a balanced field, near 0 for sound waves, 1/3 (2D) or 1/2 (3D) for "
+            "isotropic white noise). The ceiling is what exactly balanced forces give in the same geometry (random "
+            f"central forces on the Delaunay network of the same particles, balanced on every particle off the network's "
+            f"boundary; same estimator, window and mask; no force of the data enters): over the fitted band measured "
+            f"<b>{_fmt(eb.get('E_over_T_mean'))}</b> against a ceiling of {_fmt(eb.get('E_over_T_ceiling_mean'))}.</p>",
+            f"<table><tr><th>|q| a</th><th>modes</th><th>E/T</th><th>ceiling</th>{head}</tr>{''.join(rows)}</table>"]
 
 
 def _models_section(s: Mapping[str, Any]) -> list[str]:
@@ -365,6 +391,7 @@ def _selection_section(s: Mapping[str, Any]) -> list[str]:
         out.append(f"<p>Real space: decay exponents of the angular rms of C(r) over {_fmt(real['r_range_a'][0])} a &le; r &le; "
                    f"{_fmt(real['r_range_a'][1])} a: {exps} (&minus;2 for correlations homogeneous of degree 0 in q).</p>")
     return out
+
 
 #: Above this many frames the data-quality table lists the flagged frames only.
 _QUALITY_ROWS = 30

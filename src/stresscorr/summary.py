@@ -55,7 +55,9 @@ def build_summary(
         **{k: v for k, v in theory.items() if k != "measured_tensor_comparison"},
         "elastic_constants_measured": _elastic(None if elastic is None else elastic[1]),
         "measured_tensor_comparison": theory["measured_tensor_comparison"],
+        "eb": _split(res, cmp),
         "q_band": list(res.band),
+        "q_band_rule": res.band_rule or None,
         "spacing": res.spacing,
         "box": list(res.box.lengths),
         "box_stretch_max": res.box_stretch,
@@ -68,6 +70,21 @@ def build_summary(
         "timings": timings,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
+
+
+def _split(res: AnalysisResult, cmp: Comparison) -> dict[str, Any] | None:
+    """``eb``: the force-balanced split per shell with its ceiling (:mod:`stresscorr.split`), and the
+    ``E/T`` the configured and the best model predict."""
+    from .split import model_ratios
+
+    fs = res.force_split
+    if fs is None:
+        return None
+    out = fs.to_dict()
+    inside = fs.counts > 0
+    out["predicted"] = {name: [float(v) for v in r[inside]]
+                        for name, r in model_ratios(cmp, res.q, res.spacing, fs.ceiling).items()}
+    return out
 
 
 def snapshot_decorrelation(runs: Sequence[dict], log: Callable[[str], None]) -> dict[str, Any] | None:

@@ -27,7 +27,7 @@ display needed) from plain arrays and returns it; :func:`save_figure` writes PNG
 """
 
 from .components import DEFAULT_COMPONENTS, PANEL_ORDER, SIGNED
-from .diagnostics import plot_amplitude_shells, plot_convergence
+from .diagnostics import plot_amplitude_shells, plot_convergence, plot_force_split
 from .maps import plot_correlation_maps
 from .profiles import plot_angular_profiles, plot_planar_cuts, plot_qcuts
 from .real_space import plot_real_space
@@ -43,6 +43,7 @@ __all__ = [
     "plot_amplitude_shells",
     "plot_angular_profiles",
     "plot_convergence",
+    "plot_force_split",
     "plot_correlation_maps",
     "plot_pair_distribution",
     "plot_pair_distributions",

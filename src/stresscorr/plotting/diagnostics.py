@@ -5,6 +5,9 @@
 :func:`plot_amplitude_shells`
     The amplitude fitted in shells of ``|q| a``, relative to the band's: flat at 1 for an
     elastic solid, falling off below a crossover for a screened one.
+:func:`plot_force_split`
+    The force-balanced (``E``) and unbalanced (``B``) power per shell, and ``E/T`` against the
+    geometry's ceiling (:mod:`stresscorr.split`).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from matplotlib.figure import Figure
 
 from .style import FULL_WIDTH, _figure, _styled
 
-__all__ = ["plot_amplitude_shells", "plot_convergence"]
+__all__ = ["plot_amplitude_shells", "plot_convergence", "plot_force_split"]
 
 
 @_styled
@@ -133,6 +136,54 @@ def plot_amplitude_shells(
     ax.set_ylabel("amplitude (band fit = 1)")
     ax.set_title(f"amplitude per |q| shell{': ' + model_label if model_label else ''}")
     ax.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="best")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+@_styled
+def plot_force_split(
+    low: np.ndarray,
+    high: np.ndarray,
+    E: np.ndarray,
+    B: np.ndarray,
+    ratio: np.ndarray,
+    ratio_stderr: np.ndarray,
+    ceiling: np.ndarray,
+    *,
+    band: tuple[float, float] | None = None,
+    predicted: Mapping[str, np.ndarray] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """(a) ``E`` and ``B`` per mode in shells of ``|q| a``; (b) ``E/T`` with its errors against the
+    ceiling of an exactly balanced field in the same geometry and, if given, models' predictions."""
+    fig = _figure(FULL_WIDTH, 2.7)
+    ax1, ax2 = fig.subplots(1, 2)
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    centres = 0.5 * (low + high)
+    for ax in (ax1, ax2):
+        if band is not None:
+            ax.axvspan(band[0], band[1], color="0.92", lw=0, zorder=0, label="fitted band")
+        ax.set_xlim(0, float(high.max()) if high.size else 1.0)
+        ax.set_xlabel(r"$|q| a$")
+    positive = np.concatenate([np.asarray(E, float)[np.asarray(E) > 0], np.asarray(B, float)[np.asarray(B) > 0]])
+    ax1.step(centres, E, where="mid", color="C0", label="E: force balanced")
+    ax1.step(centres, B, where="mid", color="C3", label="B: unbalanced")
+    if positive.size:
+        ax1.set_yscale("log")
+    ax1.set_ylabel("power per mode")
+    ax1.set_title("(a) the split per shell")
+    ax1.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="best")
+    ax2.axhline(1.0, color="0.5", lw=0.7, ls=":")
+    ax2.step(centres, ceiling, where="mid", color="k", lw=1.0, ls="--", label="ceiling (balanced field, same geometry)")
+    ax2.errorbar(centres, ratio, yerr=ratio_stderr, xerr=0.5 * (high - low), fmt="o", ms=3, color="C0",
+                 elinewidth=0.8, capsize=1.5, label="measured E/T")
+    for k, (name, values) in enumerate((predicted or {}).items()):
+        ax2.step(centres, values, where="mid", color=f"C{k + 1}", lw=0.9, alpha=0.8, label=f"{name} (predicted)")
+    ax2.set_ylim(0.0, 1.05)
+    ax2.set_ylabel("E / T")
+    ax2.set_title("(b) force-balanced share")
+    ax2.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="lower right", fontsize="small")
     if title:
         fig.suptitle(title)
     return fig

@@ -137,6 +137,7 @@ __all__ = [
     "airy_correlator",
     "airy_vector",
     "angular_profiles",
+    "balanced_projector",
     "isotropic_prefactor",
     "isotropic_stress_correlations",
     "misfit_stress",
@@ -379,6 +380,21 @@ def _stress_operator(P: np.ndarray, dim: int) -> np.ndarray:
     return out
 
 
+def balanced_projector(q: np.ndarray) -> np.ndarray:
+    """``Pi(q)``: the orthogonal projector, in the Mandel (orthonormal) components, onto the
+    force-balanced stresses at ``q`` (``q_i sigma_ij(q) = 0``), shape ``q.shape[:-1] + (n, n)``; 0 at
+    ``q = 0``. The matrix of ``X -> P X P`` (``P = 1 - q q^T / |q|^2``), ``W T(P) W^-1``: rank 1 in 2D,
+    where it is ``a a^T`` with ``a`` the Airy vector in Mandel components, ``(q_y^2, q_x^2, -sqrt(2) q_x
+    q_y) / |q|^2``; rank 3 in 3D (module docstring). The one place the force-balanced subspace is built.
+    """
+    vec = wavevectors(q)
+    dim = vec.shape[-1]
+    w = notation(dim).mandel_weights
+    # W T(P) W^-1, symmetric since P is
+    Pi = w[:, None] * _stress_operator(transverse_projector(vec), dim) / w[None, :]
+    return 0.5 * (Pi + np.swapaxes(Pi, -1, -2))
+
+
 def _check_tensor(tensor: object) -> ElasticTensor:
     if not isinstance(tensor, ElasticTensor):
         raise TypeError(f"tensor must be an ElasticTensor, got {type(tensor).__name__}")
@@ -395,11 +411,8 @@ def transverse_stress_correlations(tensor: ElasticTensor, q: np.ndarray, *, g: f
     """
     g = _check_g(g)
     tensor, q = _tensor_wavevectors(tensor, q)
-    dim = tensor.dim
-    w = notation(dim).mandel_weights
-    # Pi in the orthonormal (Mandel) basis: W T(P) W^-1, symmetric since P is
-    Pi = w[:, None] * _stress_operator(transverse_projector(q), dim) / w[None, :]
-    Pi = 0.5 * (Pi + np.swapaxes(Pi, -1, -2))
+    w = notation(tensor.dim).mandel_weights
+    Pi = balanced_projector(q)
     S = tensor.compliance("mandel")
     c = float(np.trace(S)) / S.shape[0]
     eye = np.eye(S.shape[0])
