@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from stresscorr.cli import main
@@ -98,11 +99,23 @@ def test_analyze_real_photoelastic_annulus(tmp_path, capsys):
     assert lo >= rule["main_lobe_qa"] - 1e-9 and hi <= 3.0 + 1e-9
     inside = [c for c in rule["ceiling"] if c["qa_low"] >= lo - 1e-9 and c["qa_high"] <= hi + 1e-9]
     assert inside and all(c["ceiling"] >= rule["threshold"] for c in inside)
-    # The split per shell: the data's balanced share is below the geometry's ceiling
-    # (unbalanced force errors), and rises with |q| a (measured 0.43 -> 0.81).
-    shells = summary["eb"]["shells"]
-    assert all(s["E_over_T"] < s["ceiling"] + 3 * s["E_over_T_stderr"] for s in shells)
-    assert shells[0]["E_over_T"] < shells[-1]["E_over_T"]
+    # The split per shell: the raw forces' balanced share over the band is below the geometry's
+    # ceiling (unbalanced force errors: 0.78 against 0.84 measured) and rises with |q| a (0.43 -> 0.8).
+    eb = summary["eb"]
+    assert eb["E_over_T_mean"] < eb["E_over_T_ceiling_mean"] - 0.02
+    assert eb["shells"][0]["E_over_T"] < eb["shells"][-1]["E_over_T"] - 0.2
+    # The triage: no broken frame; the force-network null with its ten draws and the excess
+    assert summary["data_quality"]["totals"]["n_broken"] == 0 and summary["data_quality"]["totals"]["n_frames"] == 20
+    assert summary["theory_null_fne"]["draws"] == 10
+    assert np.isfinite(summary["theory_r2_excess_over_fne"]["stderr"])
+    # Balanced (Huber), the same images: E/T over the band rises to the ceiling (0.83 against 0.84)
+    # and the data pass their force-network null (excess 0.11 +- 0.07 measured)
+    assert main(argv[:-1] + [str(tmp_path / "huber"), "--balance", "huber"]) == 0
+    huber = json.loads((tmp_path / "huber" / "summary.json").read_text())
+    assert huber["q_band"] == summary["q_band"]  # the band is the geometry's, not the forces'
+    assert huber["eb"]["E_over_T_mean"] > eb["E_over_T_mean"] + 0.03
+    assert huber["eb"]["E_over_T_mean"] > eb["E_over_T_ceiling_mean"] - 0.05
+    assert huber["theory_r2_excess_over_fne"]["value"] > summary["theory_r2_excess_over_fne"]["value"]
     assert (out / "figures" / "angular_profiles.png").exists()
 
 

@@ -24,6 +24,8 @@ DOCUMENTED_KEYS = {
     "theory_dof", "elastic_parameters", "elastic_parameters_origin", "measured_tensor_comparison",
     # headline errors and baseline
     "theory_r2_stderr", "theory_r2_mean_stderr", "theory_r2_null", "theory_r2_null_mean", "theory_null", "theory_thermal_share",
+    # the force-network-ensemble null (issue 25)
+    "theory_r2_null_fne", "theory_r2_null_fne_mean", "theory_r2_null_fne_spread", "theory_r2_excess_over_fne", "theory_null_fne",
     # thermal or frozen
     "thermal_inputs", "thermal_amplitude_ratio", "thermal_amplitude_ratio_stderr", "model_selection", "best_model",
     "best_family", "model_families", "model_selection_method", "model_selection_not_applicable",

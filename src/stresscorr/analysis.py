@@ -85,7 +85,9 @@ class AnalysisResult:
     screening: dict[str, Any] = field(default_factory=lambda: Screening().to_dict())
     #: The null baseline: the samples with their per-particle stresses shuffled among the
     #: particles (:func:`shuffled_stresses`): ``seed`` and ``band_samples`` (as above); results
-    #: of earlier 2D versions hold the binned ``profile`` instead. Empty when not computed.
+    #: of earlier 2D versions hold the binned ``profile`` instead. Empty when not computed. With
+    #: the force-network-ensemble null (:mod:`stresscorr.fne`), its draws too: ``fne_band_samples``
+    #: ``(draws, n_samples, n_band, n_corr)``, ``fne_split`` (their shell sums, as ``split``), ``fne_seed``.
     null: dict[str, Any] = field(default_factory=dict)
     #: Particles of the first sample before the ``[data]`` selections (walls, psi_6 mask);
     #: ``n_particles`` is what was analysed. Equal without a selection.
@@ -145,7 +147,8 @@ class AnalysisResult:
         if not self.split:
             return None
         sp = self.split
-        return force_split(sp["edges"], sp["counts"], sp["samples"], sp["ceiling"], self.band)
+        return force_split(sp["edges"], sp["counts"], sp["samples"], sp["ceiling"], self.band,
+                           (self.null or {}).get("fne_split"))
 
     def band_values(self, full_map: np.ndarray) -> np.ndarray:
         """The stored correlations of a full map ``(M,) * d + (n, n)`` at the band modes, ``(n_band, n_corr)``."""
@@ -186,7 +189,8 @@ class AnalysisResult:
         if self.gr_r.size:
             tree["pair_distribution"] = {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length}
         if self.null:
-            tree["null"] = {k: v for k, v in self.null.items() if k in ("seed", "band_samples")}
+            tree["null"] = {k: v for k, v in self.null.items()
+                            if k in ("seed", "band_samples", "fne_band_samples", "fne_split", "fne_seed")}
             if "profile" in self.null:  # read from an earlier version's file
                 tree["null"].update({n: {"profile": self.null["profile"][n], "stderr": self.null["profile_stderr"][n]}
                                      for n in names})
@@ -274,6 +278,9 @@ def _null_from_tree(node: Any, names: tuple[str, ...]) -> dict[str, Any]:
     elif names[0] in node:  # an earlier version kept the binned profile of the null
         out["profile"] = {n: np.asarray(node[n]["profile"]) for n in names}
         out["profile_stderr"] = {n: np.asarray(node[n]["stderr"]) for n in names}
+    if "fne_band_samples" in node:
+        out.update(fne_band_samples=np.asarray(node["fne_band_samples"]), fne_split=np.asarray(node["fne_split"]),
+                   fne_seed=int(node["fne_seed"]))
     return out
 
 
@@ -344,6 +351,7 @@ def analyze_samples(
     null_list: list[np.ndarray] = []
     split_list: list[np.ndarray] = []
     ceiling_list: list[np.ndarray] = []
+    fne_list: list[np.ndarray | None] = []  # per sample (draws, n_band, n_corr) and (draws, n_shells, 2)
     max_stretch = 0.0
     gr = _PairDistributionSum(analysis["gr_rmax"])
     first = None
@@ -387,6 +395,9 @@ def analyze_samples(
             ceiling_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
                                             band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
             ceiling_rng = np.random.default_rng(CEILING_SEED)
+            # The force-network-ensemble null (stresscorr.fne): its draws' stresses ride on the frames.
+            fne_est = StressCorrelation(est.n_modes, eps=est.eps, mean=est.mean_mode, window=est.window,
+                                        band=est.band, n_theta=est.n_theta, planes=(), finufft_opts={"nthreads": 1})
         sample, stretch = conform_box(sample, first, position, first_position)
         max_stretch = max(max_stretch, stretch)
         est.compute(sample, reset=False)
@@ -404,6 +415,7 @@ def analyze_samples(
         split_list.append(shell_sums(est.correlations_at(shell_idx, of="last"), shell_q, shell_of, n_shells))
         ceiling_est.compute(BalancedNetwork(sample).draw(ceiling_rng), reset=False)
         ceiling_list.append(shell_sums(ceiling_est.correlations_at(shell_idx, of="last"), shell_q, shell_of, n_shells))
+        fne_list.append(_fne_values(fne_est, sample, modes, shell_idx, shell_q, shell_of, n_shells))
         gr.add(sample)
         count += 1
     if n_excluded:
@@ -455,11 +467,36 @@ def analyze_samples(
         band_modes=modes,
         band_samples=np.stack(band_list),
         screening=screening.to_dict(),
-        null={"seed": NULL_SEED, "band_samples": np.stack(null_list)},
+        null={"seed": NULL_SEED, "band_samples": np.stack(null_list), **_fne_null(fne_list)},
         band_rule=band_rule,
         split={"edges": shell_edges, "counts": np.bincount(shell_of, minlength=shell_edges.size - 1),
                "samples": np.stack(split_list), "ceiling": np.stack(ceiling_list), "seed": CEILING_SEED},
     )
+
+
+def _fne_values(est, sample: Sample, modes, shell_idx, shell_q, shell_of, n_shells) -> tuple | None:
+    """The band values and shell sums of each force-network-ensemble draw of ``sample``
+    (``metadata["fne_stress"]``, :mod:`stresscorr.fne`), or None without them."""
+    stress = sample.metadata.get("fne_stress")
+    if stress is None or len(stress) != sample.n_particles:
+        return None
+    band, shells = [], []
+    for k in range(stress.shape[1]):
+        est.compute(sample.replace(stress=stress[:, k], contacts=None, metadata={}))
+        band.append(est.correlations_at(modes, of="last"))
+        shells.append(shell_sums(est.correlations_at(shell_idx, of="last"), shell_q, shell_of, n_shells))
+    return np.stack(band), np.stack(shells)
+
+
+def _fne_null(values: list) -> dict[str, Any]:
+    """``null`` entries of the force-network-ensemble draws: ``fne_band_samples`` ``(draws, S,
+    n_band, n_corr)`` and ``fne_split`` ``(draws, S, n_shells, 2)``; none unless every sample has them."""
+    if not values or any(v is None for v in values):
+        return {}
+    from .fne import FNE_SEED
+
+    return {"fne_band_samples": np.stack([v[0] for v in values], axis=1),
+            "fne_split": np.stack([v[1] for v in values], axis=1), "fne_seed": FNE_SEED}
 
 
 class _PairDistributionSum:

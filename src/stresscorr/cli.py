@@ -125,6 +125,15 @@ def _print_summary(summary: dict, out: Path) -> None:
              and np.isfinite(summary["theory_r2_mean_stderr"]) else ""))
     if summary.get("theory_r2_null_mean") is not None:
         print(f"null (stresses shuffled among particles): mean R^2 {summary['theory_r2_null_mean']:.3g}")
+    if summary.get("theory_r2_excess_over_fne") is not None:
+        ex = summary["theory_r2_excess_over_fne"]
+        print(f"null (balanced random forces on the measured network): mean R^2 {summary['theory_r2_null_fne_mean']:.3f} "
+              f"+- {summary['theory_r2_null_fne_spread']:.3f}; the data's excess {ex['value']:.3f} +- {ex['stderr']:.3f}")
+    eb = summary.get("eb") or {}
+    if eb.get("E_over_T_mean") is not None:
+        print(f"force-balanced share E/T over the band {eb['E_over_T_mean']:.3f} (the geometry's ceiling "
+              f"{eb['E_over_T_ceiling_mean']:.3f}); band {summary['q_band'][0]:g} < |q|a <= {summary['q_band'][1]:g}"
+              + (" from the geometry" if str((summary.get("q_band_rule") or {}).get("rule", "")).startswith("bounded") else ""))
     if summary.get("best_model"):
         # How far behind the purely frozen (or purely thermal) models are when the best is not one of them.
         best = summary.get("best_family") or ""

@@ -19,7 +19,12 @@ R^2 over samples (leave one sample out, refit, rebin, recompute; frames of one e
 are not independent, so their errors are optimistic); ``theory_r2_null``, the same R^2 of
 the same fitted prediction against the profiles of the samples with their per-particle
 stresses shuffled among the particles (:func:`stresscorr.analysis.shuffled_stresses`, seed
-recorded): what the procedure gives a field without spatial structure; ``models``, every
+recorded): what the procedure gives a field without spatial structure (it destroys force
+balance too, so it is a weak null for a force-balanced packing); for data with contacts
+``theory_r2_null_fne``, the same model fitted to random forces on the measured contact network
+made exactly balanced (:mod:`stresscorr.fne`, the force network ensemble), with
+``theory_r2_excess_over_fne``, what the data have beyond force balance on their network;
+``models``, every
 single model of the dimension fitted alone by least squares (its parameters with jackknife
 errors, R^2 and the AIC of its weighted least squares).
 
@@ -32,6 +37,7 @@ fitted per ``|q|`` shell and, in 2D, ``C(r)`` computed in real space (:mod:`stre
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -47,14 +53,15 @@ from .theory.models import (MODELS, FreeThermalModel, Model, NotApplicable, Scal
 from .theory.tensors import ElasticTensor
 from .views import AmplitudeShells, RealSpace, amplitude_shells, real_space
 
-__all__ = ["SUMMARY_KEYS", "Comparison", "MeasuredTensorComparison", "ModelFit", "ThermalAmplitude",
-           "compare_with_theory"]
+__all__ = ["SUMMARY_KEYS", "Comparison", "FneNull", "MeasuredTensorComparison", "ModelFit", "ThermalAmplitude",
+           "compare_with_theory", "fne_null", "with_band_samples"]
 
 #: The keys :meth:`Comparison.to_dict` gives ``summary.json``.
 SUMMARY_KEYS = tuple("""
     dim theory_model theory_r2 theory_r2_mean theory_r2_paper_normalisation theory_chi2_reduced
     theory_dof elastic_parameters elastic_parameters_origin measured_tensor_comparison theory_r2_stderr
-    theory_r2_mean_stderr theory_r2_null theory_r2_null_mean theory_null theory_thermal_share
+    theory_r2_mean_stderr theory_r2_null theory_r2_null_mean theory_null theory_r2_null_fne
+    theory_r2_null_fne_mean theory_r2_null_fne_spread theory_r2_excess_over_fne theory_null_fne theory_thermal_share
     thermal_inputs thermal_amplitude_ratio thermal_amplitude_ratio_stderr fit derived models
     angular_bins n_band_modes model_selection best_model best_family model_families
     model_selection_method model_selection_not_applicable best_model_chi2_per_point amplitude_shells
@@ -245,6 +252,8 @@ class Comparison:
     r2_mean_stderr: float | None = None
     #: R^2 of the null profiles (shuffled stresses) against the same prediction; None if not computed.
     r2_null: dict[str, float] | None = None
+    #: The force-network-ensemble null (:func:`fne_null`); None without contacts.
+    fne: "FneNull | None" = None
     null_seed: int | None = None
     null_note: str = ""
     #: Share of the thermal part in the configured model's prediction (mixed models only).
@@ -298,6 +307,7 @@ class Comparison:
             "theory_r2_null": self.r2_null,
             "theory_r2_null_mean": None if self.r2_null is None else float(np.nanmean(list(self.r2_null.values()))),
             "theory_null": {"method": NULL_METHOD, "seed": self.null_seed, **({"note": self.null_note} if self.null_note else {})},
+            **_fne_dict(self.fne, self.r2_mean, self.r2_mean_stderr),
             "theory_thermal_share": self.thermal_share,
             "thermal_inputs": self.thermal_inputs,
             "thermal_amplitude_ratio": None if self.thermal is None else self.thermal.ratio,
@@ -421,6 +431,7 @@ def compare_with_theory(
         null_note = ("not computed: results.h5 was written by an earlier version without the null maps "
                      "(run again into a fresh directory)")
 
+    fne = fne_null(res, model)
     thermal_inputs = _thermal_inputs(context)
     thermal = _thermal_amplitude(band, context)
     chosen = None
@@ -469,6 +480,7 @@ def compare_with_theory(
         r2_null=r2_null,
         null_seed=null_seed,
         null_note=null_note,
+        fne=fne,
         thermal_share=_share(model, the_fit, band),
         thermal_inputs=thermal_inputs,
         thermal=thermal,
@@ -477,6 +489,74 @@ def compare_with_theory(
         shells=shells,
         real=real,
     )
+
+
+@dataclass(frozen=True)
+class FneNull:
+    """The configured model fitted to each force-network-ensemble draw as to the data: R^2 per
+    component and draw (:mod:`stresscorr.fne`)."""
+
+    r2: list[dict[str, float]]
+    seed: int
+
+    @property
+    def mean(self) -> dict[str, float]:
+        """Per component, the mean over draws."""
+        return {n: float(np.mean([d[n] for d in self.r2])) for n in self.r2[0]}
+
+    @property
+    def draw_means(self) -> np.ndarray:
+        """The mean over components of each draw."""
+        return np.array([np.nanmean(list(d.values())) for d in self.r2])
+
+
+def with_band_samples(res: AnalysisResult, band_samples: np.ndarray) -> AnalysisResult:
+    """``res`` with other per-sample band values ``(S, n_band, n_corr)`` and the mean and standard
+    error maps at the band modes made of them: what a fit reads of an ensemble."""
+    from .theory.notation import notation
+
+    S = band_samples.shape[0]
+    mean_v = band_samples.mean(axis=0)
+    err_v = band_samples.std(axis=0, ddof=1) / np.sqrt(S) if S > 1 else np.full_like(mean_v, np.nan)
+    n = notation(res.dim).n_components
+    mean, stderr = np.array(res.mean, dtype=float), np.array(res.stderr, dtype=float)
+    flat_m, flat_s = mean.reshape(-1, n, n), stderr.reshape(-1, n, n)
+    for k, (a, b) in enumerate(notation(res.dim).correlation_pairs):
+        flat_m[res.band_modes, a, b] = flat_m[res.band_modes, b, a] = mean_v[:, k]
+        flat_s[res.band_modes, a, b] = flat_s[res.band_modes, b, a] = err_v[:, k]
+    return dataclasses.replace(res, band_samples=np.asarray(band_samples), mean=mean, stderr=stderr)
+
+
+def fne_null(res: AnalysisResult, model: Model) -> FneNull | None:
+    """The configured model fitted to every force-network-ensemble draw's band, R^2 against its
+    own fit as for the data (None when the analysis has no draws)."""
+    draws = res.null.get("fne_band_samples") if res.null else None
+    if draws is None:
+        return None
+    out = []
+    for k in range(draws.shape[0]):
+        band = _Band.of(with_band_samples(res, draws[k]))
+        r2 = _r2_numbers(band, fit(model, band.target), band.target)
+        out.append({n: r2[f"r2:{n}"] for n in res.names})
+    return FneNull(out, int(res.null["fne_seed"]))
+
+
+def _fne_dict(fne: FneNull | None, r2_mean: float, r2_mean_stderr: float) -> dict[str, Any]:
+    """``summary.json``'s force-network-ensemble keys: the null per component and its mean, the
+    spread of the draws' means, and the data's excess with the error of a difference of one
+    draw-like realisation and the data (``sqrt(stderr_data^2 + spread^2)``)."""
+    if fne is None:
+        return {"theory_r2_null_fne": None, "theory_r2_null_fne_mean": None, "theory_r2_null_fne_spread": None,
+                "theory_r2_excess_over_fne": None, "theory_null_fne": None}
+    from .fne import FNE_METHOD
+
+    means = fne.draw_means
+    spread = float(np.std(means, ddof=1)) if means.size > 1 else float("nan")
+    mean = float(np.mean(means))
+    err = float(np.sqrt((r2_mean_stderr if np.isfinite(r2_mean_stderr) else 0.0) ** 2 + spread**2))
+    return {"theory_r2_null_fne": fne.mean, "theory_r2_null_fne_mean": mean, "theory_r2_null_fne_spread": spread,
+            "theory_r2_excess_over_fne": {"value": float(r2_mean - mean), "stderr": err},
+            "theory_null_fne": {"method": FNE_METHOD, "draws": len(fne.r2), "seed": fne.seed}}
 
 
 def _null_profile(band: _Band) -> dict[str, np.ndarray] | None:

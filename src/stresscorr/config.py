@@ -205,6 +205,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "source": ("particles", _choice("particles", "bonds")),
         "window": ("auto", _choice("auto", "none", "hann", "tukey")),
         "gr_rmax": (5.0, _float(0.0, strict=True)),
+        # Draws of the force-network-ensemble null for frames with contacts (stresscorr.fne); 0: none.
+        "fne_draws": (10, _int(0, 1000)),
     },
     "theory": {
         # The choices are the configurable models of the registry (stresscorr.theory.models),

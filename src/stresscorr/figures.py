@@ -202,6 +202,7 @@ def _force_split(c: _Context):
     predicted = {name: r[keep] for name, r in model_ratios(c.cmp, c.res.q, c.res.spacing, fs.ceiling).items()}
     return plot_force_split(fs.edges[:-1][keep], fs.edges[1:][keep], fs.E[keep], fs.B[keep], fs.ratio[keep],
                             fs.ratio_stderr[keep], fs.ceiling[keep], band=c.res.band, predicted=predicted,
+                            fne=None if fs.fne is None else fs.fne[keep],
                             title=f"{c.title}: force-balanced share per |q| shell, {c.res.n_samples} samples")
 
 
@@ -238,7 +239,7 @@ FIGURES: dict[str, Figure] = {
     "theory_maps": Figure("theory_maps.png", "The fitted prediction of elasticity theory on the same q grid.", "theory_maps", _theory_maps),
     "amplitude_shells": Figure("amplitude_shells.png", "Amplitude of the best model of the selection fitted in shells of |q| a, relative to its fit over the band (1); errors from the scatter of the modes in a shell. An elastic solid is flat in |q|; a screened one falls off below a crossover (dashed, when there is one).",
                                "shells", _amplitude_shells),
-    "force_split": Figure("force_split.png", "(a) The force-balanced (E) and unbalanced (B) power per mode in shells of |q| a (Mandel components: E = tr(Pi C), Pi the projector onto the stresses with q_i sigma_ij = 0); (b) their ratio E/T with jackknife errors, against the ceiling: the E/T of random, exactly balanced central forces on the Delaunay network of the same particles (balanced on every particle off the network's boundary) through the same estimator (window, mask), and the configured and the best model's predictions (their own E/T times the ceiling).",
+    "force_split": Figure("force_split.png", "(a) The force-balanced (E) and unbalanced (B) power per mode in shells of |q| a (Mandel components: E = tr(Pi C), Pi the projector onto the stresses with q_i sigma_ij = 0); (b) their ratio E/T with jackknife errors, against the ceiling: the E/T of random, exactly balanced central forces on the Delaunay network of the same particles (balanced on every particle off the network's boundary) through the same estimator (window, mask), the E/T of the force-network-ensemble null when the data have contacts (random forces on the measured network, exactly balanced on its interior particles), and the configured and the best model's predictions (the balanced parts' power times the ceiling).",
                           "force split", _force_split),
     "real_space": Figure("real_space.png", "Real-space correlations C_ijkl(r) = (1/A) sum_q F(q) C(q) exp(i q.r) of the measured maps and of the fitted predictions on the same grid, both smoothed by the same Gaussian F = exp(-(|q|a)^2/2s^2), s the top of the band; shown as r^2 C(r) (the angular pattern); below, the angular rms against r with the fitted decay exponents (-2 for correlations homogeneous of degree 0 in q).",
                          "real space", _real_space),

@@ -77,9 +77,18 @@ def _simulated_samples(config: RunConfig, out_dir: Path, progress: bool | None, 
 def load_data_frames(
     config: RunConfig, *, log: Callable[[str], None] | None = None, screening: Screening | None = None
 ) -> list[Sample]:
-    """The frames of ``[data]`` as :func:`read_data_frames` gives them, then selected
-    (``[data]`` exclude_walls, crystal_threshold)."""
-    return _select_frames(read_data_frames(config, log=log, screening=screening), config.data)
+    """The frames of ``[data]`` as :func:`read_data_frames` gives them, with the draws of the
+    force-network-ensemble null (:func:`_with_fne`), then selected (``[data]`` exclude_walls,
+    crystal_threshold)."""
+    return _select_frames(list(_with_fne(read_data_frames(config, log=log, screening=screening), config)), config.data)
+
+
+def _with_fne(frames, config: RunConfig):
+    """The frames with the stresses of ``[analysis] fne_draws`` draws of the force-network-ensemble
+    null (frames with contacts; :func:`stresscorr.fne.with_fne`), computed on whole frames."""
+    from .fne import with_fne
+
+    return with_fne(frames, config.analysis["fne_draws"], torque=bool(config.data.get("balance_torque", False)))
 
 
 def read_data_frames(
@@ -180,7 +189,7 @@ def _run_stages(
         sample_iter, n_total = (frame for p in paths for frame in loader(p)), sum(count_frames(p) for p in paths)
         if not config.simulation_config().system_strategy.periodic:
             # a walled sample is analysed like bounded data: the [data] selections (walls, psi_6)
-            sample_iter = (_select_frames([frame], config.data)[0] for frame in sample_iter)
+            sample_iter = (_select_frames([frame], config.data)[0] for frame in _with_fne(sample_iter, config))
             inputs_digest = digest([inputs_digest, {k: config.data[k] for k in SELECTION_KEYS}])
         elastic_seed = seeds[int(paths[0].stem.split("_")[-1])]  # the first *finished* sample
         if failed:

@@ -100,22 +100,39 @@ def write_report(
     r2p = cmp.r2_paper_normalisation
     r2e = cmp.r2_stderr or {}
     r2n = cmp.r2_null or {}
+    fne = s.get("theory_r2_null_fne")
+    fne_head = "<th>null (force network)</th>" if fne else ""
     rows = "".join(
         f"<tr><td>C<sub>{k}</sub></td><td class='num {_grade(v, 0.9, 0.6)}'>{_fmt(v)}</td>"
         f"<td class='num'>{_fmt(r2e.get(k, float('nan')))}</td>"
         f"<td class='num'>{_fmt(r2n[k]) if k in r2n else '&ndash;'}</td>"
-        f"<td class='num'>{_fmt(r2p.get(k, float('nan')))}</td></tr>"
+        + (f"<td class='num'>{_fmt(fne.get(k, float('nan')))}</td>" if fne else "")
+        + f"<td class='num'>{_fmt(r2p.get(k, float('nan')))}</td></tr>"
         for k, v in r2.items()
     )
     mean_r2 = cmp.r2_mean
     null_mean = s.get("theory_r2_null_mean")
+    fne_mean = (f"<th class='num'>{_fmt(s.get('theory_r2_null_fne_mean'))} &plusmn; "
+                f"{_fmt(s.get('theory_r2_null_fne_spread'))}</th>") if fne else ""
     parts.append(
         "<table><tr><th>component</th><th>R<sup>2</sup></th><th>&plusmn; (jackknife)</th><th>null (shuffled)</th>"
-        f"<th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
+        f"{fne_head}<th>R<sup>2</sup> (paper norm.)</th></tr>{rows}"
         f"<tr><th>mean</th><th class='num {_grade(mean_r2, 0.9, 0.6)}'>{_fmt(mean_r2)}</th>"
         f"<th class='num'>{_fmt(cmp.r2_mean_stderr) if cmp.r2_mean_stderr is not None else ''}</th>"
-        f"<th class='num'>{_fmt(null_mean) if null_mean is not None else ''}</th><th></th></tr></table>"
+        f"<th class='num'>{_fmt(null_mean) if null_mean is not None else ''}</th>{fne_mean}<th></th></tr></table>"
     )
+    excess = s.get("theory_r2_excess_over_fne")
+    if excess:
+        info = s.get("theory_null_fne") or {}
+        parts.append(
+            "<p>What the two nulls test. <b>Shuffled</b>: the stresses permuted among the particles, which destroys "
+            "spatial structure and force balance together: it asks whether there is any pattern at all. <b>Force "
+            f"network</b> ({info.get('draws', '?')} draws, seed {html.escape(str(info.get('seed', '?')))}): random forces "
+            "drawn from the data's own force distribution on the measured contact network, made exactly balanced on "
+            "the interior particles and fitted like the data: it asks whether the data hold more than force balance on "
+            "their network (in 2D the isotropic stress-only ensemble is this ensemble). The data's excess over it: "
+            f"<b>{_fmt(excess['value'])} &plusmn; {_fmt(excess['stderr'])}</b> in the mean R<sup>2</sup> (error: the data's "
+            "jackknife and the draws' spread in quadrature).</p>")
     null = s.get("theory_null") or {}
     parts.append(
         "<p class='small'>&plusmn;: jackknife standard error over samples (leave one out, refit, recompute); frames of one "
@@ -240,10 +257,13 @@ def _split_section(s: Mapping[str, Any]) -> list[str]:
     if not shells:
         return []
     predicted = eb.get("predicted") or {}
-    head = "".join(f"<th>{html.escape(name)} (predicted)</th>" for name in predicted)
+    fne = all("E_over_T_fne" in sh for sh in shells)
+    head = ("<th>balanced forces on the measured network</th>" if fne else "") + "".join(
+        f"<th>{html.escape(name)} (predicted)</th>" for name in predicted)
     rows = []
     for k, sh in enumerate(shells):
-        pred = "".join(f"<td class='num'>{_fmt(v[k])}</td>" for v in predicted.values())
+        pred = (f"<td class='num'>{_fmt(sh['E_over_T_fne'])}</td>" if fne else "") + "".join(
+            f"<td class='num'>{_fmt(v[k])}</td>" for v in predicted.values())
         grade = _grade(sh["E_over_T"] / sh["ceiling"] if sh["ceiling"] else None, 0.9, 0.6)
         rows.append(f"<tr><td>{_fmt(sh['qa_low'])}&ndash;{_fmt(sh['qa_high'])}</td><td class='num'>{sh['n_modes']}</td>"
                     f"<td class='num {grade}'>{_fmt(sh['E_over_T'])} &plusmn; {_fmt(sh['E_over_T_stderr'])}</td>"

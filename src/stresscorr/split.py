@@ -203,6 +203,9 @@ class ForceSplit:
     ratio_stderr: np.ndarray
     ceiling: np.ndarray
     band: tuple[float, float]
+    #: ``E/T`` per shell of the force-network-ensemble draws (random balanced forces on the
+    #: measured network, :mod:`stresscorr.fne`), pooled over draws and samples; None without them.
+    fne: np.ndarray | None = None
 
     def _in_band(self) -> np.ndarray:
         centres = 0.5 * (self.edges[:-1] + self.edges[1:])
@@ -223,11 +226,15 @@ class ForceSplit:
 
     def to_dict(self) -> dict[str, Any]:
         """``summary.json``'s ``eb``."""
+        fne = self.fne if self.fne is not None else np.full(self.ratio.shape, np.nan)
         shells = [{"qa_low": float(lo), "qa_high": float(hi), "n_modes": int(c), "E": float(e), "B": float(b),
-                   "E_over_T": float(r), "E_over_T_stderr": float(s), "ceiling": float(cl)}
-                  for lo, hi, c, e, b, r, s, cl in zip(self.edges[:-1], self.edges[1:], self.counts, self.E, self.B,
-                                                       self.ratio, self.ratio_stderr, self.ceiling) if c > 0]
+                   "E_over_T": float(r), "E_over_T_stderr": float(s), "ceiling": float(cl),
+                   **({"E_over_T_fne": float(f)} if self.fne is not None else {})}
+                  for lo, hi, c, e, b, r, s, cl, f in zip(self.edges[:-1], self.edges[1:], self.counts, self.E, self.B,
+                                                          self.ratio, self.ratio_stderr, self.ceiling, fne) if c > 0]
+        inside = self._in_band()
         return {"shells": shells, "E_over_T_mean": self.band_ratio, "E_over_T_ceiling_mean": self.band_ceiling,
+                "E_over_T_fne_mean": float(np.mean(self.fne[inside])) if self.fne is not None and inside.any() else None,
                 "shell_width_qa": SHELL_WIDTH,
                 "method": "E = tr(Pi C^M) with Pi the projector onto force-balanced stresses, T = tr C^M, per mode "
                           "(Mandel components); per shell the ratio of the ensemble sums, jackknife over samples; "
@@ -241,8 +248,9 @@ def _ratio(sums: np.ndarray) -> np.ndarray:
 
 
 def force_split(edges: np.ndarray, counts: np.ndarray, samples: np.ndarray, ceiling: np.ndarray,
-                band: tuple[float, float]) -> ForceSplit:
-    """The :class:`ForceSplit` of per-sample shell sums ``samples`` and ``ceiling`` ``(S, n_shells, 2)``."""
+                band: tuple[float, float], fne: np.ndarray | None = None) -> ForceSplit:
+    """The :class:`ForceSplit` of per-sample shell sums ``samples`` and ``ceiling`` ``(S, n_shells, 2)``
+    (and of the force-network-ensemble draws ``fne``, ``(draws, S, n_shells, 2)``)."""
     S = samples.shape[0]
     total = samples.sum(axis=0)
     ratio = _ratio(total)
@@ -255,7 +263,7 @@ def force_split(edges: np.ndarray, counts: np.ndarray, samples: np.ndarray, ceil
         E = total[:, 0] / (S * counts)
         B = (total[:, 1] - total[:, 0]) / (S * counts)
     return ForceSplit(np.asarray(edges), np.asarray(counts), E, B, ratio, err, _ratio(ceiling.sum(axis=0)),
-                      tuple(float(v) for v in band))
+                      tuple(float(v) for v in band), None if fne is None else _ratio(np.asarray(fne).sum(axis=(0, 1))))
 
 
 def predicted_ratio(model, params: np.ndarray, q: np.ndarray, spacing: float, ceiling: np.ndarray) -> np.ndarray:

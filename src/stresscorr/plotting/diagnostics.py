@@ -153,10 +153,12 @@ def plot_force_split(
     *,
     band: tuple[float, float] | None = None,
     predicted: Mapping[str, np.ndarray] | None = None,
+    fne: np.ndarray | None = None,
     title: str | None = None,
 ) -> Figure:
     """(a) ``E`` and ``B`` per mode in shells of ``|q| a``; (b) ``E/T`` with its errors against the
-    ceiling of an exactly balanced field in the same geometry and, if given, models' predictions."""
+    ceiling of an exactly balanced field in the same geometry and, if given, the force-network
+    ensemble's ``E/T`` (``fne``) and models' predictions."""
     fig = _figure(FULL_WIDTH, 2.7)
     ax1, ax2 = fig.subplots(1, 2)
     low, high = np.asarray(low, float), np.asarray(high, float)
@@ -175,7 +177,9 @@ def plot_force_split(
     ax1.set_title("(a) the split per shell")
     ax1.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="best")
     ax2.axhline(1.0, color="0.5", lw=0.7, ls=":")
-    ax2.step(centres, ceiling, where="mid", color="k", lw=1.0, ls="--", label="ceiling (balanced field, same geometry)")
+    ax2.step(centres, ceiling, where="mid", color="k", lw=1.0, ls="--", label="ceiling (balanced forces, same geometry)")
+    if fne is not None:
+        ax2.step(centres, fne, where="mid", color="0.45", lw=1.0, ls="-.", label="balanced forces on the measured network")
     ax2.errorbar(centres, ratio, yerr=ratio_stderr, xerr=0.5 * (high - low), fmt="o", ms=3, color="C0",
                  elinewidth=0.8, capsize=1.5, label="measured E/T")
     for k, (name, values) in enumerate((predicted or {}).items()):
