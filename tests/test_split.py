@@ -6,12 +6,13 @@ import pytest
 
 from stresscorr import Sample
 from stresscorr.correlation import StressCorrelation
-from stresscorr.split import (QA_MAX, SHELL_WIDTH, balanced_field, force_split, geometry_band,
+from stresscorr.split import (QA_MAX, BalancedNetwork, SHELL_WIDTH, balanced_field, force_split, geometry_band,
                               predicted_ratio, shell_modes, shell_sums, split_values)
 from stresscorr.theory import ElasticTensor
 from stresscorr.theory.models import get_model
 from stresscorr.theory.notation import notation, stored_components
 from stresscorr.theory.predictions import airy_vector, balanced_projector
+from stresscorr.stress import net_forces
 from synthetic import airy_samples, thermal_samples
 
 
@@ -134,6 +135,42 @@ def test_jackknife_of_the_ratio_is_the_delete_one_spread():
     same = force_split(np.linspace(0, 1, n + 1), np.full(n, 3), np.repeat(samples[:1], S, 0), samples, (0.0, 1.0))
     np.testing.assert_allclose(same.ratio_stderr, 0.0, atol=1e-15)
     np.testing.assert_allclose(same.E, samples[0, :, 0] / 3)
+
+
+# ------------------------------------------------------------------ the ceiling's network
+@pytest.mark.parametrize("dim", [2, 3])
+def test_network_forces_are_central_and_balanced_off_the_boundary(dim):
+    rng = np.random.default_rng(dim)
+    n = 400 if dim == 2 else 600
+    pos = rng.random((n, dim)) * 10.0
+    bounded = Sample(pos, np.zeros((n, 3 * dim - 3)), (10.0,) * dim, periodic=False)
+    periodic = Sample(pos, np.zeros((n, 3 * dim - 3)), (10.0,) * dim)
+    for sample in (bounded, periodic):
+        net = BalancedNetwork(sample)
+        c = net.draw_contacts(rng)
+        scale = np.sqrt(np.mean(c.force**2))
+        assert np.abs(net_forces(n, c)[net.interior]).max() < 1e-7 * scale
+        # central: the force along the bond
+        bond = c.branch_i - c.branch_j
+        cross = np.linalg.norm(c.force - np.sum(c.force * bond, 1)[:, None] * bond / np.sum(bond**2, 1)[:, None], axis=1)
+        assert cross.max() < 1e-12 * scale
+        # a Delaunay network: about d (d + 1) neighbours per particle
+        assert 2.5 * dim < 2 * len(c) / n < 2 * dim * (dim + 1)
+    assert net.interior.all()  # periodic: no boundary
+    assert 0.05 < 1 - BalancedNetwork(bounded).interior.mean() < 0.5  # bounded: the hull and its neighbours
+
+
+def test_periodic_ceiling_is_one_at_small_q():
+    # exact discrete balance: the estimator sees a balanced field up to |q| a ~ 1 (the particle
+    # sum's divergence departs from the force balance at O((q b)^2) beyond)
+    rng = np.random.default_rng(0)
+    L = 32
+    grid = np.stack(np.meshgrid(np.arange(L) + 0.5, np.arange(L) + 0.5, indexing="ij"), -1).reshape(-1, 2)
+    s = Sample(np.mod(grid + 0.3 * rng.normal(size=grid.shape), L), np.zeros((L * L, 3)), (L, L))
+    fs = _measured_split([BalancedNetwork(s).draw(rng) for _ in range(3)], n_modes=32)
+    centres = 0.5 * (fs.edges[:-1] + fs.edges[1:])
+    assert np.all(fs.ratio[centres <= 1.0] > 0.995)
+    assert np.all(fs.ratio[centres > 2.5] < fs.ratio[centres <= 1.0].min())
 
 
 # ------------------------------------------------------------------ the geometry's band

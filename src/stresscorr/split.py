@@ -51,9 +51,10 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator, cg
 from scipy.spatial import Delaunay
 
-from .balance import _Projection, constraint_matrix
+from .balance import constraint_matrix
 from .reduction import one_of_each_pair, wavenumber
 from .sample import Contacts, Sample
 from .stress import stress_from_contacts
@@ -106,9 +107,20 @@ def shell_sums(values: np.ndarray, q_modes: np.ndarray, shell: np.ndarray, n_she
 LONG_EDGE = 2.5
 
 
+#: Relative residual of the conjugate-gradient projection (E/T is wanted to ~1e-3).
+PROJECTION_RTOL = 1e-10
+
+
 class BalancedNetwork:
     """Random, exactly balanced central forces on the Delaunay network of a sample's particles
-    (module docstring); the projection is factorised once, :meth:`draw` is a new field."""
+    (module docstring); :meth:`draw` is a new field.
+
+    The projection ``t = t0 - A^T (A A^T)^+ A t0`` solves ``A A^T y = A t0`` by conjugate gradients
+    with a Jacobi preconditioner (``A A^T`` is a Laplacian of the network, singular only along its
+    rigid motions, where the right-hand side has no part): a factorisation, exact in 2D, costs
+    minutes for 10^4 spheres in 3D, the iteration a second. The net force left is
+    :data:`PROJECTION_RTOL` of ``|A t0|``.
+    """
 
     def __init__(self, sample: Sample):
         self.sample = sample
@@ -123,14 +135,25 @@ class BalancedNetwork:
         m = i.size
         # the constraints on the tensions: A acting on the central forces t l / |l|
         embed = sp.csr_matrix((unit.ravel(), (np.arange(m * d), np.repeat(np.arange(m), d))), shape=(m * d, m))
-        self._project = _Projection((constraint_matrix(contacts, sample.n_particles, interior) @ embed).tocsr(), np.ones(m))
+        self._A = (constraint_matrix(contacts, sample.n_particles, interior) @ embed).tocsr()
+        self._At = self._A.T.tocsr()
+        normal = (self._A @ self._At).tocsr()
+        diagonal = normal.diagonal()
+        inverse = np.where(diagonal > 0, 1.0 / np.where(diagonal > 0, diagonal, 1.0), 0.0)
+        self._normal = normal
+        self._jacobi = LinearOperator(normal.shape, matvec=lambda x: inverse * x, dtype=float)
+
+    def draw_contacts(self, rng: np.random.Generator) -> Contacts:
+        """One random balanced set of central forces on the network (Gaussian tensions, projected)."""
+        t0 = rng.normal(size=self.n_edges)
+        y, _ = cg(self._normal, self._A @ t0, rtol=PROJECTION_RTOL, atol=0.0, maxiter=20 * self._normal.shape[0] + 100,
+                  M=self._jacobi)
+        t = t0 - self._At @ y
+        return Contacts(self._i, self._j, t[:, None] * self._unit, self._half, -self._half)
 
     def draw(self, rng: np.random.Generator) -> Sample:
-        """The sample with the per-particle stress of one random balanced set of tensions."""
-        t0 = rng.normal(size=self.n_edges)
-        t = self._project(t0, 1e-10 * float(np.sqrt(np.mean(t0**2))))
-        contacts = Contacts(self._i, self._j, t[:, None] * self._unit, self._half, -self._half)
-        stress = stress_from_contacts(self.sample.n_particles, contacts, self.sample.areas)
+        """The sample with the per-particle stress of one draw of :meth:`draw_contacts`."""
+        stress = stress_from_contacts(self.sample.n_particles, self.draw_contacts(rng), self.sample.areas)
         return self.sample.replace(stress=stress, contacts=None)
 
 
