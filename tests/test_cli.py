@@ -66,6 +66,17 @@ def test_errors_are_one_line_exit_2(tmp_path, monkeypatch, capsys, argv, message
     assert err.count("\n") == 1
 
 
+def test_demo_takes_every_option_of_run():
+    # `stresscorr demo` is `stresscorr run --preset demo` (the README's quick start): the same
+    # handler reads the same options (a missing one failed the quick start with an AttributeError)
+    from stresscorr.cli import build_parser
+
+    parser = build_parser()
+    run = vars(parser.parse_args(["run", "--preset", "demo", "--out", "x"]))
+    demo = vars(parser.parse_args(["demo"]))
+    assert demo["func"] is run["func"] and set(run) <= set(demo)
+
+
 def test_config_error_names_file_and_key(tmp_path, capsys):
     cfg = tmp_path / "runs.toml"
     cfg.write_text("[simulation]\ntemperature = -1\n")

@@ -323,6 +323,7 @@ def _add_run_parsers(sub) -> None:
     p = sub.add_parser("demo", help="the main job on a small built-in default (a few minutes on 2 cores)")
     p.add_argument("--out", default="demo-out", help="output directory")
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--force", action="store_true", help="run even if the pre-flight estimate exceeds this machine's memory or free disk")
     p.set_defaults(func=_cmd_run, preset="demo", config=None)
 
     p = sub.add_parser("presets", help="list the built-in configurations")
