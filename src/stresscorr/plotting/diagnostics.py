@@ -159,7 +159,7 @@ def plot_force_split(
     """(a) ``E`` and ``B`` per mode in shells of ``|q| a``; (b) ``E/T`` with its errors against the
     ceiling of an exactly balanced field in the same geometry and, if given, the force-network
     ensemble's ``E/T`` (``fne``) and models' predictions."""
-    fig = _figure(FULL_WIDTH, 2.7)
+    fig = _figure(FULL_WIDTH, 3.4)
     ax1, ax2 = fig.subplots(1, 2)
     low, high = np.asarray(low, float), np.asarray(high, float)
     centres = 0.5 * (low + high)
@@ -187,7 +187,8 @@ def plot_force_split(
     ax2.set_ylim(0.0, 1.05)
     ax2.set_ylabel("E / T")
     ax2.set_title("(b) force-balanced share")
-    ax2.legend(frameon=True, framealpha=0.8, edgecolor="none", loc="lower right", fontsize="small")
+    # below the panel: the data can lie anywhere in (0, 1)
+    ax2.legend(frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize="small")
     if title:
         fig.suptitle(title)
     return fig
