@@ -51,6 +51,26 @@ def test_a_lock_of_a_dead_process_on_this_host_is_taken_over(tmp_path):
     assert len(notes) == 1 and "no longer running" in notes[0] and "sample_0001.lock" in notes[0]
 
 
+def test_an_unreadable_lock_is_left_alone_while_young(tmp_path):
+    # a lock file seen before its record (possible only where hard links are missing) is
+    # one being written: taken over only when older than UNREADABLE_GRACE (a CI run took over
+    # a half-written lock and ran a sample twice before the record was written whole)
+    from stresscorr.locking import UNREADABLE_GRACE
+
+    path = tmp_path / "sample_0005.lock"
+    path.write_text("")
+    lock = SampleLock(path)
+    assert not lock.acquire() and path.read_text() == ""
+    old = time.time() - UNREADABLE_GRACE - 5
+    os.utime(path, (old, old))
+    notes = []
+    lock = SampleLock(path, log=notes.append)
+    assert lock.acquire() and json.loads(path.read_text())["pid"] == os.getpid()
+    assert len(notes) == 1 and "unreadable lock file" in notes[0]
+    # the lock is created whole: no file of this process's own is left beside it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sample_0005.lock"]
+
+
 def test_a_live_process_on_this_host_keeps_its_lock(tmp_path):
     path = tmp_path / "sample_0002.lock"
     _write_lock(path, pid=os.getppid())  # our parent: alive

@@ -33,6 +33,8 @@ from .errors import InputError
 __all__ = ["DirectoryLock", "LockedError", "LOCK_NAME", "SAMPLE_LOCK_AGE", "SampleLock"]
 
 LOCK_NAME = ".stresscorr.lock"
+#: Seconds an unreadable sample lock file is left alone before it is taken over.
+UNREADABLE_GRACE = 60.0
 
 
 class LockedError(InputError):
@@ -178,12 +180,36 @@ class SampleLock:
                 "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "command": self.command}
 
     def _create(self) -> bool:
+        """Create the lock file whole: the record is written to a file of this process's own and
+        hard-linked to the lock's name (``link`` fails if the name exists, atomically, NFS
+        included), so no other process ever reads a lock file half written. Where the file
+        system has no hard links, ``O_CREAT | O_EXCL`` and a write (then a lock file younger
+        than :data:`UNREADABLE_GRACE` that cannot be read is taken for one being written)."""
+        data = (json.dumps(self._record()) + "\n").encode()
+        own = self.path.with_name(f".{self.path.name}.{socket.gethostname()}.{os.getpid()}")
+        try:
+            fd = os.open(own, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                os.write(fd, data)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            try:
+                os.link(own, self.path)
+                return True
+            except FileExistsError:
+                return False
+            except OSError as exc:
+                if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+                    raise
+        finally:
+            own.unlink(missing_ok=True)
         try:
             fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         except FileExistsError:
             return False
         try:
-            os.write(fd, (json.dumps(self._record()) + "\n").encode())
+            os.write(fd, data)
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -192,7 +218,12 @@ class SampleLock:
     def _stale(self, record: dict) -> str | None:
         """Why the lock of ``record`` is stale, or None when its owner may be alive."""
         if not record:
-            return "an unreadable lock file"
+            try:
+                age = time.time() - self.path.stat().st_mtime
+            except FileNotFoundError:
+                return None
+            # (only where hard links are missing can a lock file be seen before its record)
+            return "an unreadable lock file" if age > UNREADABLE_GRACE else None
         if record.get("host") == socket.gethostname():
             return None if _alive(record.get("pid")) else "a process that is no longer running"
         age = time.time() - float(record.get("time") or 0.0)
