@@ -32,6 +32,9 @@ DOCUMENTED_KEYS = {
     "best_model_chi2_per_point", "amplitude_shells", "amplitude_crossover_qa", "real_space",
     # the same keys in 2D and 3D since the one-stack change (README, Outputs)
     "dim", "fit", "derived", "models", "angular_bins", "n_band_modes",
+    # stress correlations in time (issue 26; None without [analysis] time_correlations)
+    "time_correlations", "sound_speeds_measured", "sound_speeds_predicted", "dispersion", "theory_time_r2",
+    "theory_time_r2_mean", "theory_time_r2_stderr", "window_average",
 }
 SQUARE = ElasticTensor.square(2.0, 1.0, 0.3)
 

@@ -98,6 +98,9 @@ class AnalysisResult:
     split: dict[str, Any] = field(default_factory=dict)
     #: How the band was chosen (``summary.json`` ``q_band_rule``): given, periodic, or from the geometry.
     band_rule: dict[str, Any] = field(default_factory=dict)
+    #: ``C(q, t)`` of the band modes (:class:`stresscorr.dynamics.TimeCorrelations` as its tree), with the
+    #: trajectories' ``mass_density`` where known; empty unless ``[analysis] time_correlations``.
+    time: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.n_particles_total:
@@ -186,6 +189,8 @@ class AnalysisResult:
             tree["split"] = dict(self.split)
         if self.band_rule:
             tree["band_rule"] = json.dumps(self.band_rule)
+        if self.time:
+            tree["time"] = dict(self.time)
         if self.gr_r.size:
             tree["pair_distribution"] = {"r": self.gr_r, "g": self.gr_g, "length": self.gr_length}
         if self.null:
@@ -250,6 +255,7 @@ class AnalysisResult:
             null=_null_from_tree(tree.get("null"), names),
             split={k: np.asarray(v) for k, v in (tree.get("split") or {}).items()},
             band_rule=json.loads(tree["band_rule"]) if "band_rule" in tree else {},
+            time=dict(tree.get("time") or {}),
         )
 
 

@@ -65,7 +65,8 @@ SUMMARY_KEYS = tuple("""
     thermal_inputs thermal_amplitude_ratio thermal_amplitude_ratio_stderr fit derived models
     angular_bins n_band_modes model_selection best_model best_family model_families
     model_selection_method model_selection_not_applicable best_model_chi2_per_point amplitude_shells
-    amplitude_crossover_qa real_space
+    amplitude_crossover_qa real_space time_correlations sound_speeds_measured sound_speeds_predicted dispersion
+    theory_time_r2 theory_time_r2_mean theory_time_r2_stderr window_average
 """.split())
 
 #: How the null baseline is made (``summary.json`` ``theory_null``).
@@ -265,6 +266,8 @@ class Comparison:
     selection_note: str = ""
     shells: AmplitudeShells | None = None
     real: RealSpace | None = None
+    #: ``C(q, t)`` against the harmonic solid in time (:mod:`stresscorr.sound`); None without time correlations.
+    sound: Any = None
 
     @property
     def dim(self) -> int:
@@ -321,6 +324,7 @@ class Comparison:
             "amplitude_shells": None if self.shells is None else self.shells.to_dict(),
             "amplitude_crossover_qa": None if self.shells is None else self.shells.crossover,
             "real_space": None if self.real is None else self.real.to_dict(),
+            **_sound_dict(self.sound),
         }
 
     def _selection_dict(self) -> dict[str, Any]:
@@ -488,7 +492,39 @@ def compare_with_theory(
         selection_note=selection_note,
         shells=shells,
         real=real,
+        sound=_sound(res, context),
     )
+
+
+def _sound(res: AnalysisResult, context: Mapping[str, Any]):
+    """The time correlations against the harmonic solid in time (None without them)."""
+    if not res.time:
+        return None
+    from .dynamics import TimeCorrelations
+    from .sound import compare_in_time
+
+    tc = TimeCorrelations.from_tree(res.time)
+    density, density_origin = context.get("density"), context.get("density_origin")
+    if density is None and "mass_density" in res.time:
+        density, density_origin = float(res.time["mass_density"]), "the particles' masses over the box"
+    inputs = {"density": density, "density_origin": density_origin or "none: [theory] density",
+              "damping": float(context.get("damping", 0.0)),
+              "damping_origin": context.get("damping_origin", "none (Newtonian dynamics)"),
+              "kT": context.get("kT"), "tensor": "thermal_inputs" if context.get("tensor") is not None else None}
+    return compare_in_time(tc, tensor=context.get("tensor"), kT=context.get("kT"), density=density,
+                           damping=float(context.get("damping", 0.0)), inputs=inputs)
+
+
+_SOUND_KEYS = ("sound_speeds_measured", "sound_speeds_predicted", "dispersion", "theory_time_r2", "theory_time_r2_mean",
+               "theory_time_r2_stderr", "window_average")
+
+
+def _sound_dict(sound) -> dict[str, Any]:
+    out: dict[str, Any] = {k: None for k in _SOUND_KEYS}
+    out["time_correlations"] = None
+    if sound is not None:
+        out.update(sound.to_summary())
+    return out
 
 
 @dataclass(frozen=True)

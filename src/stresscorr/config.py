@@ -192,6 +192,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "stress_key": (None, lambda v: None if v is None else _name(v)),
         "stress_kind": (None, lambda v: None if v is None else _choice("stress", "stress_volume", "virial", "share")(v)),
         "volume_key": (None, lambda v: None if v is None else _name(v)),
+        # Time per step of frames that carry a step number (LAMMPS dumps): the unit of C(q, t)'s lags.
+        "timestep": (None, _float(0.0, strict=True, optional=True)),
     },
     "analysis": {
         "n_modes": (64, _n_modes),
@@ -207,6 +209,11 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "gr_rmax": (5.0, _float(0.0, strict=True)),
         # Draws of the force-network-ensemble null for frames with contacts (stresscorr.fne); 0: none.
         "fne_draws": (10, _int(0, 1000)),
+        # C(q, t) of the band modes over each trajectory's frames (stresscorr.dynamics): blocks of time
+        # origins per trajectory for the errors, the longest lag in frames ("auto": half a block).
+        "time_correlations": (False, lambda v: _bool(v)),
+        "time_blocks": (4, _int(2, 1000)),
+        "time_max_lag": ("auto", _auto_or(_int(1))),
     },
     "theory": {
         # The choices are the configurable models of the registry (stresscorr.theory.models),
@@ -224,6 +231,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Checker]]] = {
         "elastic_constants": (None, lambda v: _elastic_constants(v)),
         # Fit and rank every applicable model (summary.json model_selection).
         "selection": (True, lambda v: _bool(v)),
+        # The time correlations' prediction (stresscorr.sound): the mass density (mass per area or volume;
+        # simulations: from the particles), and the velocity friction ("auto": the thermostat's 1 / damp).
+        "density": (None, _float(0.0, strict=True, optional=True)),
+        "damping": ("auto", _auto_or(_float(0.0))),
     },
 }
 

@@ -214,6 +214,16 @@ def _real_space(c: _Context):
                            r_window=min(10.0, rs.r_range[1]), r_range=rs.r_range, title=f"{c.title}: real space")
 
 
+def _time_correlations(c: _Context):
+    from .plotting import plot_time_correlations
+
+    so = c.cmp.sound
+    return plot_time_correlations(so.lags, so.qa, so.channels, so.channels_stderr, so.longitudinal, so.omega_measured,
+                                  so.omega_stderr, channels_predicted=so.channels_predicted,
+                                  omega_predicted=so.omega_predicted,
+                                  title=f"{c.title}: stress correlations in time")
+
+
 def _convergence(c: _Context):
     from .plotting import plot_convergence
 
@@ -243,6 +253,8 @@ FIGURES: dict[str, Figure] = {
                           "force split", _force_split),
     "real_space": Figure("real_space.png", "Real-space correlations C_ijkl(r) = (1/A) sum_q F(q) C(q) exp(i q.r) of the measured maps and of the fitted predictions on the same grid, both smoothed by the same Gaussian F = exp(-(|q|a)^2/2s^2), s the top of the band; shown as r^2 C(r) (the angular pattern); below, the angular rms against r with the fitted decay exponents (-2 for correlations homogeneous of degree 0 in q).",
                          "real space", _real_space),
+    "time_correlations": Figure("time_correlations.png", "(a) The longitudinal (points o, solid lines) and transverse (squares, dashed) channels of C(q, t) at the three lowest |q| of the grid (each averaged over its star of modes; offset for clarity), divided by the prediction at t = 0: measured with jackknife errors over blocks of time origins, and the harmonic solid's C(q, t) from the measured tensor, the density, k_B T and the thermostat's friction (nothing fitted). (b) Each mode's branch frequencies fitted to its channels (points), against the prediction (lines): the dispersion.",
+                                "time correlations", _time_correlations),
     "convergence": Figure("convergence.png", "Convergence of each sample (stop_when_converged): (a) relative rms change of the per-particle stress between checkpoints (of its running time average in the NVE stage, dashed), (b) kinetic energy per particle, against the step; dotted: where the relaxation stopped; horizontal dashes: the tolerances.",
                           "convergence traces", _convergence),
 }
@@ -268,6 +280,8 @@ def available(res: AnalysisResult, cmp: Comparison, convergence: Sequence[Mappin
         have.add("real space")
     if res.split:
         have.add("force split")
+    if getattr(cmp, "sound", None) is not None:
+        have.add("time correlations")
     if convergence:
         have.add("convergence traces")
     return have

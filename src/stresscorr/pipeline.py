@@ -179,6 +179,7 @@ def _run_stages(
         sample_list = list(samples)
         inputs_digest = sample_digest(sample_list)
         sample_iter, n_total = sample_list, len(sample_list)
+        frames_again = lambda: iter(sample_list)  # noqa: E731
     elif config.run["source"] == "simulation":
         paths, loader, failed, seeds = _simulated_samples(config, out_dir, progress, log)
         inputs_digest = digest(file_digest(paths))
@@ -187,6 +188,7 @@ def _run_stages(
         # every frame of every seed (a thermal sample's snapshots): the jackknife runs over frames,
         # each frame's metadata says its seed and frame number
         sample_iter, n_total = (frame for p in paths for frame in loader(p)), sum(count_frames(p) for p in paths)
+        frames_again = lambda: (frame for p in paths for frame in loader(p))  # noqa: E731
         if not config.simulation_config().system_strategy.periodic:
             # a walled sample is analysed like bounded data: the [data] selections (walls, psi_6)
             sample_iter = (_select_frames([frame], config.data)[0] for frame in _with_fne(sample_iter, config))
@@ -208,6 +210,7 @@ def _run_stages(
             yield from load_data_frames(config, log=log, screening=screening)
 
         sample_iter, n_total = frames(), None
+        frames_again = lambda: load_data_frames(config, log=lambda message: None)  # noqa: E731
     timings["samples"] = time.perf_counter() - t0
     if config.run["source"] == "simulation" and samples is None:
         system = config.simulation_config().system
@@ -230,6 +233,8 @@ def _run_stages(
         stages.unmark("correlations")
         res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress, log=log,
                               screening=screening)
+        if config.analysis["time_correlations"]:
+            res.time = _time_correlations(config, res, frames_again(), log)
         # Saved before anything else can fail: the maps are the expensive part.
         write_tree(results_path, res.to_tree(), attrs=provenance(config, seeds, system))
         stages.mark("correlations", corr_digest, [results_path])
@@ -242,6 +247,23 @@ def _run_stages(
         timings["elastic"] = time.perf_counter() - t0
     return finish_run(config, out_dir, res, seeds=seeds, failed=failed, timings=timings, log=log,
                       system=system, elastic=elastic)
+
+
+def _time_correlations(config: RunConfig, res, frames, log: Callable[[str], None]) -> dict[str, Any]:
+    """``C(q, t)`` of the band modes over each trajectory (:mod:`stresscorr.dynamics`), frame times
+    from the steps times the simulation's (or ``[data]``) timestep."""
+    from .dynamics import time_correlations_of, trajectories
+
+    t0 = time.perf_counter()
+    if config.run["source"] == "simulation":
+        sim = config.simulation_config()
+        timestep, material = sim.timestep, sim.density
+    else:
+        timestep, material = config.data.get("timestep"), None
+    tree = time_correlations_of(trajectories(frames), config.analysis, res, timestep=timestep, material_density=material)
+    log(f"stresscorr: C(q, t) of {tree['q'].shape[0]} modes over {len(tree['n_frames'])} trajectories "
+        f"({int(sum(tree['n_frames']))} frames, {tree['lags'].size} lags) in {time.perf_counter() - t0:.1f} s")
+    return tree
 
 
 def _dimension(config: RunConfig, sample_iter, samples) -> tuple[int, Any]:
@@ -281,6 +303,18 @@ def theory_context(config: RunConfig, elastic: tuple | None) -> dict[str, Any]:
             origin += (f" (the stresses are time averages over average_steps = {sim.average_steps}: the thermal "
                        "prediction is for instantaneous stresses and overestimates their thermal part)")
         context.update(kT=float(sim.temperature), kT_origin=origin)
+    # The time correlations' prediction (stresscorr.sound): mass density and velocity friction.
+    if config.theory.get("density") is not None:
+        context.update(density=float(config.theory["density"]), density_origin="[theory] density")
+    damping = config.theory.get("damping", "auto")
+    if damping != "auto":
+        context.update(damping=float(damping), damping_origin="[theory] damping")
+    elif config.run["source"] == "simulation" and getattr(config.simulation_config(), "sampling", "") == "thermal":
+        sim = config.simulation_config()
+        origin = "the thermostat: 1 / [simulation] thermostat_damp"
+        if sim.normal_damping or sim.tangential_damping or sim.rolling_damping:
+            origin += " (the contacts' own damping, normal/tangential/rolling_damping > 0, is not in the prediction)"
+        context.update(damping=1.0 / float(sim.thermostat_damp), damping_origin=origin)
     return context
 
 

@@ -262,16 +262,18 @@ class StressCorrelation:
             raise ValueError("source='bonds' needs a sample with contacts (sample.contacts is None)")
         return self._checked_weights(sample)
 
-    def fourier_stress(self, sample: Sample) -> np.ndarray:
+    def fourier_stress(self, sample: Sample, *, with_area: bool = False) -> np.ndarray | tuple[np.ndarray, float]:
         """``F_a(q)`` of one sample (weights, mean and window as configured), shape ``(n,) + (M,) * d``.
 
         ``(3, M, M)`` in 2D, ``(6, M, M, M)`` in 3D. ``q = 0`` is included as computed (it
-        is the total weight, zero with ``mean="particle"``).
+        is the total weight, zero with ``mean="particle"``). ``with_area``: also the
+        normalisation ``A`` of the maps (``C = Re[F F^*] / A``, class docstring).
         """
         _check_sample(sample)
         self._check_dim(sample)
-        points, weights, _ = self._checked_weights(sample)
-        return self._transform(sample.dim)(points, weights, sample.cell)
+        points, weights, area = self._checked_weights(sample)
+        f = self._transform(sample.dim)(points, weights, sample.cell)
+        return (f, float(area)) if with_area else f
 
     def sample_map(self, sample: Sample) -> np.ndarray:
         """``C_ab(q)`` of one sample alone, shape ``(M,) * d + (n, n)`` (not accumulated)."""

@@ -24,6 +24,8 @@ display needed) from plain arrays and returns it; :func:`save_figure` writes PNG
     checks of a run: :func:`plot_convergence`, :func:`plot_amplitude_shells`
 :mod:`.real_space`
     ``C(r)`` and its decay: :func:`plot_real_space`
+:mod:`.time`
+    ``C(q, t)`` and the dispersion: :func:`plot_time_correlations`
 """
 
 from .components import DEFAULT_COMPONENTS, PANEL_ORDER, SIGNED
@@ -36,6 +38,7 @@ from .sphere import plot_sphere_maps
 from .structure import plot_pair_distribution, plot_pair_distributions
 from .style import FULL_WIDTH, save_figure
 from .theory import plot_theory
+from .time import plot_time_correlations
 
 __all__ = [
     "DEFAULT_COMPONENTS",
@@ -53,5 +56,6 @@ __all__ = [
     "plot_real_space",
     "plot_sphere_maps",
     "plot_theory",
+    "plot_time_correlations",
     "save_figure",
 ]
