@@ -179,3 +179,33 @@ def test_frames_must_be_equally_spaced_and_timed():
     with pytest.raises(InputError, match="b: frames 0.2 apart, the first trajectory's 0.1"):
         measure_time_correlations([_series(rng), _series(rng, dt=0.2, label="b")], q=np.ones((5, 2)),
                                   modes=np.arange(5), spacing=1.0)
+
+
+def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path):
+    """Timed frames through run_pipeline: results.h5 holds the time group, summary.json the measured
+    speeds (no tensor: no prediction), the figure is drawn, and report rebuilds it from the directory."""
+    from stresscorr.config import parse_config
+    from stresscorr.pipeline import report_from_directory, run_pipeline
+    from stresscorr.results import read_tree
+
+    L = 30.0
+    q = np.array([2 * np.pi / L * 2, 0.0])
+    frames = (_plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=48, seed_label=1)
+              + _plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=48, seed=1, seed_label=2))
+    config = parse_config({"run": {"name": "wave", "source": "data"}, "data": {"paths": ["x"], "timestep": 0.002},
+                           "analysis": {"n_modes": 16, "q_band": [0.0, 0.6], "q_cuts": [0.5], "time_correlations": True,
+                                        "fne_draws": 0},
+                           "theory": {"selection": False}})
+    summary = run_pipeline(config, tmp_path, progress=False, log=lambda m: None, samples=frames)
+    tree = read_tree(tmp_path / "results.h5")
+    assert tree["time"]["block_sums"].shape[0] == 8  # 2 trajectories x 4 blocks
+    assert summary["sound_speeds_predicted"] is None and summary["theory_time_r2_mean"] is None
+    c = summary["sound_speeds_measured"]
+    assert set(c) >= {"longitudinal", "longitudinal_stderr", "transverse", "transverse_stderr"}
+    # the wave's mode is the only one with signal: its speed is omega / |q|
+    j = int(np.argmin(np.abs(np.asarray(tree["time"]["q"]) - q).sum(axis=1)))
+    assert np.isclose(np.linalg.norm(tree["time"]["q"][j]), np.linalg.norm(q))
+    assert (tmp_path / "figures" / "time_correlations.png").is_file()
+    again = report_from_directory(tmp_path, log=lambda m: None)
+    assert again["sound_speeds_measured"] == c
+    assert summary["time_correlations"]["damping_origin"] == "none (Newtonian dynamics)"

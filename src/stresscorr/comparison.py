@@ -132,16 +132,27 @@ def _jackknife(band: _Band, numbers: Callable[[FitTarget], dict[str, float]]) ->
     fields (32 x 32 particles) the jackknife error of gY was 0.69x the observed scatter with
     8 samples and 1.6x with 20 (25-40 repetitions; the scatter of a ratio fit to exponential
     data is itself heavy-tailed). Needs >= 3 samples; returns {} otherwise.
+
+    More than :data:`JACKKNIFE_BLOCKS` samples (the frames of thermal trajectories) are left out
+    in that many contiguous, near-equal blocks (the delete-a-block jackknife, ``(g - 1) / g`` with
+    ``g`` blocks): the cost stays bounded, and consecutive frames of one trajectory, which are
+    correlated, leave together.
     """
     n = band.n_samples
     if n < 3:
         return {}
-    values = [numbers(band.leave_one_out(i)) for i in range(n)]
+    groups = [i for i in range(n)] if n <= JACKKNIFE_BLOCKS else np.array_split(np.arange(n), JACKKNIFE_BLOCKS)
+    g = len(groups)
+    values = [numbers(band.leave_one_out(i)) for i in groups]
     out = {}
     for key in values[0]:
         x = np.array([v[key] for v in values], dtype=float)
-        out[key] = float(np.sqrt((n - 1) / n * np.sum((x - x.mean()) ** 2)))
+        out[key] = float(np.sqrt((g - 1) / g * np.sum((x - x.mean()) ** 2)))
     return out
+
+
+#: The most leave-out fits of a jackknife: beyond, blocks of consecutive samples (:func:`_jackknife`).
+JACKKNIFE_BLOCKS = 100
 
 
 def _r2_numbers(band: _Band, f: FitResult, target: FitTarget) -> dict[str, float]:

@@ -139,10 +139,11 @@ class CircleReduction:
             stderr = np.ones_like(res.mean) * np.nanmax(np.abs(res.mean[mask]))
         return target_from_maps(res.q, res.mean, stderr, mask)
 
-    def leave_one_out(self, target, band_samples: np.ndarray, per_sample: np.ndarray, i: int):
-        """The target without sample ``i``: the full ensemble's weights."""
+    def leave_one_out(self, target, band_samples: np.ndarray, per_sample: np.ndarray, i):
+        """The target without sample ``i`` (or the samples of an index array): the full ensemble's weights."""
         n = band_samples.shape[0]
-        loo = (band_samples.sum(axis=0) - band_samples[i]) / (n - 1)
+        left = np.atleast_1d(i)
+        loo = (band_samples.sum(axis=0) - band_samples[left].sum(axis=0)) / (n - left.size)
         return target.with_values(loo, loo)
 
     #: Leave-one-out fits start from the model's own start.
@@ -219,9 +220,9 @@ class SphereReduction:
         return FitTarget(Basis.at(res.band_q), res.band_samples.mean(axis=0), y, self.weights(per_sample), err,
                          operator=bins.apply)
 
-    def leave_one_out(self, target, band_samples: np.ndarray, per_sample: np.ndarray, i: int):
-        """The target without sample ``i``, weighted by the samples kept."""
-        keep = np.arange(per_sample.shape[0]) != i
+    def leave_one_out(self, target, band_samples: np.ndarray, per_sample: np.ndarray, i):
+        """The target without sample ``i`` (or the samples of an index array), weighted by the samples kept."""
+        keep = ~np.isin(np.arange(per_sample.shape[0]), np.atleast_1d(i))
         kept = per_sample[keep]
         return target.with_values(band_samples[keep].mean(axis=0), kept.mean(axis=0), self.weights(kept))
 

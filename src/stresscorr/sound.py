@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .dynamics import FIT_PERIODS, SOUND_QA_MAX, TimeCorrelations, half_space, jackknife_error
-from .theory.dynamics import acoustic_branches, oscillator_response, thermal_time_correlations
+from .theory.dynamics import acoustic_branches, thermal_time_correlations
 from .theory.ensembles import gradient_operator
 from .theory.notation import notation
 
@@ -27,6 +27,8 @@ __all__ = ["SHELL_WIDTH", "SoundComparison", "branch_channels", "compare_in_time
 
 #: Width in ``|q| a`` of the dispersion's shells (the E/B split's).
 SHELL_WIDTH = 0.25
+#: The most residual evaluations of one channel's fit (a clean channel converges in 10-40).
+MAX_FIT_EVALUATIONS = 200
 
 
 def _contraction(M: np.ndarray, dim: int) -> np.ndarray:
@@ -81,19 +83,25 @@ def _guess_omega(t: np.ndarray, y: np.ndarray) -> float:
     return float(freq[k])
 
 
-def _fit_channel(t: np.ndarray, y: np.ndarray, omega0: float) -> np.ndarray:
+def _fit_channel(t: np.ndarray, y: np.ndarray, omega0: float, max_nfev: int | None = None) -> np.ndarray:
     """``(A, omega, Gamma, c0)`` of ``A K(omega, Gamma; t) + c0`` fitted to ``y(t)`` (least squares)."""
     from scipy.optimize import least_squares
 
     scale = float(np.max(np.abs(y))) or 1.0
+    target = y / scale
 
     def residual(p):
-        return (p[0] * oscillator_response(np.array(p[1]), t, p[2]) + p[3] - y / scale)
+        # oscillator_response for one (omega, gamma): the same formula without its broadcasting
+        w1 = np.sqrt(complex(p[1] ** 2 - p[2] ** 2 / 4))
+        k = np.exp(-p[2] * t / 2) * (np.cos(w1 * t) + p[2] / 2 * t * np.sinc(w1 * t / np.pi))
+        return p[0] * k.real + p[3] - target
 
     p0 = np.array([y[0] / scale if y[0] > 0 else 1.0, omega0, 0.1 * omega0, 0.0])
     lower = [0.0, 0.2 * omega0, 0.0, -np.inf]
     upper = [np.inf, 5.0 * omega0, 10.0 * omega0, np.inf]
-    sol = least_squares(residual, np.clip(p0, np.add(lower, 1e-12), upper), bounds=(lower, upper), x_scale="jac")
+    # a channel without signal (noise only) would otherwise wander for thousands of evaluations
+    sol = least_squares(residual, np.clip(p0, np.add(lower, 1e-12), upper), bounds=(lower, upper), x_scale="jac",
+                        max_nfev=max_nfev or MAX_FIT_EVALUATIONS)
     p = sol.x.copy()
     p[0] *= scale
     p[3] *= scale
@@ -203,7 +211,8 @@ def compare_in_time(tc: TimeCorrelations, *, tensor=None, kT: float | None = Non
             p = _fit_channel(t[window], y[window], w0)
             omega[j, s], gamma[j, s] = p[1], p[2]
             for b in range(tc.n_blocks):
-                omega_jack[b, j, s] = _fit_channel(t[window], ch_jack[b, window, j, s], p[1])[1]
+                # from the full fit's frequency: a leave-one-block-out channel is close to the full one
+                omega_jack[b, j, s] = _fit_channel(t[window], ch_jack[b, window, j, s], p[1], MAX_FIT_EVALUATIONS // 4)[1]
     norm = np.linalg.norm(q, axis=-1)[:, None]
     speed = omega / norm
     sound = qa <= SOUND_QA_MAX

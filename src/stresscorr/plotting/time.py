@@ -35,7 +35,7 @@ def plot_time_correlations(
     each star), divided by the prediction at ``t = 0`` (else the measurement's), with the zero-parameter
     prediction; (b) the measured branch frequencies ``omega`` per mode against ``|q| a``, with the
     predicted ones."""
-    fig = _figure(FULL_WIDTH, 3.0)
+    fig = _figure(FULL_WIDTH, 3.4)
     ax_t, ax_w = fig.subplots(1, 2, width_ratios=[1.6, 1])
     d = channels.shape[-1]
     m = qa.size
@@ -61,7 +61,7 @@ def plot_time_correlations(
             offset -= 2.5
     ax_t.set_xlabel("t")
     ax_t.set_ylabel("channel / prediction at t = 0 (offset)")
-    ax_t.legend(fontsize=6, ncol=2, loc="upper right", frameon=False)
+    ax_t.legend(fontsize=6, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.18), frameon=False)
     ax_t.set_title("(a) C(q, t): points measured, lines predicted (no free parameter)", fontsize=7)
     for kind, marker, mask in (("longitudinal", "o", is_l), ("transverse", "s", ~is_l)):
         jj, ss = np.nonzero(mask)
