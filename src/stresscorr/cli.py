@@ -134,6 +134,14 @@ def _print_summary(summary: dict, out: Path) -> None:
         print(f"force-balanced share E/T over the band {eb['E_over_T_mean']:.3f} (the geometry's ceiling "
               f"{eb['E_over_T_ceiling_mean']:.3f}); band {summary['q_band'][0]:g} < |q|a <= {summary['q_band'][1]:g}"
               + (" from the geometry" if str((summary.get("q_band_rule") or {}).get("rule", "")).startswith("bounded") else ""))
+    sound = summary.get("sound_speeds_measured")
+    if sound:
+        pred = summary.get("sound_speeds_predicted") or {}
+        parts = [f"{b} {sound[b]:.4g} +- {sound[b + '_stderr']:.2g}" + (f" (predicted {pred[b]:.4g})" if pred else "")
+                 for b in ("longitudinal", "transverse")]
+        r2t = summary.get("theory_time_r2_mean")
+        print(f"sound speeds from the stress (|q|a <= {sound['qa_max']:.2f}): {', '.join(parts)}"
+              + (f"; C(q, t) R^2 {r2t:.3f} (no free parameter)" if r2t is not None else ""))
     if summary.get("best_model"):
         # How far behind the purely frozen (or purely thermal) models are when the best is not one of them.
         best = summary.get("best_family") or ""

@@ -220,7 +220,7 @@ def _time_correlations(c: _Context):
     so = c.cmp.sound
     return plot_time_correlations(so.lags, so.qa, so.channels, so.channels_stderr, so.longitudinal, so.omega_measured,
                                   so.omega_stderr, channels_predicted=so.channels_predicted,
-                                  omega_predicted=so.omega_predicted,
+                                  omega_predicted=so.omega_predicted, windows=so.window_average,
                                   title=f"{c.title}: stress correlations in time")
 
 
@@ -253,7 +253,7 @@ FIGURES: dict[str, Figure] = {
                           "force split", _force_split),
     "real_space": Figure("real_space.png", "Real-space correlations C_ijkl(r) = (1/A) sum_q F(q) C(q) exp(i q.r) of the measured maps and of the fitted predictions on the same grid, both smoothed by the same Gaussian F = exp(-(|q|a)^2/2s^2), s the top of the band; shown as r^2 C(r) (the angular pattern); below, the angular rms against r with the fitted decay exponents (-2 for correlations homogeneous of degree 0 in q).",
                          "real space", _real_space),
-    "time_correlations": Figure("time_correlations.png", "(a) The longitudinal (points o, solid lines) and transverse (squares, dashed) channels of C(q, t) at the three lowest |q| of the grid (each averaged over its star of modes; offset for clarity), divided by the prediction at t = 0: measured with jackknife errors over blocks of time origins, and the harmonic solid's C(q, t) from the measured tensor, the density, k_B T and the thermostat's friction (nothing fitted). (b) Each mode's branch frequencies fitted to its channels (points), against the prediction (lines): the dispersion.",
+    "time_correlations": Figure("time_correlations.png", "(a) The longitudinal (points o, solid lines) and transverse (squares, dashed) channels of C(q, t) at the three lowest |q| of the grid (each averaged over its star of modes; offset for clarity), divided by the prediction at t = 0: measured with jackknife errors over blocks of time origins, and the harmonic solid's C(q, t) from the measured tensor, the density, k_B T and the thermostat's friction (nothing fitted). (b) Each mode's branch frequencies fitted to its channels (points), against the prediction (lines): the dispersion. (c) The band's stress power left after averaging the stress over a window tau (summary.json window_average), measured and predicted: a thermal stress averages away, a frozen one stays.",
                                 "time correlations", _time_correlations),
     "convergence": Figure("convergence.png", "Convergence of each sample (stop_when_converged): (a) relative rms change of the per-particle stress between checkpoints (of its running time average in the NVE stage, dashed), (b) kinetic energy per particle, against the step; dotted: where the relaxation stopped; horizontal dashes: the tolerances.",
                           "convergence traces", _convergence),

@@ -207,6 +207,7 @@ def write_report(
     if s.get("force_balance_reference") is not None:
         parts.append(f"<p class='small'>Reference value for random, unbalanced stresses: {_fmt(s['force_balance_reference'])}.</p>")
     parts.extend(_split_section(s))
+    parts.extend(_time_section(s))
 
     runs = s.get("sample_steps") or []
     if runs:
@@ -248,6 +249,54 @@ def _constants_table(em: Mapping[str, Any]) -> str:
     rows += f"<tr><td>&mu;<sub>p</sub> = (C11 &minus; C12)/2</td><td class='num'>{_fmt(em.get('mu_p'))}</td></tr>"
     rows += f"<tr><td>&mu;<sub>s</sub> = C66</td><td class='num'>{_fmt(em.get('mu_s'))}</td></tr>"
     return f"<table><tr><th>constant</th><th>value</th></tr>{rows}</table>"
+
+
+def _time_section(s: Mapping[str, Any]) -> list[str]:
+    """Stress correlations in time: sound speeds, dispersion, the time R^2, window averages (stresscorr.sound)."""
+    measured = s.get("sound_speeds_measured")
+    if not measured:
+        return []
+    predicted = s.get("sound_speeds_predicted") or {}
+    inputs = s.get("time_correlations") or {}
+
+    def speed(d: Mapping[str, Any], branch: str) -> str:
+        return f"{_fmt(d.get(branch))} &plusmn; {_fmt(d.get(branch + '_stderr'))}" if d else "&ndash;"
+
+    rows = "".join(
+        f"<tr><td>{name}</td><td class='num'>{speed(measured, name)}</td><td class='num'>"
+        f"{_fmt(predicted.get(name)) if predicted else '&ndash;'}</td><td class='num'>"
+        f"{_fmt(measured[name] / predicted[name] - 1) if predicted else '&ndash;'}</td></tr>"
+        for name in ("longitudinal", "transverse"))
+    out = ["<h2>Stress correlations in time</h2>",
+           f"<p>C(q, t) of the band modes over each trajectory (errors: jackknife over blocks of time origins). Each mode's "
+           f"longitudinal and transverse channels are fitted for their frequency over their first "
+           f"{_fmt(inputs.get('fit_periods'))} periods; the speeds average the {measured.get('n_modes')} modes with |q| a &le; "
+           f"{_fmt(measured.get('qa_max'))}. The prediction uses the tensor of <i>thermal inputs</i>, the density "
+           f"{_fmt(inputs.get('density'))} ({html.escape(str(inputs.get('density_origin')))}) and the friction "
+           f"{_fmt(inputs.get('damping'))} ({html.escape(str(inputs.get('damping_origin')))}): nothing is fitted.</p>",
+           f"<table><tr><th>branch</th><th>measured speed</th><th>predicted</th><th>relative difference</th></tr>{rows}</table>"]
+    r2 = s.get("theory_time_r2_mean")
+    if r2 is not None:
+        out.append(f"<p>R<sup>2</sup> of C(q, t) against the zero-parameter prediction (each mode's first periods, modes with "
+                   f"|q| a &le; {_fmt(measured.get('qa_max'))}): <b class='{_grade(r2, 0.8, 0.5)}'>{_fmt(r2)}</b>.</p>")
+    disp = s.get("dispersion") or []
+    if disp:
+        drows = "".join(
+            f"<tr><td>{_fmt(d['qa_low'])}&ndash;{_fmt(d['qa_high'])}</td><td class='num'>{d['n_modes']}</td>"
+            f"<td class='num'>{speed(d, 'longitudinal')}</td><td class='num'>{_fmt(d.get('predicted_longitudinal'))}</td>"
+            f"<td class='num'>{speed(d, 'transverse')}</td><td class='num'>{_fmt(d.get('predicted_transverse'))}</td></tr>"
+            for d in disp)
+        out.append("<h3>Dispersion</h3><table><tr><th>|q| a</th><th>modes</th><th>longitudinal</th><th>predicted</th>"
+                   f"<th>transverse</th><th>predicted</th></tr>{drows}</table>")
+    windows = s.get("window_average") or []
+    if windows:
+        wrows = "".join(f"<tr><td class='num'>{_fmt(w['tau'])}</td><td class='num'>{_fmt(w['share'])} &plusmn; "
+                        f"{_fmt(w['share_stderr'])}</td><td class='num'>{_fmt(w.get('predicted_share'))}</td></tr>"
+                        for w in windows)
+        out.append("<h3>Window averages</h3><p>The band's stress power left after averaging the stress over a window "
+                   "&tau; (1 at &tau; = one frame; what stays at long &tau; is frozen).</p>"
+                   f"<table><tr><th>&tau;</th><th>share</th><th>predicted</th></tr>{wrows}</table>")
+    return out
 
 
 def _split_section(s: Mapping[str, Any]) -> list[str]:

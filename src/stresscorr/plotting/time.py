@@ -28,15 +28,20 @@ def plot_time_correlations(
     *,
     channels_predicted: np.ndarray | None = None,
     omega_predicted: np.ndarray | None = None,
+    windows: list[dict] | None = None,
     n_stars: int = 3,
     title: str | None = None,
 ) -> Figure:
     """(a) the longitudinal and transverse channels of ``C(q, t)`` at the lowest ``|q|`` (averaged over
     each star), divided by the prediction at ``t = 0`` (else the measurement's), with the zero-parameter
     prediction; (b) the measured branch frequencies ``omega`` per mode against ``|q| a``, with the
-    predicted ones."""
+    predicted ones; (c) with ``windows`` (``summary.json`` ``window_average``), the band's power left after
+    averaging the stress over a window ``tau``: the thermal part averages away, a frozen part stays."""
     fig = _figure(FULL_WIDTH, 3.4)
-    ax_t, ax_w = fig.subplots(1, 2, width_ratios=[1.6, 1])
+    if windows:
+        ax_t, ax_w, ax_s = fig.subplots(1, 3, width_ratios=[1.6, 1, 1])
+    else:
+        ax_t, ax_w = fig.subplots(1, 2, width_ratios=[1.6, 1])
     d = channels.shape[-1]
     m = qa.size
     is_l = np.arange(d)[None, :] == np.asarray(longitudinal)[:, None]
@@ -74,9 +79,22 @@ def plot_time_correlations(
     ax_w.set_xlabel("|q| a")
     ax_w.set_ylabel(r"$\omega$ (per unit time)")
     ax_w.set_title("(b) dispersion", fontsize=7)
-    ax_w.legend(fontsize=6, frameon=False)
+    ax_w.legend(fontsize=6, frameon=False, loc="lower right")
     ax_w.set_xlim(0, None)
     ax_w.set_ylim(0, None)
+    if windows:
+        tau = np.array([w["tau"] for w in windows])
+        share = np.array([w["share"] for w in windows])
+        err = np.array([w["share_stderr"] for w in windows])
+        ax_s.errorbar(tau, share, yerr=err, fmt="o", ms=2.5, color="C2", elinewidth=0.6, label="measured")
+        if all("predicted_share" in w for w in windows):
+            ax_s.plot(tau, [w["predicted_share"] for w in windows], "-", color="0.3", lw=0.8, label="predicted")
+        ax_s.set_xscale("log")
+        ax_s.set_yscale("log")
+        ax_s.set_xlabel(r"window $\tau$")
+        ax_s.set_ylabel(r"$\mathrm{tr}\, C(q; \tau) / \mathrm{tr}\, C(q; 0)$")
+        ax_s.set_title("(c) window averages", fontsize=7)
+        ax_s.legend(fontsize=6, frameon=False)
     if title:
         fig.suptitle(title, fontsize=8)
     return fig
