@@ -75,8 +75,9 @@ def test_analyze_gives_the_pipelines_numbers_in_memory_and_writes_nothing(dumps,
 
 def test_figures_are_figures_that_render_to_png_without_pyplot(result, dumps):
     figures = result.figures()
-    # every figure of a 2D run but the convergence traces (no simulation here); the 3D ones are of 3D runs
-    assert set(figures) == set(FIGURES) - {"convergence"} - THREE_D_FIGURES
+    # every figure of a 2D run but the convergence traces (no simulation here) and the time correlations
+    # (frames without times); the 3D ones are of 3D runs
+    assert set(figures) == set(FIGURES) - {"convergence", "time_correlations"} - THREE_D_FIGURES
     for fig in figures.values():
         assert isinstance(fig, Figure) and isinstance(fig, NotebookFigure)
         assert fig.canvas.manager is None  # not a pyplot figure: nothing to close, nothing shown twice

@@ -181,7 +181,7 @@ def test_frames_must_be_equally_spaced_and_timed():
                                   modes=np.arange(5), spacing=1.0)
 
 
-def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path):
+def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path, monkeypatch):
     """Timed frames through run_pipeline: results.h5 holds the time group, summary.json the measured
     speeds (no tensor: no prediction), the figure is drawn, and report rebuilds it from the directory."""
     from stresscorr.config import parse_config
@@ -190,15 +190,22 @@ def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path):
 
     L = 30.0
     q = np.array([2 * np.pi / L * 2, 0.0])
-    frames = (_plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=48, seed_label=1)
-              + _plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=48, seed=1, seed_label=2))
+    frames = (_plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=24, seed_label=1)
+              + _plane_wave_frames(7.0, q, np.array([1.0, 0.0, 0.0]), L=L, n_frames=24, seed=1, seed_label=2))
     config = parse_config({"run": {"name": "wave", "source": "data"}, "data": {"paths": ["x"], "timestep": 0.002},
-                           "analysis": {"n_modes": 16, "q_band": [0.0, 0.6], "q_cuts": [0.5], "time_correlations": True,
+                           "analysis": {"n_modes": 16, "q_band": [0.0, 0.6], "q_cuts": [0.5], "time_correlations": True, "time_blocks": 2,
                                         "fne_draws": 0},
                            "theory": {"selection": False}})
+    import stresscorr.figures
+    import stresscorr.pipeline
+
+    # only the figure this feature adds (the others are the pipeline's, tested in test_pipeline.py)
+    only = {"time_correlations": stresscorr.figures.FIGURES["time_correlations"]}
+    monkeypatch.setattr(stresscorr.figures, "FIGURES", only)
+    monkeypatch.setattr(stresscorr.pipeline, "FIGURES", only)
     summary = run_pipeline(config, tmp_path, progress=False, log=lambda m: None, samples=frames)
     tree = read_tree(tmp_path / "results.h5")
-    assert tree["time"]["block_sums"].shape[0] == 8  # 2 trajectories x 4 blocks
+    assert tree["time"]["block_sums"].shape[0] == 4  # 2 trajectories x 2 blocks
     assert summary["sound_speeds_predicted"] is None and summary["theory_time_r2_mean"] is None
     c = summary["sound_speeds_measured"]
     assert set(c) >= {"longitudinal", "longitudinal_stderr", "transverse", "transverse_stderr"}
@@ -206,6 +213,7 @@ def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path):
     j = int(np.argmin(np.abs(np.asarray(tree["time"]["q"]) - q).sum(axis=1)))
     assert np.isclose(np.linalg.norm(tree["time"]["q"][j]), np.linalg.norm(q))
     assert (tmp_path / "figures" / "time_correlations.png").is_file()
+    monkeypatch.setattr(stresscorr.pipeline, "make_figures", lambda *args, **kwargs: [])  # drawn above
     again = report_from_directory(tmp_path, log=lambda m: None)
     assert again["sound_speeds_measured"] == c
     assert summary["time_correlations"]["damping_origin"] == "none (Newtonian dynamics)"
