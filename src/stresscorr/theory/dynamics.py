@@ -48,7 +48,6 @@ from .predictions import _check_g, _tensor_wavevectors
 
 __all__ = [
     "acoustic_branches",
-    "branch_stresses",
     "oscillator_response",
     "sound_speeds",
     "thermal_time_correlations",
@@ -76,16 +75,6 @@ def acoustic_branches(tensor, q: np.ndarray, *, density: float) -> tuple[np.ndar
     D = np.einsum("...ji,jk,...kl->...il", B, tensor.voigt, B)
     w2, e = np.linalg.eigh(D / rho)
     return np.sqrt(np.clip(w2, 0.0, None)), e
-
-
-def branch_stresses(tensor, q: np.ndarray) -> np.ndarray:
-    """``V B(q) e_s / |q|`` for the polarisations of :func:`acoustic_branches`: the stress pattern of
-    each branch per unit strain amplitude, shape ``q.shape[:-1] + (n, d)`` (column ``s``)."""
-    tensor, q = _tensor_wavevectors(tensor, q)
-    _, e = acoustic_branches(tensor, q, density=1.0)
-    norm = np.linalg.norm(q, axis=-1)
-    B = gradient_operator(q) / np.where(norm > 0, norm, 1.0)[..., None, None]
-    return np.einsum("ij,...jk,...kl->...il", tensor.voigt, B, e)
 
 
 def oscillator_response(omega: np.ndarray, t: np.ndarray, damping: float | np.ndarray = 0.0) -> np.ndarray:
