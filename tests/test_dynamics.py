@@ -217,3 +217,19 @@ def test_pipeline_writes_time_correlations_for_timed_frames(tmp_path, monkeypatc
     again = report_from_directory(tmp_path, log=lambda m: None)
     assert again["sound_speeds_measured"] == c
     assert summary["time_correlations"]["damping_origin"] == "none (Newtonian dynamics)"
+
+
+def test_untimed_frames_are_refused_after_the_maps_are_saved(tmp_path):
+    from stresscorr.config import parse_config
+    from stresscorr.pipeline import run_pipeline
+
+    frames = _plane_wave_frames(1.0, np.array([0.4, 0.0]), np.array([1.0, 0, 0]), n_frames=6, n=100, L=10.0)
+    for f in frames:
+        del f.metadata["step"], f.metadata["seed"]
+        f.metadata["files"] = ["run/frames.xyz"]
+    config = parse_config({"run": {"name": "w", "source": "data"}, "data": {"paths": ["x"]},
+                           "analysis": {"n_modes": 8, "q_cuts": [0.5], "time_correlations": True, "fne_draws": 0},
+                           "theory": {"selection": False}})
+    with pytest.raises(InputError, match=r"frames from run/frames.xyz: frame 0 \(run/frames.xyz\) carries no time"):
+        run_pipeline(config, tmp_path, progress=False, log=lambda m: None, samples=frames)
+    assert (tmp_path / "results.h5").is_file()  # the equal-time maps are kept

@@ -105,8 +105,10 @@ def frame_times(frames: Iterable[Sample], *, timestep: float | None, label: str)
             continue
         step = md.get("step", md.get("timestep"))
         if step is None:
-            raise InputError(f"{label}: frame {k} carries no time (no 'time', 'step' or 'timestep' in its metadata): "
-                             "time correlations need frames at known times")
+            files = md.get("files") or []
+            where = f" ({files[0]})" if files else ""
+            raise InputError(f"{label}: frame {k}{where} carries no time (no 'time', 'step' or 'timestep' in its "
+                             "metadata): time correlations need frames at known times ([analysis] time_correlations)")
         out.append(float(step) * (1.0 if timestep is None else float(timestep)))
     return np.asarray(out)
 
@@ -313,15 +315,18 @@ def half_space(q: np.ndarray) -> np.ndarray:
 def trajectories(frames: Iterable[Sample]) -> Iterable[tuple[str, list[Sample]]]:
     """Consecutive frames grouped into trajectories by their metadata ``seed`` (one trajectory when
     the frames carry none), each with a label for messages."""
-    label, group = None, []
+    key, label, group = None, None, []
     for frame in frames:
         md = frame.metadata or {}
-        key = md.get("seed")
-        name = f"sample seed {key}" if key is not None else str(md.get("source", md.get("format", "frames")))
-        if group and name != label:
+        seed = md.get("seed")
+        if group and seed != key:
             yield label, group
             group = []
-        label = name
+        if not group:
+            key = seed
+            files = md.get("files") or []
+            label = (f"sample seed {seed}" if seed is not None else
+                     f"{md.get('format', 'data')} frames from {files[0]}" if files else "the frames")
         group.append(frame)
     if group:
         yield label, group

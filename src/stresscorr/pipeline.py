@@ -233,10 +233,11 @@ def _run_stages(
         stages.unmark("correlations")
         res = analyze_samples(sample_iter, config.analysis, n_total=n_total, progress=progress, log=log,
                               screening=screening)
-        if config.analysis["time_correlations"]:
-            res.time = _time_correlations(config, res, frames_again(), log)
         # Saved before anything else can fail: the maps are the expensive part.
         write_tree(results_path, res.to_tree(), attrs=provenance(config, seeds, system))
+        if config.analysis["time_correlations"]:
+            res.time = _time_correlations(config, res, frames_again(), log)
+            write_tree(results_path, res.to_tree(), attrs=provenance(config, seeds, system))
         stages.mark("correlations", corr_digest, [results_path])
     timings["correlations"] = time.perf_counter() - t0
 
