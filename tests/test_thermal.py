@@ -123,24 +123,27 @@ def test_frames_of_different_cells_are_refused(tmp_path):
 
 
 # ------------------------------------------------------------------ decorrelation
-def _ar1_frames(rho, n_frames=60, n=400, seed=0):
+def _ar1_frames(rho, n_frames=60, n=400, seed=0, dim=2):
     """Frames whose stress field follows s_t = rho s_{t-1} + sqrt(1 - rho^2) noise (plus a fixed part)."""
     rng = np.random.default_rng(seed)
-    pos = rng.uniform(0, 20, (n, 2))
-    frozen = rng.normal(size=(n, 3)) * 3
-    s = rng.normal(size=(n, 3))
+    L = 20.0 if dim == 2 else 12.0
+    pos = rng.uniform(0, L, (n, dim))
+    c = 3 if dim == 2 else 6
+    frozen = rng.normal(size=(n, c)) * 3
+    s = rng.normal(size=(n, c))
     frames = []
     for _ in range(n_frames):
-        frames.append(Sample(pos, frozen + s, (20.0, 20.0), areas=np.ones(n)))
-        s = rho * s + np.sqrt(1 - rho**2) * rng.normal(size=(n, 3))
+        frames.append(Sample(pos, frozen + s, (L,) * dim, areas=np.ones(n)))
+        s = rho * s + np.sqrt(1 - rho**2) * rng.normal(size=(n, c))
     return frames
 
 
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.9])
-def test_decorrelation_measures_the_lag1_correlation(rho):
+def test_decorrelation_measures_the_lag1_correlation(rho, dim):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = snapshot_decorrelation(_ar1_frames(rho))
+        out = snapshot_decorrelation(_ar1_frames(rho, n=400 if dim == 2 else 1728, dim=dim))
     assert abs(out["lag1"] - rho) < 0.08  # the frozen part is removed: it does not count
     assert out["n_modes"] > 10
     assert out["too_close"] == (rho > DECORRELATION_THRESHOLD)

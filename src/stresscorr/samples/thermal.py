@@ -41,19 +41,23 @@ class SnapshotCorrelationWarning(UserWarning):
 
 
 def _wavevectors(box: Sequence[float], spacing: float, q_max: float) -> np.ndarray:
-    lx, ly = float(box[0]), float(box[1])
-    nx = int(np.floor(q_max * lx / (2 * np.pi * spacing)))
-    ny = int(np.floor(q_max * ly / (2 * np.pi * spacing)))
-    kx, ky = np.meshgrid(np.arange(-nx, nx + 1), np.arange(0, ny + 1), indexing="ij")
-    q = np.stack([2 * np.pi * kx.ravel() / lx, 2 * np.pi * ky.ravel() / ly], -1)
-    # half plane (s(-q) = conj s(q) for a real field), no q = 0
-    keep = (ky.ravel() > 0) | (kx.ravel() > 0)
-    q = q[keep]
-    return q[(np.hypot(q[:, 0], q[:, 1]) * spacing <= q_max)]
+    """The reciprocal-lattice vectors ``(M, d)`` of the box with ``0 < |q| a <= q_max``, one of each pair
+    ``(q, -q)`` (``s(-q) = conj s(q)`` for a real field): the last non-zero mode number positive."""
+    lengths = np.asarray(box, dtype=float)
+    d = lengths.size
+    n = np.floor(q_max * lengths / (2 * np.pi * spacing)).astype(int)
+    k = np.stack(np.meshgrid(*[np.arange(-m, m + 1) for m in n], indexing="ij"), -1).reshape(-1, d)
+    keep = np.zeros(k.shape[0], dtype=bool)
+    undecided = np.ones(k.shape[0], dtype=bool)
+    for axis in range(d - 1, -1, -1):
+        keep |= undecided & (k[:, axis] > 0)
+        undecided &= k[:, axis] == 0
+    q = 2 * np.pi * k[keep] / lengths
+    return q[np.linalg.norm(q, axis=1) * spacing <= q_max]
 
 
 def low_q_modes(sample: Sample, q: np.ndarray) -> np.ndarray:
-    """``s(q)`` of the stress times area at the wavevectors ``q`` (M, 2): shape (M, 3)."""
+    """``s(q)`` of the stress times area (volume) at the wavevectors ``q`` ``(M, d)``: shape ``(M, n)``."""
     phase = np.exp(-1j * (sample.positions @ q.T))  # (N, M)
     weighted = sample.stress * np.asarray(sample.areas)[:, None]
     return phase.T @ weighted
@@ -78,7 +82,7 @@ def snapshot_decorrelation(frames: Sequence[Sample], *, q_max: float = Q_MAX,
     q = _wavevectors(frames[0].box, spacing, q_max)
     if len(q) == 0:
         return out
-    s = np.stack([low_q_modes(f, q) for f in frames])  # (T, M, 3)
+    s = np.stack([low_q_modes(f, q) for f in frames])  # (T, M, n)
     ds = s - s.mean(axis=0)
     a, b = ds[:-1], ds[1:]
     rho = float(np.real(np.sum(np.conj(a) * b)) / np.sqrt(np.sum(np.abs(a) ** 2) * np.sum(np.abs(b) ** 2)))
