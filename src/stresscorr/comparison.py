@@ -47,6 +47,7 @@ import numpy as np
 from .analysis import AnalysisResult
 from .fitting import FitResult, FitTarget, compare_profiles, fit, predicted_at_points
 from .reduction import Bins, reduction
+from .resampling import jackknife_error
 from .selection import ModelSelection, mode_points, select_models
 from .theory.models import (MODELS, FreeThermalModel, Model, NotApplicable, ScaledModel, applicable,
                             config_choices, families, from_config)
@@ -147,7 +148,7 @@ def _jackknife(band: _Band, numbers: Callable[[FitTarget], dict[str, float]]) ->
     out = {}
     for key in values[0]:
         x = np.array([v[key] for v in values], dtype=float)
-        out[key] = float(np.sqrt((g - 1) / g * np.sum((x - x.mean()) ** 2)))
+        out[key] = float(jackknife_error(x))
     return out
 
 

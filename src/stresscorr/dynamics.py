@@ -56,6 +56,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .errors import InputError
+from .resampling import jackknife_error
 from .sample import Sample
 from .theory.notation import notation
 
@@ -245,14 +246,6 @@ class TimeCorrelations:
                    block_counts=np.asarray(tree["block_counts"]),
                    n_frames=[int(v) for v in np.atleast_1d(tree.get("n_frames", []))],
                    block_frames=int(tree.get("block_frames", 0)))
-
-
-def jackknife_error(leave_one_out: np.ndarray) -> np.ndarray:
-    """The jackknife standard error over the first axis (NaN for fewer than 2 blocks)."""
-    n = leave_one_out.shape[0]
-    if n < 2:
-        return np.full(leave_one_out.shape[1:], np.nan)
-    return np.sqrt((n - 1) / n * np.sum((leave_one_out - leave_one_out.mean(0)) ** 2, axis=0))
 
 
 def measure_time_correlations(series: list[TrajectorySeries], *, q: np.ndarray, modes: np.ndarray, spacing: float,

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .dynamics import FIT_PERIODS, SOUND_QA_MAX, TimeCorrelations, half_space, jackknife_error
+from .dynamics import FIT_PERIODS, SOUND_QA_MAX, TimeCorrelations, half_space
+from .resampling import jackknife_error
 from .theory.dynamics import acoustic_branches, thermal_time_correlations
 from .theory.ensembles import gradient_operator
 from .theory.notation import notation

@@ -56,6 +56,7 @@ from scipy.spatial import Delaunay
 
 from .balance import constraint_matrix
 from .reduction import one_of_each_pair, wavenumber
+from .resampling import jackknife_error
 from .sample import Contacts, Sample
 from .stress import stress_from_contacts
 from .theory.notation import notation
@@ -279,7 +280,7 @@ def force_split(edges: np.ndarray, counts: np.ndarray, samples: np.ndarray, ceil
     ratio = _ratio(total)
     if S >= 3:
         loo = np.stack([_ratio(total - samples[i]) for i in range(S)])
-        err = np.sqrt((S - 1) / S * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+        err = jackknife_error(loo)
     else:
         err = np.full(ratio.shape, np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
