@@ -13,7 +13,6 @@ from stresscorr.dynamics import (
     half_space,
     measure_time_correlations,
     trajectories,
-    window_averaged,
 )
 from stresscorr.correlation.fourier import wavevectors
 from stresscorr.errors import InputError
@@ -61,6 +60,15 @@ def test_jackknife_over_blocks_of_two_trajectories():
     assert np.all(np.isfinite(tc.stderr)) and np.all(tc.stderr > 0)
     back = TimeCorrelations.from_tree(tc.to_tree())
     np.testing.assert_array_equal(back.mean, tc.mean)
+
+
+def window_averaged(F, n_window, area):
+    """Direct C(q; tau), the slow way: the 2D transforms averaged over every window of n_window consecutive
+    frames, then their equal-time correlation (n_modes, n_corr)."""
+    kernel = np.ones(n_window) / n_window
+    avg = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="valid"), 0, F)
+    ia, ib = np.array(notation(2).correlation_pairs).T
+    return (avg[..., ia] * np.conj(avg[..., ib])).real.mean(0) / area
 
 
 def test_window_average_identity_against_averaging_the_frames():

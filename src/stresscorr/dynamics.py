@@ -31,7 +31,8 @@ Window averages: the stress averaged over ``n`` consecutive frames (a window
 
 which goes from the instantaneous ``C(q, 0)`` (``tau -> 0``) to the part that does not decay
 (the frozen stress) as ``tau`` grows past the decay of the thermal part. The identity is
-exact for the averaged frames (a test checks it against averaging the frames first).
+exact for the averaged frames up to the ends of the trajectory (a test checks it against averaging
+the frames first).
 
 Sound from the stress
 ---------------------
@@ -69,7 +70,6 @@ __all__ = [
     "half_space",
     "frame_times",
     "measure_time_correlations",
-    "window_averaged",
 ]
 
 #: Modes with ``|q| a`` up to this give the sound speeds (the continuum's reach: see module docstring).
@@ -279,18 +279,6 @@ def measure_time_correlations(series: list[TrajectorySeries], *, q: np.ndarray, 
     return TimeCorrelations(dt=dt, q=np.asarray(q, dtype=float), modes=np.asarray(modes, dtype=np.int64),
                             spacing=float(spacing), block_sums=np.asarray(sums), block_counts=np.asarray(counts),
                             n_frames=[int(s.F.shape[0]) for s in series], block_frames=int(block))
-
-
-def window_averaged(F: np.ndarray, n_window: int, area: float) -> np.ndarray:
-    """Direct ``C(q; tau)``: the transforms averaged over consecutive windows of ``n_window`` frames
-    (overlapping, every start), their equal-time correlation ``(n_modes, n_corr)``. For tests of
-    :meth:`TimeCorrelations.window_average` (which equals it up to the ends of the trajectory)."""
-    n = int(n_window)
-    kernel = np.ones(n) / n
-    avg = np.apply_along_axis(lambda v: np.convolve(v, kernel, mode="valid"), 0, F)
-    d = {3: 2, 6: 3}[F.shape[-1]]
-    ia, ib = np.array(notation(d).correlation_pairs).T
-    return (avg[..., ia] * np.conj(avg[..., ib])).real.mean(0) / area
 
 
 def half_space(q: np.ndarray) -> np.ndarray:
